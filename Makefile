@@ -1,0 +1,52 @@
+# Stealthnav: `make run` serves the demo world, `make test` runs every test.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+TEST_STAMP := $(VENV)/.installed-test
+HOST ?= 127.0.0.1
+PORT ?= 8000
+
+.PHONY: install install-test run test test-fast bench lint browser clean
+
+$(BIN)/python:
+	$(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+
+$(STAMP): pyproject.toml | $(BIN)/python
+	$(BIN)/pip install --quiet -e .
+	touch $@
+
+install: $(STAMP)
+
+$(TEST_STAMP): pyproject.toml | $(BIN)/python
+	$(BIN)/pip install --quiet -e '.[test,bench]'
+	touch $(STAMP) $@
+
+install-test: $(TEST_STAMP) browser
+
+# Browser tests use Debian's Chromium; never a browser download.
+browser:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  echo "Installing Debian's chromium for the browser tests"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null; }
+
+run: install
+	$(BIN)/stealthnav serve --host $(HOST) --port $(PORT)
+
+test: install-test
+	$(BIN)/python -m pytest -n 2 --dist loadgroup
+
+test-fast: install-test
+	$(BIN)/python -m pytest -n 2 -m "not slow and not browser"
+
+bench: install-test
+	$(BIN)/python benchmarks/run.py
+
+lint: install-test
+	$(BIN)/ruff check backend viewer tests benchmarks
+	$(BIN)/ruff format --check backend viewer tests benchmarks
+	$(BIN)/mypy
+
+clean:
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache

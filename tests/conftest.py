@@ -1,0 +1,71 @@
+"""Shared fixtures and factories: small hand-made worlds and the demo world."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+
+from backend.world import World
+
+SMALL_CLASSES = ("grass", "tree", "building", "water", "sand", "rock", "road")
+SMALL_GROUPS = {
+    "tree": ("tree",),
+    "building": ("building",),
+    "water": ("water",),
+    "sand": ("sand",),
+    "rock": ("rock",),
+    "grass": ("grass",),
+    "road": ("road",),
+}
+
+
+def flat_world(
+    height: int = 8,
+    width: int = 8,
+    fill: str = "grass",
+    cells: dict[str, list[tuple[int, int]]] | None = None,
+    heights: dict[str, float] | None = None,
+    lethal: tuple[str, ...] = ("building",),
+    **kwargs: Any,
+) -> World:
+    """A hand-made world: ``fill`` everywhere, then each class of ``cells`` at its (row, col)s.
+
+    ``heights`` gives each class's object height (default 0).
+    """
+    labels = np.full((height, width), SMALL_CLASSES.index(fill), np.uint8)
+    for name, rc in (cells or {}).items():
+        for r, c in rc:
+            labels[r, c] = SMALL_CLASSES.index(name)
+    per_class = np.zeros(len(SMALL_CLASSES), np.float32)
+    for name, h in (heights or {}).items():
+        per_class[SMALL_CLASSES.index(name)] = h
+    kwargs.setdefault("groups", SMALL_GROUPS)
+    return World(
+        classes=SMALL_CLASSES,
+        labels=labels,
+        object_height=per_class[labels],
+        lethal=lethal,
+        **kwargs,
+    )
+
+
+@pytest.fixture
+def make_flat_world() -> Callable[..., World]:
+    return flat_world
+
+
+@pytest.fixture(scope="session")
+def demo_world_64() -> World:
+    from backend.world.demo import demo_world
+
+    return demo_world(seed=1, size=64)
+
+
+@pytest.fixture(scope="session")
+def demo_world_256() -> World:
+    from backend.world.demo import demo_world
+
+    return demo_world(seed=1, size=256)

@@ -1,0 +1,1 @@
+"""The viser 3D scenes of Stealthnav."""
