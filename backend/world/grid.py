@@ -86,6 +86,19 @@ class Grid:
             return (int(r), int(c))
         return (r, c)
 
+    def world_to_pixel(self, x: ArrayLike, y: ArrayLike) -> tuple:
+        """Continuous image coordinates (u, v) of (x, y): u = column, v = row, (0, 0) = top-left corner.
+
+        The cell (row, col) covers ``col <= u < col + 1`` and ``row <= v < row + 1``; rasterisers
+        and drawings on the map image use this.
+        """
+        ox, oy = self.origin
+        u = (np.asarray(x, dtype=np.float64) - ox) / self.resolution
+        v = self.height - (np.asarray(y, dtype=np.float64) - oy) / self.resolution
+        if u.ndim == 0:
+            return (float(u), float(v))
+        return (u, v)
+
     def cells_to_points(self, cells: ArrayLike) -> NDArray[np.float64]:
         """(N, 2) [row, col] cells -> (N, 2) [x, y] centres in metres."""
         rc = np.asarray(cells).reshape(-1, 2)
