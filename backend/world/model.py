@@ -50,6 +50,8 @@ class World:
     origin: tuple[float, float] = (0.0, 0.0)
     """(x, y) in metres of the lower-left corner."""
     name: str = ""
+    attribution: str = ""
+    """Credit owed for the data (e.g. "© OpenStreetMap contributors"); shown wherever the map is."""
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -247,6 +249,7 @@ class World:
             "classes": list(self.classes),
             "groups": {k: list(v) for k, v in self.groups.items()},
             "lethal": list(self.lethal),
+            "attribution": self.attribution,
         }
 
     def replace(self, **changes: Any) -> World:
@@ -261,6 +264,7 @@ class World:
             "resolution": self.resolution,
             "origin": self.origin,
             "name": self.name,
+            "attribution": self.attribution,
         }
         fields.update(changes)
         return World(**fields)
