@@ -1,0 +1,358 @@
+"""The global planner: exactly optimal 8-connected grid search, compiled with numba.
+
+The search is A* (Hart, Nilsson & Raphael 1968) with the octile-distance
+heuristic scaled by the cheapest per-metre cost of any passable cell, which is
+admissible and consistent, so the first time the goal is taken from the open
+set its cost is optimal: the result equals Dijkstra's on the same graph.
+
+The graph
+---------
+Nodes are the cells of an (H, W) grid of per-metre costs ``c`` (``np.inf`` =
+impassable). A step between 8-neighbours ``a`` and ``b`` costs::
+
+    length(a, b) * (c[a] + c[b]) / 2
+
+with ``length`` = ``resolution`` for the four axis steps and
+``resolution * sqrt(2)`` for the diagonals: the step's length in metres times
+the mean cost of the two cells it joins, as scikit-image's ``MCP_Geometric``
+defines it (half of the step is spent in each cell). A path's cost is the sum
+of its steps' costs; the start and goal cells count for half a step each.
+
+A diagonal step may not squeeze between two cells when either of them is
+impassable (``corner_cutting=False``, the default): the segment between the two
+cell centres would touch the obstacle's corner, and a one-cell-thick diagonal
+wall would otherwise leak. ``corner_cutting=True`` gives the plain 8-connected
+graph of ``MCP_Geometric``.
+
+The Nav2 costmap values become per-metre costs in :mod:`backend.planning.costs`
+(:func:`~backend.planning.costs.travel_cost`); :func:`plan_path` plans on them.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numba
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+if TYPE_CHECKING:
+    from backend.planning.costmap import Costmap
+
+SQRT2 = math.sqrt(2.0)
+
+# The heuristic is multiplied by this so that floating-point rounding in the
+# octile sum can never make it exceed the true remaining cost by an ulp.
+_HEURISTIC_SAFETY = 1.0 - 1e-12
+
+
+class PlanningError(ValueError):
+    """A start or goal the planner cannot use, or a goal it cannot reach."""
+
+
+@numba.njit(cache=True, nogil=True)
+def _search(
+    cost: NDArray[np.float64],
+    width: int,
+    start: int,
+    goal: int,
+    step_scale: float,
+    h_scale: float,
+    corner_cutting: bool,
+) -> tuple[NDArray[np.int8], float]:  # pragma: no cover - compiled
+    """A* over a flat cost grid padded with one ring of ``inf`` (no bounds checks).
+
+    Returns the direction (0..7) each closed cell was entered by, -1 elsewhere,
+    and the goal's cost (``inf`` when unreachable).
+    """
+    n = cost.size
+    dr = np.array([-1, 1, 0, 0, -1, -1, 1, 1])
+    dc = np.array([0, 0, -1, 1, -1, 1, -1, 1])
+    length = np.array([1.0, 1.0, 1.0, 1.0, SQRT2, SQRT2, SQRT2, SQRT2]) * step_scale
+    offset = dr * width + dc
+    g = np.full(n, np.inf)
+    closed = np.zeros(n, np.bool_)
+    parent = np.full(n, -1, np.int8)
+    goal_r = goal // width
+    goal_c = goal % width
+    diag_extra = SQRT2 - 1.0
+
+    # A binary heap of (key, node) with lazy deletion: a node may sit in the
+    # heap several times; stale entries are skipped when popped.
+    cap = 1024
+    hkey = np.empty(cap, np.float64)
+    hnode = np.empty(cap, np.int64)
+    size = 0
+
+    g[start] = 0.0
+    hkey[0] = 0.0
+    hnode[0] = start
+    size = 1
+    while size > 0:
+        u = hnode[0]
+        # pop the root: move the last entry to the top and sift it down
+        size -= 1
+        if size > 0:
+            k = hkey[size]
+            v = hnode[size]
+            i = 0
+            while True:
+                child = 2 * i + 1
+                if child >= size:
+                    break
+                if child + 1 < size and hkey[child + 1] < hkey[child]:
+                    child += 1
+                if hkey[child] < k:
+                    hkey[i] = hkey[child]
+                    hnode[i] = hnode[child]
+                    i = child
+                else:
+                    break
+            hkey[i] = k
+            hnode[i] = v
+        if closed[u]:
+            continue
+        closed[u] = True
+        if u == goal:
+            return parent, g[goal]
+        gu = g[u]
+        cu = cost[u]
+        for d in range(8):
+            v = u + offset[d]
+            if closed[v]:
+                continue
+            cv = cost[v]
+            if cv == np.inf:
+                continue
+            if d >= 4 and not corner_cutting:
+                if cost[u + dr[d] * width] == np.inf or cost[u + dc[d]] == np.inf:
+                    continue
+            ng = gu + length[d] * 0.5 * (cu + cv)
+            if ng < g[v]:
+                g[v] = ng
+                parent[v] = d
+                ar = abs(v // width - goal_r)
+                ac = abs(v % width - goal_c)
+                if ar > ac:
+                    h = ar + diag_extra * ac
+                else:
+                    h = ac + diag_extra * ar
+                key = ng + h_scale * h
+                if size == cap:
+                    cap *= 2
+                    nk = np.empty(cap, np.float64)
+                    nn = np.empty(cap, np.int64)
+                    nk[:size] = hkey[:size]
+                    nn[:size] = hnode[:size]
+                    hkey = nk
+                    hnode = nn
+                # push: append and sift up
+                i = size
+                size += 1
+                while i > 0:
+                    p = (i - 1) // 2
+                    if hkey[p] > key:
+                        hkey[i] = hkey[p]
+                        hnode[i] = hnode[p]
+                        i = p
+                    else:
+                        break
+                hkey[i] = key
+                hnode[i] = v
+    return parent, np.inf
+
+
+@numba.njit(cache=True, nogil=True)
+def _trace(
+    parent: NDArray[np.int8], width: int, start: int, goal: int
+) -> NDArray[np.int64]:  # pragma: no cover - compiled
+    """The (N, 2) padded (row, col) cells from start to goal, following the parents."""
+    dr = np.array([-1, 1, 0, 0, -1, -1, 1, 1])
+    dc = np.array([0, 0, -1, 1, -1, 1, -1, 1])
+    offset = dr * width + dc
+    n = 1
+    u = goal
+    while u != start:
+        u -= offset[parent[u]]
+        n += 1
+    out = np.empty((n, 2), np.int64)
+    u = goal
+    for i in range(n - 1, -1, -1):
+        out[i, 0] = u // width
+        out[i, 1] = u % width
+        if i > 0:
+            u -= offset[parent[u]]
+    return out
+
+
+def _check_cell(cell: ArrayLike, shape: tuple[int, int], what: str) -> tuple[int, int]:
+    rc = np.asarray(cell).reshape(-1)
+    if rc.shape != (2,) or not np.issubdtype(rc.dtype, np.integer):
+        raise PlanningError(f"The {what} cell must be two integers (row, col); got {cell!r}.")
+    r, c = int(rc[0]), int(rc[1])
+    if not (0 <= r < shape[0] and 0 <= c < shape[1]):
+        raise PlanningError(
+            f"The {what} cell (row {r}, col {c}) is off the map of {shape[0]} x {shape[1]} cells."
+        )
+    return r, c
+
+
+def plan_cells(
+    cell_cost: ArrayLike,
+    start: Sequence[int] | NDArray[np.integer],
+    goal: Sequence[int] | NDArray[np.integer],
+    *,
+    resolution: float = 1.0,
+    corner_cutting: bool = False,
+) -> tuple[NDArray[np.int64], float]:
+    """The cheapest 8-connected path between two cells of a per-cell cost grid.
+
+    Parameters
+    ----------
+    cell_cost
+        (H, W) non-negative cost per metre of each cell; ``np.inf`` marks an
+        impassable cell. A step costs its length in metres times the mean of
+        its two cells' costs (see the module docstring).
+    start, goal
+        (row, col) cells.
+    resolution
+        Metres per cell: the length of an axis step.
+    corner_cutting
+        Allow diagonal steps between two cells of which one is impassable.
+
+    Returns
+    -------
+    cells
+        (N, 2) int64 (row, col) cells from ``start`` to ``goal`` inclusive.
+    cost
+        The path's total cost (0.0 when ``start == goal``).
+
+    Raises
+    ------
+    PlanningError
+        A cell off the grid or impassable, or the goal unreachable from the start.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> cells, cost = plan_cells(np.array([[1.0, 3.0, 5.0]]), (0, 0), (0, 2))
+    >>> cells.tolist(), cost
+    ([[0, 0], [0, 1], [0, 2]], 6.0)
+    """
+    c = np.asarray(cell_cost, dtype=np.float64)
+    if c.ndim != 2 or c.size == 0:
+        raise PlanningError(f"The cost grid must be a non-empty (H, W) array; got shape {c.shape}.")
+    if np.isnan(c).any() or (c < 0).any():
+        bad = np.argwhere(np.isnan(c) | (c < 0))[0]
+        raise PlanningError(
+            f"Cell costs must be non-negative numbers (np.inf = impassable); cell (row {bad[0]}, "
+            f"col {bad[1]}) holds {c[bad[0], bad[1]]}."
+        )
+    if not (np.isfinite(resolution) and resolution > 0):
+        raise PlanningError(
+            f"The resolution must be a positive number of metres; got {resolution}."
+        )
+    s = _check_cell(start, c.shape, "start")
+    g = _check_cell(goal, c.shape, "goal")
+    for what, (r, col) in (("start", s), ("goal", g)):
+        if c[r, col] == np.inf:
+            raise PlanningError(
+                f"The {what} cell (row {r}, col {col}) is impassable (infinite cost)."
+            )
+    if s == g:
+        return np.array([s], np.int64), 0.0
+
+    h, w = c.shape
+    padded = np.full((h + 2, w + 2), np.inf)
+    padded[1:-1, 1:-1] = c
+    finite = c[np.isfinite(c)]
+    # The cheapest cost per metre bounds every step from below, so this octile
+    # distance never overestimates what is left (A* stays exact).
+    h_scale = float(finite.min()) * resolution * _HEURISTIC_SAFETY
+    width = w + 2
+    start_i = (s[0] + 1) * width + (s[1] + 1)
+    goal_i = (g[0] + 1) * width + (g[1] + 1)
+    parent, total = _search(
+        padded.ravel(), width, start_i, goal_i, float(resolution), h_scale, bool(corner_cutting)
+    )
+    if not np.isfinite(total):
+        raise PlanningError(
+            f"The goal cell (row {g[0]}, col {g[1]}) is unreachable from the start cell "
+            f"(row {s[0]}, col {s[1]}): obstacles separate them."
+        )
+    cells = _trace(parent, width, start_i, goal_i) - 1
+    return cells, float(total)
+
+
+@dataclass(frozen=True)
+class PlannedPath:
+    """A planned path over a costmap."""
+
+    cells: NDArray[np.int64]
+    """(N, 2) int64 (row, col) cells from start to goal."""
+    points: NDArray[np.float64]
+    """(N, 2) float64 [x, y] cell centres in metres."""
+    cost: float
+    """Total cost: sum of step length x mean per-metre cost (see ``costs.travel_cost``)."""
+    length_m: float
+    """Path length in metres."""
+    planning_ms: float
+    """Wall time of the search alone, in milliseconds."""
+
+
+def path_length(cells: ArrayLike, resolution: float = 1.0) -> float:
+    """Length in metres of a path of 8-connected (N, 2) cells (sum of step lengths)."""
+    rc = np.asarray(cells, dtype=np.float64).reshape(-1, 2)
+    if len(rc) < 2:
+        return 0.0
+    return float(np.hypot(*np.diff(rc, axis=0).T).sum() * resolution)
+
+
+def plan_path(
+    costmap: Costmap, start: ArrayLike, goal: ArrayLike, *, corner_cutting: bool = False
+) -> PlannedPath:
+    """The optimal path over a costmap between two [x, y] points in metres.
+
+    Inscribed (253), lethal (254) and unknown (255) cells are impassable; the
+    others cost per metre as :func:`backend.planning.costs.travel_cost` says.
+
+    Raises
+    ------
+    PlanningError
+        Naming the start or goal and the point when it is off the map, inside an
+        obstacle (and which class), within the inscribed radius of one, or when
+        the goal is unreachable from the start.
+    """
+    from backend.planning.costs import travel_cost
+
+    s = costmap.check_point(start, "start")
+    g = costmap.check_point(goal, "goal")
+    per_metre = travel_cost(costmap.values)
+    t0 = time.perf_counter()
+    try:
+        cells, cost = plan_cells(
+            per_metre,
+            s,
+            g,
+            resolution=costmap.grid.resolution,
+            corner_cutting=corner_cutting,
+        )
+    except PlanningError:
+        gp = np.asarray(goal, dtype=np.float64).reshape(-1)
+        sp = np.asarray(start, dtype=np.float64).reshape(-1)
+        raise PlanningError(
+            f"The goal [{gp[0]:g}, {gp[1]:g}] is unreachable from the start "
+            f"[{sp[0]:g}, {sp[1]:g}]: obstacles and their inflation separate them."
+        ) from None
+    ms = (time.perf_counter() - t0) * 1000.0
+    return PlannedPath(
+        cells=cells,
+        points=costmap.grid.cells_to_points(cells),
+        cost=cost,
+        length_m=path_length(cells, costmap.grid.resolution),
+        planning_ms=ms,
+    )

@@ -1,0 +1,198 @@
+"""plan_cells: exact hand-made cases, then optimality against scipy's Dijkstra."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from backend.planning.planner import PlanningError, path_length, plan_cells
+
+SQRT2 = math.sqrt(2.0)
+STEPS = [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)]
+
+
+def reference_cost(
+    cost: np.ndarray,
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    resolution: float,
+    corner_cutting: bool,
+) -> float:
+    """Dijkstra (scipy) on the graph the planner promises: mean cell cost x step length."""
+    h, w = cost.shape
+    idx = np.arange(h * w).reshape(h, w)
+    rows, cols, weights = [], [], []
+    passable = np.isfinite(cost)
+    for dr, dc in STEPS:
+        r0, r1 = max(0, -dr), min(h, h - dr)
+        c0, c1 = max(0, -dc), min(w, w - dc)
+        a = (slice(r0, r1), slice(c0, c1))
+        b = (slice(r0 + dr, r1 + dr), slice(c0 + dc, c1 + dc))
+        ok = passable[a] & passable[b]
+        if dr and dc and not corner_cutting:
+            # the two cells the diagonal squeezes between: (r+dr, c) and (r, c+dc)
+            ok &= passable[(slice(r0 + dr, r1 + dr), slice(c0, c1))]
+            ok &= passable[(slice(r0, r1), slice(c0 + dc, c1 + dc))]
+        length = resolution * (SQRT2 if dr and dc else 1.0)
+        wgt = length * 0.5 * (cost[a] + cost[b])
+        rows.append(idx[a][ok])
+        cols.append(idx[b][ok])
+        weights.append(wgt[ok])
+    graph = csr_matrix(
+        (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))),
+        shape=(h * w, h * w),
+    )
+    dist = dijkstra(graph, indices=idx[start])
+    return float(dist[idx[goal]])
+
+
+def path_cost(cost: np.ndarray, cells: np.ndarray, resolution: float) -> float:
+    steps = np.diff(cells, axis=0)
+    lengths = np.hypot(steps[:, 0], steps[:, 1]) * resolution
+    c = cost[cells[:, 0], cells[:, 1]]
+    return float(np.sum(lengths * 0.5 * (c[:-1] + c[1:])))
+
+
+def assert_valid_path(
+    cost: np.ndarray, cells: np.ndarray, start, goal, corner_cutting: bool
+) -> None:
+    assert tuple(cells[0]) == tuple(start) and tuple(cells[-1]) == tuple(goal)
+    steps = np.diff(cells, axis=0)
+    assert np.all(np.abs(steps) <= 1) and np.all(np.abs(steps).sum(axis=1) >= 1)
+    assert np.isfinite(cost[cells[:, 0], cells[:, 1]]).all()
+    if not corner_cutting:
+        for (r, c), (dr, dc) in zip(cells[:-1], steps, strict=True):
+            if dr and dc:
+                assert np.isfinite(cost[r + dr, c]) and np.isfinite(cost[r, c + dc])
+
+
+# ---------------------------------------------------------------- exact cases
+def test_step_cost_is_length_times_mean_of_the_two_cells() -> None:
+    cells, cost = plan_cells(np.array([[1.0, 3.0, 5.0]]), (0, 0), (0, 2))
+    assert cells.tolist() == [[0, 0], [0, 1], [0, 2]]
+    assert cost == pytest.approx((1 + 3) / 2 + (3 + 5) / 2, rel=1e-15)
+
+
+def test_uniform_grid_goes_straight_along_the_diagonal() -> None:
+    cells, cost = plan_cells(np.ones((8, 8)), (0, 0), (7, 7))
+    assert cells.tolist() == [[i, i] for i in range(8)]
+    assert cost == pytest.approx(7 * SQRT2, rel=1e-12)
+
+
+def test_uniform_grid_along_a_row_is_the_row() -> None:
+    cells, cost = plan_cells(np.ones((8, 8)), (3, 0), (3, 7))
+    assert cells.tolist() == [[3, c] for c in range(8)]
+    assert cost == pytest.approx(7.0, rel=1e-12)
+
+
+def test_cheap_corridor_is_followed_and_its_corner_cut() -> None:
+    # An L of cost-1 cells (column 0, then row 7) through cost-10 ground.
+    a = np.full((8, 8), 10.0)
+    a[:, 0] = 1.0
+    a[7, :] = 1.0
+    cells, cost = plan_cells(a, (0, 0), (7, 7))
+    expected = [[r, 0] for r in range(7)] + [[7, c] for c in range(1, 8)]
+    assert cells.tolist() == expected
+    assert cost == pytest.approx(12 + SQRT2, rel=1e-12)
+
+
+def test_resolution_scales_the_cost() -> None:
+    a = np.full((8, 8), 10.0)
+    a[:, 0] = 1.0
+    a[7, :] = 1.0
+    cells, cost = plan_cells(a, (0, 0), (7, 7), resolution=0.5)
+    assert cost == pytest.approx(0.5 * (12 + SQRT2), rel=1e-12)
+    assert path_length(cells, 0.5) == pytest.approx(0.5 * (12 + SQRT2), rel=1e-12)
+
+
+def test_wall_with_a_gap_at_the_bottom() -> None:
+    a = np.ones((8, 8))
+    a[0:7, 3] = np.inf
+    cells, cost = plan_cells(a, (0, 0), (0, 7))
+    # (0,0) -> (7,2): 2 diagonals + 5 axis steps; through the gap (7,3) on axis
+    # steps (no corner cutting past the wall's end); (7,4) -> (0,7): 3 + 4.
+    assert cost == pytest.approx(11 + 5 * SQRT2, rel=1e-12)
+    assert [7, 2] in cells.tolist() and [7, 3] in cells.tolist() and [7, 4] in cells.tolist()
+    assert_valid_path(a, cells, (0, 0), (0, 7), corner_cutting=False)
+
+
+def test_diagonal_wall_blocks_without_corner_cutting_and_leaks_with_it() -> None:
+    a = np.ones((8, 8))
+    r = np.arange(8)
+    a[r, 7 - r] = np.inf  # the anti-diagonal: cells touch only at their corners
+    with pytest.raises(PlanningError, match="unreachable"):
+        plan_cells(a, (0, 0), (7, 7))
+    cells, cost = plan_cells(a, (0, 0), (7, 7), corner_cutting=True)
+    assert cells.tolist() == [[i, i] for i in range(8)]
+    assert cost == pytest.approx(7 * SQRT2, rel=1e-12)
+
+
+def test_zero_costs_and_start_equal_goal() -> None:
+    cells, cost = plan_cells(np.zeros((8, 8)), (2, 2), (5, 6))
+    assert cost == 0.0
+    assert_valid_path(np.zeros((8, 8)), cells, (2, 2), (5, 6), corner_cutting=False)
+    cells, cost = plan_cells(np.ones((8, 8)), (4, 4), (4, 4))
+    assert cells.tolist() == [[4, 4]] and cost == 0.0
+
+
+@pytest.mark.parametrize(
+    ("start", "goal", "message"),
+    [
+        ((8, 0), (0, 0), "start cell .row 8, col 0. is off the map"),
+        ((0, 0), (0, -1), "goal cell .row 0, col -1. is off the map"),
+        ((1, 1), (0, 0), "start cell .row 1, col 1. is impassable"),
+        ((0, 0), (1, 1), "goal cell .row 1, col 1. is impassable"),
+        ((0, 0), (6, 6), "goal cell .row 6, col 6. is unreachable"),
+    ],
+)
+def test_bad_cells_are_refused_naming_which(start, goal, message) -> None:
+    a = np.ones((8, 8))
+    a[1, 1] = np.inf
+    a[5, 5:] = np.inf
+    a[5:, 5] = np.inf
+    with pytest.raises(PlanningError, match=message):
+        plan_cells(a, start, goal)
+
+
+def test_bad_cost_grids_are_refused() -> None:
+    with pytest.raises(PlanningError, match="non-negative"):
+        plan_cells(np.array([[1.0, -1.0]]), (0, 0), (0, 1))
+    with pytest.raises(PlanningError, match="non-negative"):
+        plan_cells(np.array([[1.0, np.nan]]), (0, 0), (0, 1))
+    with pytest.raises(PlanningError, match="integers"):
+        plan_cells(np.ones((2, 2)), (0.5, 0), (0, 1))
+
+
+# ---------------------------------------------------------------- optimality
+@pytest.mark.parametrize("corner_cutting", [False, True])
+@pytest.mark.parametrize(("size", "seed"), [(64, 0), (64, 1), (64, 2), (256, 3)])
+def test_cost_equals_scipy_dijkstra_on_random_costmaps(
+    size: int, seed: int, corner_cutting: bool
+) -> None:
+    rng = np.random.default_rng(seed)
+    cost = rng.uniform(0.2, 3.0, (size, size))
+    cost[rng.random(cost.shape) < 0.25] = np.inf
+    free = np.argwhere(np.isfinite(cost))
+    resolution = float(rng.choice([0.5, 1.0, 2.0]))
+    checked = 0
+    for _ in range(6):
+        start, goal = (
+            tuple(int(v) for v in free[i]) for i in rng.choice(len(free), 2, replace=False)
+        )
+        expected = reference_cost(cost, start, goal, resolution, corner_cutting)
+        if not np.isfinite(expected):
+            with pytest.raises(PlanningError, match="unreachable"):
+                plan_cells(cost, start, goal, resolution=resolution, corner_cutting=corner_cutting)
+            continue
+        cells, got = plan_cells(
+            cost, start, goal, resolution=resolution, corner_cutting=corner_cutting
+        )
+        assert got == pytest.approx(expected, rel=1e-9)
+        assert path_cost(cost, cells, resolution) == pytest.approx(got, rel=1e-9)
+        assert_valid_path(cost, cells, start, goal, corner_cutting)
+        checked += 1
+    assert checked >= 3
