@@ -1,0 +1,63 @@
+"""The service's settings: where its data lives, which database, which tokens and limits.
+
+Values come from the environment (``STEALTHNAV_*``, and ``DATABASE_URL`` for the
+database) or from the command line of ``stealthnav serve``; :func:`get_settings`
+builds them once per process. Tests build their own :class:`Settings` and pass
+them to ``create_app``.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from pathlib import Path
+
+from pydantic import AliasChoices, Field
+from pydantic_settings import BaseSettings, SettingsConfigDict
+
+
+class Settings(BaseSettings):
+    """Everything the service can be configured with."""
+
+    model_config = SettingsConfigDict(
+        env_prefix="STEALTHNAV_", extra="ignore", populate_by_name=True
+    )
+
+    data_dir: Path = Path("data")
+    """Runtime data: the SQLite file, scene arrays, caches of derived arrays, the admin token."""
+    database_url: str | None = Field(
+        default=None, validation_alias=AliasChoices("DATABASE_URL", "STEALTHNAV_DATABASE_URL")
+    )
+    """Any SQLAlchemy URL; unset means the SQLite file ``<data_dir>/stealthnav.db``."""
+    admin_token: str | None = None
+    """Bearer token of the admin endpoints; unset means one is made and kept in the data dir."""
+    host: str = "127.0.0.1"
+    port: int = 8000
+    viewer_port: int = 8081
+    """Port of the live 3D viewer (loopback only)."""
+    demo_seed: int = 0
+    """Seed of the demo world loaded as the first scene."""
+    demo_size: int = 256
+    """Cells a side of the demo world loaded as the first scene."""
+    max_upload_bytes: int = 128 * 1024 * 1024
+    """Largest scene file accepted by ``POST /api/scenes/upload``."""
+    max_candidates: int = 200
+    """Most candidate trajectories a labelling session may ask for."""
+    frontend_dir: Path = Path(__file__).resolve().parent.parent / "frontend"
+    """Static pages served at ``/label``, ``/admin``, ``/plan`` and ``/static``."""
+    prepare_on_start: bool = True
+    """Migrate the database and load the demo scene when the app starts."""
+    log_requests: bool = True
+    """Log one line per request (method, path, status, milliseconds)."""
+
+    @property
+    def resolved_database_url(self) -> str:
+        """The database URL in use: ``database_url`` or the SQLite file in the data dir."""
+        if self.database_url:
+            return self.database_url
+        return f"sqlite:///{(self.data_dir / 'stealthnav.db').resolve()}"
+
+
+@lru_cache
+def get_settings() -> Settings:
+    """The process's settings, read from the environment once."""
+    return Settings()

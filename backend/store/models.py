@@ -1,0 +1,268 @@
+"""The database tables (SQLAlchemy 2 declarative models).
+
+Answers are the source of truth of a labelling session: the belief, the weights
+and every snapshot can be rebuilt from them. Scene arrays and heavy derived
+arrays live as files under the data dir; a row names its file by a path
+relative to the data dir, so the data dir can be moved.
+
+Ids are 32-character hex strings (uuid4), the same on every database.
+"""
+
+from __future__ import annotations
+
+import uuid
+from datetime import UTC, datetime
+from typing import Any
+
+from sqlalchemy import (
+    JSON,
+    Boolean,
+    DateTime,
+    ForeignKey,
+    MetaData,
+    String,
+    Text,
+    UniqueConstraint,
+)
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
+
+# Stable constraint names, so that migrations name what they create the same way on
+# SQLite and PostgreSQL and a later revision can drop them by name.
+NAMING_CONVENTION = {
+    "ix": "ix_%(column_0_label)s",
+    "uq": "uq_%(table_name)s_%(column_0_N_name)s",
+    "ck": "ck_%(table_name)s_%(constraint_name)s",
+    "fk": "fk_%(table_name)s_%(column_0_name)s_%(referred_table_name)s",
+    "pk": "pk_%(table_name)s",
+}
+
+ID = String(32)
+
+
+def new_id() -> str:
+    """A fresh row id."""
+    return uuid.uuid4().hex
+
+
+def utcnow() -> datetime:
+    """Now, timezone-aware UTC (SQLite hands it back naive; see ``as_utc``)."""
+    return datetime.now(UTC)
+
+
+def as_utc(value: datetime | None) -> datetime | None:
+    """A stored timestamp as aware UTC (SQLite drops the zone on the way back)."""
+    if value is None:
+        return None
+    return value if value.tzinfo is not None else value.replace(tzinfo=UTC)
+
+
+class Base(DeclarativeBase):
+    metadata = MetaData(naming_convention=NAMING_CONVENTION)
+    type_annotation_map = {
+        dict[str, Any]: JSON,
+        list[Any]: JSON,
+        datetime: DateTime(timezone=True),
+        str: String(200),
+    }
+
+
+class SceneRow(Base):
+    """A world; its arrays are the native .npz file ``array_file``."""
+
+    __tablename__ = "scenes"
+
+    id: Mapped[str] = mapped_column(ID, primary_key=True, default=new_id)
+    name: Mapped[str]
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    width: Mapped[int]
+    height: Mapped[int]
+    resolution: Mapped[float]
+    origin_x: Mapped[float]
+    origin_y: Mapped[float]
+    classes: Mapped[list[Any]]
+    groups: Mapped[dict[str, Any]]
+    lethal: Mapped[list[Any]]
+    fingerprint: Mapped[str] = mapped_column(String(64))
+    array_file: Mapped[str] = mapped_column(String(300))
+    source: Mapped[str] = mapped_column(String(20))
+    """'demo' or 'upload'."""
+    source_detail: Mapped[dict[str, Any]]
+    """The demo's seed and size, or the uploaded file's name."""
+
+
+class LabelSession(Base):
+    """One annotator labelling pairs of candidates between a start and a goal."""
+
+    __tablename__ = "sessions"
+
+    id: Mapped[str] = mapped_column(ID, primary_key=True, default=new_id)
+    scene_id: Mapped[str] = mapped_column(ForeignKey("scenes.id", ondelete="CASCADE"), index=True)
+    annotator: Mapped[str]
+    mode: Mapped[str] = mapped_column(String(20))
+    start_x: Mapped[float]
+    start_y: Mapped[float]
+    goal_x: Mapped[float]
+    goal_y: Mapped[float]
+    adversary_x: Mapped[float | None]
+    adversary_y: Mapped[float | None]
+    n_requested: Mapped[int]
+    acquisition: Mapped[str] = mapped_column(String(40))
+    seed: Mapped[int]
+    token_hash: Mapped[str] = mapped_column(String(64))
+    features: Mapped[list[Any]]
+    """Group names, in the order of every feature vector of the session."""
+    message: Mapped[str | None] = mapped_column(Text)
+    """Why fewer candidates than requested were made, if so."""
+    status: Mapped[str] = mapped_column(String(20), default="open")
+    """'open' while a pair is left to ask, 'complete' when every pair has been asked."""
+    created_at: Mapped[datetime] = mapped_column(default=utcnow, index=True)
+
+
+class CandidateRow(Base):
+    """One candidate trajectory of a session: its points and its feature vector."""
+
+    __tablename__ = "candidates"
+    __table_args__ = (UniqueConstraint("session_id", "index"),)
+
+    id: Mapped[str] = mapped_column(ID, primary_key=True, default=new_id)
+    session_id: Mapped[str] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"))
+    index: Mapped[int]
+    points: Mapped[list[Any]]
+    """[[x, y], ...] metres, map frame."""
+    features: Mapped[list[Any]]
+    """(G,) floats in the session's feature order."""
+
+
+class QueryRow(Base):
+    """A pair shown to the annotator: candidate ``a_index`` on the left (A), ``b_index`` right (B)."""
+
+    __tablename__ = "queries"
+    __table_args__ = (UniqueConstraint("session_id", "index"),)
+
+    id: Mapped[str] = mapped_column(ID, primary_key=True, default=new_id)
+    session_id: Mapped[str] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"))
+    index: Mapped[int]
+    """0-based position in the session: the number of answers given before it."""
+    a_index: Mapped[int]
+    b_index: Mapped[int]
+    swapped: Mapped[bool] = mapped_column(Boolean)
+    """The acquisition's pair (i, j) was shown as A = j, B = i (sides are randomised)."""
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+    shown_at: Mapped[datetime | None]
+    """When it was first sent to a client."""
+
+
+class AnswerRow(Base):
+    """The annotator's choice for one query; unique per (session, query)."""
+
+    __tablename__ = "answers"
+    __table_args__ = (UniqueConstraint("session_id", "query_id"),)
+
+    id: Mapped[str] = mapped_column(ID, primary_key=True, default=new_id)
+    session_id: Mapped[str] = mapped_column(ForeignKey("sessions.id", ondelete="CASCADE"))
+    query_id: Mapped[str] = mapped_column(ForeignKey("queries.id", ondelete="CASCADE"))
+    choice: Mapped[str] = mapped_column(String(10))
+    """'a', 'b', 'equal' or 'skip' (A is the left trajectory)."""
+    annotator: Mapped[str]
+    shown_at: Mapped[datetime | None]
+    answered_at: Mapped[datetime] = mapped_column(default=utcnow)
+    response_ms: Mapped[float | None]
+    """answered_at - shown_at in milliseconds."""
+
+
+class WeightSnapshot(Base):
+    """The belief's weights right after an answer (for the export and the dashboard)."""
+
+    __tablename__ = "weight_snapshots"
+
+    id: Mapped[str] = mapped_column(ID, primary_key=True, default=new_id)
+    session_id: Mapped[str] = mapped_column(
+        ForeignKey("sessions.id", ondelete="CASCADE"), index=True
+    )
+    answer_id: Mapped[str] = mapped_column(
+        ForeignKey("answers.id", ondelete="CASCADE"), unique=True
+    )
+    n_answers: Mapped[int]
+    mean: Mapped[list[Any]]
+    std: Mapped[list[Any]]
+    convergence: Mapped[float]
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class CostmapRow(Base):
+    """A built costmap: the resolved recipe (so it can be rebuilt) and a cached .npy file."""
+
+    __tablename__ = "costmaps"
+
+    id: Mapped[str] = mapped_column(ID, primary_key=True, default=new_id)
+    scene_id: Mapped[str] = mapped_column(ForeignKey("scenes.id", ondelete="CASCADE"), index=True)
+    spec: Mapped[dict[str, Any]]
+    """The request as the client sent it."""
+    traversability_weights: Mapped[list[Any] | None]
+    concealment_weights: Mapped[list[Any] | None]
+    context_traversability: Mapped[float]
+    context_concealment: Mapped[float]
+    adversary_x: Mapped[float | None]
+    adversary_y: Mapped[float | None]
+    inflation: Mapped[dict[str, Any]]
+    width: Mapped[int]
+    height: Mapped[int]
+    stats: Mapped[dict[str, Any]]
+    array_file: Mapped[str] = mapped_column(String(300))
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class MissionRow(Base):
+    """A planned path over a costmap and its metrics."""
+
+    __tablename__ = "missions"
+
+    id: Mapped[str] = mapped_column(ID, primary_key=True, default=new_id)
+    scene_id: Mapped[str] = mapped_column(ForeignKey("scenes.id", ondelete="CASCADE"), index=True)
+    costmap_id: Mapped[str] = mapped_column(ForeignKey("costmaps.id", ondelete="CASCADE"))
+    start_x: Mapped[float]
+    start_y: Mapped[float]
+    goal_x: Mapped[float]
+    goal_y: Mapped[float]
+    path: Mapped[list[Any]]
+    length_m: Mapped[float]
+    unconcealed_fraction: Mapped[float | None]
+    cost: Mapped[float]
+    failure: Mapped[str | None]
+    planning_ms: Mapped[float]
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class IocFitRow(Base):
+    """Weights fitted to driven demonstrations by maximum-entropy IOC."""
+
+    __tablename__ = "ioc_fits"
+
+    id: Mapped[str] = mapped_column(ID, primary_key=True, default=new_id)
+    scene_id: Mapped[str] = mapped_column(ForeignKey("scenes.id", ondelete="CASCADE"), index=True)
+    mode: Mapped[str] = mapped_column(String(20))
+    adversary_x: Mapped[float | None]
+    adversary_y: Mapped[float | None]
+    demonstrations: Mapped[list[Any]]
+    weights: Mapped[list[Any]]
+    """(G,) floats in the scene's group order."""
+    iterations: Mapped[int]
+    log_likelihood: Mapped[float]
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+__all__ = [
+    "AnswerRow",
+    "Base",
+    "CandidateRow",
+    "CostmapRow",
+    "IocFitRow",
+    "LabelSession",
+    "MissionRow",
+    "QueryRow",
+    "SceneRow",
+    "WeightSnapshot",
+    "as_utc",
+    "new_id",
+    "utcnow",
+]
