@@ -80,6 +80,45 @@ def _world_info(ns: argparse.Namespace) -> None:
     print(f"lethal: {', '.join(world.lethal) or '(none)'}")
 
 
+@command(
+    "import-osm",
+    "Build a world from an OpenStreetMap extract (.osm.pbf) and, optionally, a DEM.",
+    arg("file", help="an .osm.pbf or .osm file"),
+    arg("--resolution", type=float, default=1.0, help="metres per cell"),
+    arg("--bbox", type=float, nargs=4, metavar=("MIN_LON", "MIN_LAT", "MAX_LON", "MAX_LAT"), default=None,
+        help="the area to import (default: the whole extract)"),
+    arg("--dem", default=None, help="ground heights: GeoTIFF (.tif), .npy or ESRI ASCII (.asc)"),
+    arg("--dem-stretch", action="store_true", help="stretch the DEM over the map instead of placing it by its coordinates"),
+    arg("--rules", default=None, help="YAML tag rules in place of the defaults (docs/osm.md)"),
+    arg("--background", default="grass", help="the class of cells no rule covers"),
+    arg("--out", required=True, help="output .npz path"),
+    arg("--png", default=None, help="also render the map to this PNG"),
+)
+def _import_osm(ns: argparse.Namespace) -> None:
+    from backend.world.formats import save_npz
+    from backend.world.osm import DEFAULT_RULES, import_osm
+
+    world = import_osm(
+        ns.file,
+        resolution=ns.resolution,
+        bbox=tuple(ns.bbox) if ns.bbox else None,
+        dem=ns.dem,
+        dem_stretch=ns.dem_stretch,
+        rules=ns.rules or DEFAULT_RULES,
+        background=ns.background,
+    )
+    save_npz(world, ns.out)
+    shares = sorted(world.class_shares().items(), key=lambda kv: -kv[1])
+    top = ", ".join(f"{c} {100 * s:.1f}%" for c, s in shares[:6] if s > 0)
+    print(f"wrote {ns.out}: {world.width} x {world.height} cells at {world.resolution:g} m ({top})")
+    print(f"map data {world.attribution}")
+    if ns.png:
+        from backend.world.render import save_map_png
+
+        save_map_png(world, ns.png)
+        print(f"wrote {ns.png}")
+
+
 # ---------------------------------------------------------------------- entry
 def build_parser() -> argparse.ArgumentParser:
     from backend import __version__
