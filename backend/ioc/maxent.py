@@ -122,20 +122,24 @@ class IocFit:
 
 
 # ---------------------------------------------------------------------- features
-def cell_features(world: World, mode: str, gamma: ArrayLike | None = None) -> NDArray[np.float64]:
+def cell_features(world: World, mode: str, gamma: ArrayLike | None = None) -> NDArray[np.floating]:
     """(H, W, G) per-cell features: one-hot groups (traversability) or gamma (concealment).
+
+    Returned without copying (float32 or the gamma's own float dtype).
 
     These are the per-cell terms whose path mean is ``backend.learning``'s
     trajectory feature, so a weight vector means the same thing in both learners.
     """
     if mode == "traversability":
-        return np.asarray(world.group_onehot, np.float64)
+        return world.group_onehot
     if mode == "concealment":
         if gamma is None:
             raise IocError(
                 "Concealment needs the adversary's gamma (H, W, G); pass gamma= from backend.sight."
             )
-        g = np.asarray(gamma, np.float64)
+        g = np.asarray(gamma)
+        if not np.issubdtype(g.dtype, np.floating):
+            g = g.astype(np.float32)
         if g.shape != (*world.shape, world.n_groups):
             raise IocError(
                 f"gamma has shape {g.shape} but the world needs {(*world.shape, world.n_groups)}."
@@ -226,8 +230,11 @@ def demonstration_cells(
 
 # ---------------------------------------------------------------------- one demonstration's MDP
 @dataclass
-class _DemoMdp:
-    """One demonstration's cropped (and maybe coarsened) MDP with fixed topology."""
+class DemonstrationMdp:
+    """One demonstration's cropped (and maybe coarsened) MDP: nodes are its passable cells, edges the 8 moves.
+
+    Built by :func:`demonstration_mdp`; its topology does not depend on the reward.
+    """
 
     features: NDArray[np.float64]  # (n, F) per node, last column = 1 (per metre)
     src: NDArray[np.int64]  # (E,) edge source node
@@ -261,13 +268,13 @@ def _block_reduce(a: NDArray[np.float64], k: int) -> NDArray[np.float64]:
 
 
 def _build_mdp(
-    feats_full: NDArray[np.float64],
+    feats_full: NDArray[np.floating],
     lethal: NDArray[np.bool_],
     chain: NDArray[np.int64],
     resolution: float,
     margin: int,
     max_cells: int,
-) -> _DemoMdp:
+) -> DemonstrationMdp:
     h_full, w_full = lethal.shape
     lo = chain.min(axis=0)
     hi = chain.max(axis=0)
@@ -278,7 +285,7 @@ def _build_mdp(
     area = (r1 - r0) * (c1 - c0)
     block = max(1, math.ceil(math.sqrt(area / max_cells)))
 
-    feats = feats_full[r0:r1, c0:c1]
+    feats = np.asarray(feats_full[r0:r1, c0:c1], np.float64)
     blocked = lethal[r0:r1, c0:c1].astype(np.float64)
     local = chain - np.array([r0, c0])
     # Demonstrated cells are passable in the model even if their class is lethal
@@ -322,10 +329,19 @@ def _build_mdp(
     metres = np.concatenate(len_l)
     node_feats = np.concatenate([feats[rr, cc], np.ones((n, 1))], axis=1)
     path_nodes = node_of[path[:, 0], path[:, 1]]
+    # A demonstrated diagonal step past an obstacle's corner is possible in the model too.
+    demo_keys = np.unique(path_nodes[:-1] * n + path_nodes[1:])
+    missing = demo_keys[~np.isin(demo_keys, src * n + dst)]
+    if missing.size:
+        ms, md = missing // n, missing % n
+        src = np.concatenate([src, ms])
+        dst = np.concatenate([dst, md])
+        step = np.hypot(rr[ms] - rr[md], cc[ms] - cc[md]) * block * resolution
+        metres = np.concatenate([metres, step])
     step_len = np.hypot(*(np.diff(path, axis=0).T)) * block * resolution
     step_feats = 0.5 * (node_feats[path_nodes[:-1]] + node_feats[path_nodes[1:]])
     demo_counts = (step_len[:, None] * step_feats).sum(axis=0)
-    return _DemoMdp(
+    return DemonstrationMdp(
         features=node_feats,
         src=src,
         dst=dst,
@@ -340,6 +356,32 @@ def _build_mdp(
         node_of=node_of,
         path_nodes=path_nodes,
     )
+
+
+def demonstration_mdp(
+    world: World,
+    demonstration: ArrayLike,
+    mode: str,
+    gamma: ArrayLike | None = None,
+    *,
+    frame: str = "auto",
+    margin: int = 12,
+    max_cells: int = 12_000,
+    index: int = 0,
+) -> DemonstrationMdp:
+    """The MDP of one demonstration: its bounding box plus a margin, coarsened if over ``max_cells``.
+
+    Lethal cells are impassable, except those the demonstration itself crosses.
+    ``index`` only numbers the demonstration in error messages.
+    """
+    feats = cell_features(world, mode, gamma)
+    chain = demonstration_cells(world, demonstration, index, frame)
+    try:
+        return _build_mdp(
+            feats, np.asarray(world.lethal_mask), chain, world.resolution, margin, max_cells
+        )
+    except IocError as exc:
+        raise IocError(f"Demonstration {index}: {exc}") from None
 
 
 @dataclass
@@ -359,7 +401,7 @@ class _Infeasible(Exception):
     """The reward lets paths gain reward or the partition function diverge."""
 
 
-def soft_solve(mdp: _DemoMdp, theta: NDArray[np.float64]) -> SoftSolution:
+def soft_solve(mdp: DemonstrationMdp, theta: NDArray[np.float64]) -> SoftSolution:
     """Backward soft values and forward expected visitation for reward ``theta`` (exact, sparse).
 
     Raises ``_Infeasible`` if some step has non-negative reward or the partition
@@ -472,31 +514,21 @@ def fit_ioc(
         raise IocError("IOC needs at least one demonstration; none were given.")
     if world.n_groups == 0:
         raise IocError("The world has no feature groups to learn weights for.")
-    if mode == "concealment":
-        if gamma is None:
+    per_demo: list[ArrayLike | None]
+    if mode == "concealment" and isinstance(gamma, list | tuple):
+        if len(gamma) != len(demos):
             raise IocError(
-                "Concealment needs the adversary's gamma (H, W, G); pass gamma= from backend.sight."
+                f"Got {len(gamma)} gamma arrays for {len(demos)} demonstrations; give one, or one each."
             )
-        g_arr = np.asarray(gamma[0] if isinstance(gamma, list | tuple) else gamma)
-        if isinstance(gamma, list | tuple):
-            if len(gamma) != len(demos):
-                raise IocError(
-                    f"Got {len(gamma)} gamma arrays for {len(demos)} demonstrations; give one, or one each."
-                )
-            gammas = [cell_features(world, mode, g) for g in gamma]
-        else:
-            gammas = [cell_features(world, mode, g_arr)] * len(demos)
+        per_demo = list(gamma)
     else:
-        gammas = [cell_features(world, mode)] * len(demos)
-
-    lethal = np.asarray(world.lethal_mask)
-    mdps: list[_DemoMdp] = []
-    for i, demo in enumerate(demos):
-        chain = demonstration_cells(world, demo, i, frame)
-        try:
-            mdps.append(_build_mdp(gammas[i], lethal, chain, world.resolution, margin, max_cells))
-        except IocError as exc:
-            raise IocError(f"Demonstration {i}: {exc}") from None
+        per_demo = [gamma] * len(demos)  # type: ignore[list-item]
+    mdps = [
+        demonstration_mdp(
+            world, demo, mode, g, frame=frame, margin=margin, max_cells=max_cells, index=i
+        )
+        for i, (demo, g) in enumerate(zip(demos, per_demo, strict=True))
+    ]
     total_metres = float(sum(m.demo_metres for m in mdps))
     n_groups = world.n_groups
     n_feat = n_groups + 1
@@ -578,5 +610,5 @@ def reward_map(world: World, fit: IocFit, gamma: ArrayLike | None = None) -> NDA
     likely path between two cells.
     """
     feats = cell_features(world, fit.mode, gamma)
-    u = feats @ fit.raw_weights[:-1] + fit.raw_weights[-1]
+    u = np.asarray(feats, np.float64) @ fit.raw_weights[:-1] + fit.raw_weights[-1]
     return np.where(np.asarray(world.lethal_mask), -np.inf, u)
