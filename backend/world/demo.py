@@ -214,12 +214,14 @@ class _Builder:
         self.rng = rng
         self.n = size
         self.shape = (size, size)
-        small = size < 160
-        self.hw_street = 2 if small else 3
-        self.hw_main = 2 if small else 4
-        self.sidewalk = 1 if small else 2
-        self.block = int(np.clip(round(size * 0.1), 24, 46))
-        self.roundabout_outer = 7 if small else 14
+        # Street widths and block sizes in cells, by map size (small maps still get a town).
+        if size < 160:
+            self.hw_street, self.hw_main, self.sidewalk, self.block = 2, 2, 1, 24
+        elif size < 400:
+            self.hw_street, self.hw_main, self.sidewalk, self.block = 2, 3, 1, 32
+        else:
+            self.hw_street, self.hw_main, self.sidewalk, self.block = 3, 4, 2, 46
+        self.roundabout_outer = 7 if size < 160 else 11 if size < 400 else 14
 
     # ----------------------------------------------------------------- steps
     def build(self, resolution: float, seed: int) -> World:
@@ -258,9 +260,11 @@ class _Builder:
     def _terrain(self) -> None:
         """Relief, the river and flooded hollows, their shores."""
         n, rng = self.n, self.rng
-        relief = 2.2 * _smooth_noise(rng, self.shape, 0.7 * n)
-        relief += 0.9 * _smooth_noise(rng, self.shape, 0.22 * n)
-        relief += 0.2 * _smooth_noise(rng, self.shape, 0.05 * n)
+        # A few metres of relief; gentler on small maps, whose hills are narrower.
+        amp = float(np.sqrt(np.clip(n / 1024, 0.35, 1.0)))
+        relief = (2.2 * amp) * _smooth_noise(rng, self.shape, 0.7 * n)
+        relief += (0.9 * amp) * _smooth_noise(rng, self.shape, 0.22 * n)
+        relief += (0.2 * amp) * _smooth_noise(rng, self.shape, 0.05 * n)
         # Flooded hollows: the lowest few per cent of the land is under water.
         level = float(np.quantile(relief[:: max(1, n // 256), :: max(1, n // 256)], 0.07))
         self.level = level
@@ -297,9 +301,18 @@ class _Builder:
         r, c = np.unravel_index(int(np.argmax(box)), box.shape)
         self.tr = int((r + lo) * step + step // 2)
         self.tc = int((c + lo) * step + step // 2)
-        nb = max(1, int(round(0.17 * n / self.block)))
+        nb = max(1, int(round((0.2 if n < 400 else 0.15) * n / self.block)))
         self.nb = nb
         self.town_half = nb * self.block
+        # Street k (-nb..nb) of the grid lies at tr + offset[k + nb] (rows) / tc + ... (cols);
+        # the inner streets are nudged so that the blocks differ in size.
+        jitter = self.block // 7
+        base = np.arange(-nb, nb + 1) * self.block
+        self.street_r = self.tr + base + self.rng.integers(-jitter, jitter + 1, 2 * nb + 1)
+        self.street_c = self.tc + base + self.rng.integers(-jitter, jitter + 1, 2 * nb + 1)
+        for arr, mid in ((self.street_r, self.tr), (self.street_c, self.tc)):
+            arr[nb] = mid
+            arr[0], arr[-1] = mid - self.town_half, mid + self.town_half
 
         # Level the town: blend the land toward a flat plateau above the water.
         rows, cols = np.ogrid[0:n, 0:n]
@@ -327,7 +340,7 @@ class _Builder:
     def _plan_roads(self) -> None:
         """Centre lines of the main roads (town to every edge) and the town's street grid."""
         n, rng = self.n, self.rng
-        tr, tc, half, b = self.tr, self.tc, self.town_half, self.block
+        tr, tc, half = self.tr, self.tc, self.town_half
         self.centre_lines: list[tuple[NDArray[np.int64], int]] = []
         self.main_samples: list[NDArray[np.float64]] = []
         for direction in ((0, 1), (0, -1), (1, 0), (-1, 0)):
@@ -351,12 +364,17 @@ class _Builder:
         for k in range(-self.nb, self.nb + 1):
             if k == 0:
                 continue  # the main roads
-            self.centre_lines.append(
-                (_line_cells((tr + k * b, tc - half), (tr + k * b, tc + half)), self.hw_street)
-            )
-            self.centre_lines.append(
-                (_line_cells((tr - half, tc + k * b), (tr + half, tc + k * b)), self.hw_street)
-            )
+            rk, ck = int(self.street_r[k + self.nb]), int(self.street_c[k + self.nb])
+            for line in (
+                _line_cells((rk, tc - half), (rk, tc + half)),
+                _line_cells((tr - half, ck), (tr + half, ck)),
+            ):
+                # Town streets stop at the water; only the main roads have bridges.
+                inside = (line >= 0).all(axis=1) & (line < n).all(axis=1)
+                line = line[inside]
+                self.centre_lines.append(
+                    (line[~self.water[line[:, 0], line[:, 1]]], self.hw_street)
+                )
 
     def _plan_factory(self) -> None:
         """Pick an industrial site on land, away from the town and roads, near water."""
@@ -414,7 +432,7 @@ class _Builder:
 
         rockiness = _smooth_noise(rng, self.shape, 0.2 * n)
         grit = _smooth_noise(rng, self.shape, 14.0)
-        stones = (rockiness > 0.6) & (grit > 1.2) & np.isin(lab, (GRASS, *_SAND))
+        stones = (rockiness > 0.6) & (grit > 1.5) & np.isin(lab, (GRASS, *_SAND))
         lab[stones] = _C["stones"]
         cv.height[stones] = 0.3
 
@@ -519,7 +537,8 @@ class _Builder:
         """Blocks between the streets: houses, walled compounds, parks, parking lots; poles."""
         cv, rng = self.cv, self.rng
         lab = cv.labels
-        tr, tc, b, nb = self.tr, self.tc, self.block, self.nb
+        tr, tc, nb = self.tr, self.tc, self.nb
+        sr_, sc_ = self.street_r, self.street_c
         t = self.town_half
         # Clear the wild things inside the town box (sand beaches stay).
         box = (slice(max(tr - t, 0), tr + t), slice(max(tc - t, 0), tc + t))
@@ -543,8 +562,8 @@ class _Builder:
                     e_left, e_right = (
                         (max(e_left, clear), e_right) if j == 0 else (e_left, max(e_right, clear))
                     )
-                r0, r1 = tr + i * b + e_top, tr + (i + 1) * b - e_bot + 1
-                c0, c1 = tc + j * b + e_left, tc + (j + 1) * b - e_right + 1
+                r0, r1 = int(sr_[i + nb]) + e_top, int(sr_[i + nb + 1]) - e_bot + 1
+                c0, c1 = int(sc_[j + nb]) + e_left, int(sc_[j + nb + 1]) - e_right + 1
                 ring = max(abs(i + 0.5), abs(j + 0.5)) / nb
                 blocks.append((ring + rng.uniform(0, 0.3), (r0, r1, c0, c1), ring))
         blocks.sort(key=lambda x: x[0])
@@ -553,7 +572,7 @@ class _Builder:
             if k < len(guaranteed):
                 kind = guaranteed[k]
             else:
-                weights = np.array([0.5, 0.16, 0.1, 0.07, 0.17 + 0.5 * max(0.0, ring - 0.6)])
+                weights = np.array([0.5, 0.16, 0.1, 0.07, 0.12 + 0.6 * max(0.0, ring - 0.6)])
                 kind = str(
                     rng.choice(
                         ["houses", "walled", "park", "parking", "empty"], p=weights / weights.sum()
@@ -570,7 +589,7 @@ class _Builder:
                     else self.hw_street + self.sidewalk
                 )
                 sr, sc = rng.choice([-1, 1], 2)
-                r, c = tr + i * b + sr * off, tc + j * b + sc * off
+                r, c = int(sr_[i + nb]) + sr * off, int(sc_[j + nb]) + sc * off
                 if 0 <= r < self.n and 0 <= c < self.n and lab[r, c] == SIDEWALK:
                     cv.rect(r, r + 1, c, c + 1, "pole", 5.0)
         # Parked cars along the curbs.
@@ -578,8 +597,9 @@ class _Builder:
             for j in range(-nb, nb):
                 if rng.uniform() < 0.45:
                     hw = self.hw_main if i == 0 else self.hw_street
-                    r = tr + i * b + (hw - 1 if rng.uniform() < 0.5 else -hw)
-                    c = tc + j * b + int(rng.integers(hw + 6, max(hw + 7, b - hw - 9)))
+                    r = int(sr_[i + nb]) + (hw - 1 if rng.uniform() < 0.5 else -hw)
+                    span = int(sc_[j + nb + 1] - sc_[j + nb])
+                    c = int(sc_[j + nb]) + int(rng.integers(hw + 6, max(hw + 7, span - hw - 9)))
                     if cv.free(r, r + 2, c, c + 4, (ROAD,)):
                         cv.rect(r, r + 2, c, c + 4, "vehicle", float(rng.uniform(1.4, 2.0)))
 
