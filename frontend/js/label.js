@@ -1,0 +1,503 @@
+// The annotator's page (/label): start a session, answer pairs by keyboard, see progress.
+
+import { ApiError, api } from "./api.js";
+import { barChart } from "./chart.js";
+import { $, fmtPct, groupLabel, h, replace } from "./dom.js";
+import { MapView, mapLegend } from "./mapview.js";
+import { Notices } from "./notices.js";
+import { PointPicker, attributionLine, loadScenes, sceneOptions } from "./picker.js";
+
+/** The belief counts as converged from this convergence on (the API reports 0..1). */
+export const CONVERGED = 0.9;
+/** A second press of the same answer key within this time is the same press. */
+export const DOUBLE_PRESS_MS = 500;
+
+const QUESTION = {
+  traversability: ["Which path would you rather drive?", "Better = faster and safer to get from start to goal."],
+  concealment: ["Which path stays better hidden from the adversary?", "Better = less of the path in the adversary's line of sight (the faint tint)."],
+};
+const CHOICE_NAMES = { a: "A", b: "B", equal: "about equal", skip: "skip" };
+
+/** Map a key press to an action of the labelling view, or null. */
+export function keyAction(event) {
+  if (event.ctrlKey || event.metaKey || event.altKey) return null;
+  switch (event.key) {
+    case "1": case "ArrowLeft": return "a";
+    case "2": case "ArrowRight": return "b";
+    case "3": case "=": return "equal";
+    case "s": case "S": return "skip";
+    case "z": case "Z": case "Backspace": return "undo";
+    case " ": case "Spacebar": return "replay";
+    case "?": return "help";
+    default: return null;
+  }
+}
+
+const notices = new Notices($("#notices"));
+notices.watch(api);
+
+const store = {
+  key: (id) => `stealthnav.session.${id}`,
+  load(id) {
+    try { return JSON.parse(localStorage.getItem(this.key(id))) || null; } catch { return null; }
+  },
+  save(id, value) { localStorage.setItem(this.key(id), JSON.stringify(value)); },
+  pendingKey: (id) => `stealthnav.pending.${id}`,
+};
+
+const state = {
+  session: null, // {id, token, scene_id, mode, annotator, target, start, goal, adversary}
+  scene: null,
+  query: null,
+  weights: null,
+  pending: null, // {query_id, choice}
+  lastPress: { choice: null, at: 0 },
+  busy: false,
+  finished: false,
+  zoomed: true,
+  map: null,
+  firstDrawn: false,
+};
+
+function show(section) {
+  for (const id of ["start", "labelling", "done", "fatal"]) $(`#${id}`).hidden = id !== section;
+}
+
+// ------------------------------------------------------------------ start
+async function startForm() {
+  show("start");
+  const form = $("#start-form");
+  const name = $("#annotator");
+  name.value = localStorage.getItem("stealthnav.annotator") || "";
+  const picker = new PointPicker($("#picker"), { maxHeight: () => Math.max(260, window.innerHeight - 230), idPrefix: "label" });
+  const sceneSel = $("#scene");
+  const modeHint = $("#mode-hint");
+  const mode = () => form.querySelector("input[name=mode]:checked").value;
+  const syncMode = () => {
+    picker.enable(mode() === "concealment" ? ["start", "goal", "adversary"] : ["start", "goal"]);
+    modeHint.textContent = QUESTION[mode()][1];
+  };
+  form.querySelectorAll("input[name=mode]").forEach((r) => r.addEventListener("change", syncMode));
+  syncMode();
+  name.focus();
+
+  let scenes = [];
+  try {
+    scenes = await loadScenes();
+  } catch (err) {
+    notices.error(err.message);
+    return;
+  }
+  if (!scenes.length) {
+    notices.error("The server has no scene yet; an admin must add one before labelling can start.");
+    return;
+  }
+  sceneOptions(sceneSel, scenes);
+  const showScene = async () => {
+    const summary = scenes.find((s) => String(s.id) === sceneSel.value);
+    replace($("#start-attribution"), attributionLine(summary));
+    try {
+      await picker.setScene(summary);
+      syncMode();
+    } catch (err) {
+      notices.error(err.message);
+    }
+  };
+  sceneSel.addEventListener("change", showScene);
+  showScene();
+
+  form.addEventListener("submit", async (event) => {
+    event.preventDefault();
+    notices.clear("error");
+    const annotator = name.value.trim();
+    if (!annotator) {
+      notices.error("Please enter your name, so that your answers can be told from others'.");
+      name.focus();
+      return;
+    }
+    const points = picker.get();
+    const body = {
+      scene_id: sceneSel.value,
+      annotator,
+      mode: mode(),
+      start: points.start,
+      goal: points.goal,
+      n_candidates: Number($("#n-candidates").value) || 15,
+      acquisition: $("#acquisition").value,
+      seed: Number($("#seed").value) || 0,
+    };
+    if (body.mode === "concealment") body.adversary = points.adversary;
+    const button = $("#start-button");
+    button.disabled = true;
+    $("#start-status").replaceChildren(h("span", { class: "spinner" }), " Making candidate trajectories…");
+    try {
+      const created = await api.post("/api/sessions", body);
+      localStorage.setItem("stealthnav.annotator", annotator);
+      const session = { ...body, ...created, target: Number($("#target").value) || 30 };
+      store.save(created.id, session);
+      history.replaceState(null, "", `/label?session=${encodeURIComponent(created.id)}`);
+      picker.map.destroy();
+      await openSession(session);
+    } catch (err) {
+      notices.error(err.message);
+    } finally {
+      button.disabled = false;
+      $("#start-status").textContent = "";
+    }
+  });
+}
+
+// ------------------------------------------------------------------ labelling
+async function resume(id, tokenFromLink, targetFromLink) {
+  const saved = store.load(id) || {};
+  const token = tokenFromLink || saved.token;
+  if (tokenFromLink) {
+    // The token stays in this browser only, not in the address bar or history.
+    history.replaceState(null, "", `/label?session=${encodeURIComponent(id)}`);
+  }
+  if (!token) {
+    fatal("This link has no session token. Ask the admin for the full link (it ends with &token=…).");
+    return;
+  }
+  let summary;
+  try {
+    summary = await api.get(`/api/sessions/${encodeURIComponent(id)}`);
+  } catch (err) {
+    fatal(err.message);
+    return;
+  }
+  const session = { ...saved, ...summary, id, token, target: targetFromLink || saved.target || summary.target || 30 };
+  store.save(id, session);
+  await openSession(session);
+}
+
+function fatal(text) {
+  show("fatal");
+  $("#fatal-text").textContent = text;
+}
+
+async function openSession(session) {
+  state.session = session;
+  show("labelling");
+  const [q, hint] = QUESTION[session.mode] || QUESTION.traversability;
+  $("#question").textContent = q;
+  $("#question-hint").textContent = hint;
+  $("#n-target").textContent = ` / ${session.target}`;
+  $("#weights-hint").textContent = session.mode === "concealment"
+    ? "Higher = a better concealer. Bars show the mean, whiskers the spread."
+    : "Higher = preferred terrain. Bars show the mean, whiskers the spread.";
+  replace($("#pair-legend"), mapLegend(session.mode === "concealment" ? ["a", "b", "start", "goal", "adversary"] : ["a", "b", "start", "goal"]));
+  const compact = window.matchMedia("(max-width: 900px)").matches;
+  if (compact) $("#view3d").open = false;
+  $("#view3d").addEventListener("toggle", () => loadViewer());
+
+  state.map = new MapView($("#pair-map"), { label: "Map of the two trajectories", maxHeight: () => Math.max(240, window.innerHeight - (compact ? 260 : 240)) });
+  const sid = encodeURIComponent(session.id);
+  const scenePromise = api.get(`/api/scenes/${encodeURIComponent(session.scene_id)}`);
+  const queryPromise = sendPendingThen(() => api.get(`/api/sessions/${sid}/query`));
+  const weightsPromise = api.get(`/api/sessions/${sid}/weights`).catch(() => null);
+  try {
+    state.scene = await scenePromise;
+    state.map.setScene(state.scene);
+    replace($("#pair-attribution"), attributionLine(state.scene));
+    const base = state.map.setBase(`/api/scenes/${encodeURIComponent(session.scene_id)}/map.png`);
+    if (session.mode === "concealment" && session.adversary) {
+      api.post(`/api/scenes/${encodeURIComponent(session.scene_id)}/visibility`, { adversary: session.adversary })
+        .then((vis) => state.map.setOverlay(vis.image, 0.5))
+        .catch((err) => notices.show("visibility", "warn", `The visible region cannot be shown: ${err.message}`));
+    }
+    const [query, weights] = await Promise.all([queryPromise, weightsPromise, base]);
+    if (weights) showProgress(weights);
+    showQuery(query);
+  } catch (err) {
+    handleQueryError(err);
+  }
+}
+
+/** Send an answer kept from before a reload, then do `next`. */
+async function sendPendingThen(next) {
+  let kept = null;
+  try { kept = JSON.parse(localStorage.getItem(store.pendingKey(state.session.id))); } catch { kept = null; }
+  if (kept && kept.query_id) {
+    try {
+      await postAnswer(kept);
+      notices.show("kept", "ok", "Your last answer from before was saved.", { timeoutMs: 4000 });
+    } catch (err) {
+      // A 409 means it is no longer the current pair (already stored or undone): nothing to resend.
+      if (!(err instanceof ApiError && err.status === 409)) throw err;
+    } finally {
+      localStorage.removeItem(store.pendingKey(state.session.id));
+    }
+  }
+  return next();
+}
+
+function handleQueryError(err) {
+  if (err instanceof ApiError && [404, 409, 410].includes(err.status) && state.session) {
+    // No more pairs to ask: the session is complete.
+    finish(err.message);
+    return;
+  }
+  notices.error(err.message);
+}
+
+function showQuery(query) {
+  if (!query || !query.query_id) {
+    finish(query && query.detail);
+    return;
+  }
+  state.query = query;
+  const points = [...query.a.points, ...query.b.points];
+  const s = state.session;
+  state.map.setMarkers({ start: s.start || query.a.points[0], goal: s.goal || query.a.points.at(-1), adversary: s.mode === "concealment" ? s.adversary : null });
+  state.map.setTrajectories([
+    { points: query.a.points, kind: "a", label: "A" },
+    { points: query.b.points, kind: "b", label: "B" },
+  ]);
+  const marks = [...points, ...(s.adversary && s.mode === "concealment" ? [s.adversary] : [])];
+  state.map.fitTo(state.zoomed ? marks : null);
+  $("#pair-index").textContent = `Pair ${Number(query.index ?? 0) + 1}`;
+  document.querySelectorAll(".answer[data-choice]").forEach((b) => b.classList.remove("chosen"));
+  if (!state.firstDrawn) {
+    state.firstDrawn = true;
+    performance.mark("first-pair-drawn");
+    document.body.dataset.firstPair = "drawn";
+  }
+  document.body.dataset.queryId = query.query_id;
+  loadViewer();
+}
+
+function viewerUrl(queryId) {
+  return `/viewer?playbackPath=${encodeURIComponent(`/api/queries/${encodeURIComponent(queryId)}/scene.viser`)}`;
+}
+
+function loadViewer({ replay = false } = {}) {
+  const details = $("#view3d");
+  if (!details.open || !state.query) return;
+  const frame = $("#view3d-frame");
+  const url = viewerUrl(state.query.query_id);
+  let iframe = frame.querySelector("iframe");
+  if (!iframe) {
+    iframe = h("iframe", { title: "3D view of both trajectories", tabindex: "-1", loading: "lazy" });
+    frame.replaceChildren(iframe);
+  }
+  if (iframe.dataset.src !== url || replay) {
+    iframe.dataset.src = url;
+    // Replaying restarts the recording from its beginning.
+    iframe.src = replay ? `${url}&replay=${Date.now()}` : url;
+  }
+}
+
+function showProgress(weights) {
+  state.weights = weights;
+  const n = weights.n_answers ?? 0;
+  $("#n-answers").textContent = String(n);
+  const c = Number(weights.convergence ?? 0);
+  $("#convergence-value").textContent = fmtPct(c);
+  const meter = $("#convergence-meter");
+  meter.setAttribute("aria-valuenow", String(Math.round(100 * c)));
+  meter.firstElementChild.style.width = `${Math.round(100 * c)}%`;
+  const features = weights.features || Object.keys(weights.mean || {});
+  barChart($("#weights-chart"), {
+    categories: features.map(groupLabel),
+    series: [{ name: "mean", values: features.map((f) => weights.mean[f]), errors: features.map((f) => (weights.std || {})[f] || 0), colour: "#1d3b53" }],
+    domain: [-1, 1],
+    label: `Learned weights after ${n} answers`,
+  });
+}
+
+function isFinished(weights) {
+  const s = state.session;
+  return (weights.n_answers ?? 0) >= s.target || Number(weights.convergence ?? 0) >= CONVERGED;
+}
+
+async function postAnswer({ query_id, choice }) {
+  const sid = encodeURIComponent(state.session.id);
+  return api.post(`/api/sessions/${sid}/answers`, { query_id, choice }, {
+    headers: { "X-Session-Token": state.session.token },
+    keep: true,
+  });
+}
+
+async function answer(choice, source) {
+  if (!state.query || state.finished) return;
+  const now = performance.now();
+  // A key bounced or pressed twice by accident: the same answer within a moment counts once.
+  if (state.lastPress.choice === choice && now - state.lastPress.at < DOUBLE_PRESS_MS && source === "key") return;
+  if (state.busy) {
+    if (state.pending && state.pending.choice !== choice) notices.show("busy", "info", "Still saving your previous answer…", { timeoutMs: 2500 });
+    return;
+  }
+  state.lastPress = { choice, at: now };
+  state.busy = true;
+  const pending = { query_id: state.query.query_id, choice };
+  state.pending = pending;
+  localStorage.setItem(store.pendingKey(state.session.id), JSON.stringify(pending));
+  const button = document.querySelector(`.answer[data-choice="${choice}"]`);
+  if (button) button.classList.add("chosen");
+  setBusy(true);
+  try {
+    await postAnswer(pending);
+    localStorage.removeItem(store.pendingKey(state.session.id));
+    state.pending = null;
+    await refresh();
+  } catch (err) {
+    localStorage.removeItem(store.pendingKey(state.session.id));
+    state.pending = null;
+    if (button) button.classList.remove("chosen");
+    notices.error(err.message);
+  } finally {
+    state.busy = false;
+    setBusy(false);
+  }
+}
+
+/** After an answer or an undo: the new progress, then the next pair (or the done state). */
+async function refresh() {
+  const sid = encodeURIComponent(state.session.id);
+  const weights = await api.get(`/api/sessions/${sid}/weights`);
+  showProgress(weights);
+  if (isFinished(weights) && !state.keepGoing) {
+    finish();
+    return;
+  }
+  try {
+    showQuery(await api.get(`/api/sessions/${sid}/query`));
+  } catch (err) {
+    handleQueryError(err);
+  }
+}
+
+async function undo() {
+  if (state.busy || !state.session) return;
+  state.busy = true;
+  setBusy(true);
+  try {
+    await api.del(`/api/sessions/${encodeURIComponent(state.session.id)}/answers/last`, {
+      headers: { "X-Session-Token": state.session.token },
+    });
+    state.lastPress = { choice: null, at: 0 };
+    if (state.finished) {
+      state.finished = false;
+      show("labelling");
+    }
+    await refresh();
+    notices.show("undo", "info", "Your last answer was taken back; this is that pair again.", { timeoutMs: 3000 });
+  } catch (err) {
+    notices.error(err.message);
+  } finally {
+    state.busy = false;
+    setBusy(false);
+  }
+}
+
+function setBusy(on) {
+  $("#labelling").setAttribute("aria-busy", on ? "true" : "false");
+}
+
+// ------------------------------------------------------------------ done
+async function finish(reason) {
+  state.finished = true;
+  show("done");
+  const s = state.session;
+  const w = state.weights || {};
+  const n = w.n_answers ?? 0;
+  const parts = [`${s.annotator ? `${s.annotator}, you` : "You"} answered ${n} pair${n === 1 ? "" : "s"}`];
+  if (Number(w.convergence ?? 0) >= CONVERGED) parts.push(` and the belief has converged (${fmtPct(w.convergence)}).`);
+  else parts.push(reason ? `. ${reason}` : `; the target of ${s.target} is reached (convergence ${fmtPct(w.convergence)}).`);
+  $("#done-text").textContent = parts.join("");
+  $("#done-plan").href = `/plan?scene=${encodeURIComponent(s.scene_id)}&${s.mode}=${encodeURIComponent(s.id)}`;
+  if (w.mean) {
+    const features = w.features || Object.keys(w.mean);
+    barChart($("#done-weights"), {
+      categories: features.map(groupLabel),
+      series: [{ name: "mean", values: features.map((f) => w.mean[f]), errors: features.map((f) => (w.std || {})[f] || 0), colour: "#1d3b53" }],
+      domain: [-1, 1],
+      label: "Learned weights",
+    });
+  }
+  $("#done-more").hidden = Boolean(reason);
+  $("#done-title").focus?.();
+  const layer = { session_id: s.id };
+  const body = {
+    scene_id: s.scene_id,
+    [s.mode]: layer,
+    context: s.mode === "concealment" ? { traversability: 0, concealment: 1 } : { traversability: 1, concealment: 0 },
+  };
+  if (s.adversary) body.adversary = s.adversary;
+  try {
+    const costmap = await api.post("/api/costmaps", body);
+    const url = `/api/costmaps/${encodeURIComponent(costmap.id)}.png`;
+    replace($("#done-costmap"), h("img", { src: url, alt: `The ${s.mode} costmap learned from your answers`, width: costmap.width, height: costmap.height }),
+      h("p", { class: "muted small" }, "Dark = costly, light = cheap; black cells are impassable."));
+    const link = $("#done-costmap-link");
+    link.href = url;
+    link.hidden = false;
+  } catch (err) {
+    replace($("#done-costmap"), h("p", { class: "notice error" }, err.message));
+  }
+}
+
+// ------------------------------------------------------------------ keys and buttons
+function onKey(event) {
+  const help = $("#help");
+  if (event.key === "Escape" && help.open) return; // the dialog closes itself
+  if ($("#labelling").hidden && !(state.finished && (event.key === "z" || event.key === "Z"))) return;
+  const target = event.target;
+  if (target && (target.matches?.("input, select, textarea") || target.isContentEditable)) return;
+  const action = keyAction(event);
+  if (!action) return;
+  if (help.open && action !== "help") return;
+  event.preventDefault();
+  if (event.repeat) return; // holding a key down is one press
+  if (action === "help") toggleHelp();
+  else if (action === "undo") undo();
+  else if (action === "replay") replay();
+  else answer(action, "key");
+}
+
+function toggleHelp() {
+  const help = $("#help");
+  if (help.open) help.close();
+  else help.showModal();
+}
+
+function replay() {
+  const details = $("#view3d");
+  if (!details.open) details.open = true;
+  loadViewer({ replay: true });
+}
+
+function wire() {
+  document.addEventListener("keydown", onKey);
+  // Space on a focused button would also click it; the shortcut already handled it.
+  document.addEventListener("keyup", (e) => { if (e.key === " " && !$("#labelling").hidden && e.target.matches?.("button")) e.preventDefault(); });
+  document.querySelectorAll(".answer[data-choice]").forEach((b) => b.addEventListener("click", () => answer(b.dataset.choice, "click")));
+  $("#undo-button").addEventListener("click", undo);
+  $("#help-button").addEventListener("click", toggleHelp);
+  $("#help-close").addEventListener("click", () => $("#help").close());
+  $("#zoom-button").addEventListener("click", () => {
+    state.zoomed = !state.zoomed;
+    const b = $("#zoom-button");
+    b.setAttribute("aria-pressed", String(state.zoomed));
+    b.textContent = state.zoomed ? "Zoomed to the pair" : "Whole map";
+    if (state.query) showQuery(state.query);
+  });
+  $("#done-more").addEventListener("click", async () => {
+    state.keepGoing = true;
+    state.finished = false;
+    show("labelling");
+    try {
+      showQuery(await api.get(`/api/sessions/${encodeURIComponent(state.session.id)}/query`));
+    } catch (err) {
+      handleQueryError(err);
+    }
+  });
+}
+
+wire();
+const params = new URLSearchParams(location.search);
+if (params.get("session")) resume(params.get("session"), params.get("token"), Number(params.get("target")) || null);
+else startForm();
+
+export { CHOICE_NAMES };

@@ -1,0 +1,136 @@
+// Choosing a scene and placing start, goal and adversary on its map (label, admin and plan pages).
+//
+// A click on the map places the point selected in the "Place" toolbar and moves on to the next;
+// the same points can be typed as x / y in metres, so nothing needs a mouse.
+
+import { api } from "./api.js";
+import { h } from "./dom.js";
+import { MapFrame, MapView, mapLegend } from "./mapview.js";
+
+const NAMES = { start: "Start", goal: "Goal", adversary: "Adversary" };
+
+/** The scenes of the server, and a <select> of them. */
+export async function loadScenes() {
+  return api.get("/api/scenes");
+}
+
+export function sceneOptions(select, scenes, selectedId = null) {
+  select.replaceChildren(
+    ...scenes.map((sc) =>
+      h("option", { value: sc.id, selected: String(sc.id) === String(selectedId) }, `${sc.name || `Scene ${sc.id}`} · ${sc.width}×${sc.height} cells`),
+    ),
+  );
+}
+
+/** The credit a scene's data asks for (OpenStreetMap imports carry one), or nothing. */
+export function attributionLine(summary) {
+  const text = summary && summary.attribution;
+  return text ? h("p", { class: "attribution" }, text) : null;
+}
+
+export class PointPicker {
+  /**
+   * @param {HTMLElement} container
+   * @param {object} [options]
+   * @param {string[]} [options.points] which points can be placed, in click order
+   * @param {(values: object) => void} [options.onChange]
+   * @param {() => number} [options.maxHeight] CSS pixels the map may take vertically
+   * @param {string} [options.idPrefix] prefix of the inputs' ids (several pickers on a page)
+   */
+  constructor(container, { points = ["start", "goal", "adversary"], onChange = () => {}, maxHeight, idPrefix = "pick" } = {}) {
+    this.points = points;
+    this.onChange = onChange;
+    this.values = {};
+    this.enabled = new Set(points);
+    this.active = points[0];
+    this.inputs = {};
+    this.radios = {};
+    const toolbar = h("div", { class: "segmented", role: "radiogroup", "aria-label": "Place on the map" });
+    for (const name of points) {
+      const input = h("input", { type: "radio", name: `${idPrefix}-place`, value: name, checked: name === this.active, onchange: () => { this.active = name; } });
+      this.radios[name] = input;
+      toolbar.append(h("label", { dataset: { point: name } }, input, NAMES[name]));
+    }
+    const coords = h("div", { class: "coords" });
+    for (const name of points) {
+      const x = h("input", { type: "number", step: "any", id: `${idPrefix}-${name}-x`, "aria-label": `${NAMES[name]} x (m)`, inputmode: "decimal" });
+      const y = h("input", { type: "number", step: "any", id: `${idPrefix}-${name}-y`, "aria-label": `${NAMES[name]} y (m)`, inputmode: "decimal" });
+      const sync = () => {
+        const vx = parseFloat(x.value);
+        const vy = parseFloat(y.value);
+        if (Number.isFinite(vx) && Number.isFinite(vy)) this.set(name, [vx, vy], { typed: true });
+      };
+      x.addEventListener("change", sync);
+      y.addEventListener("change", sync);
+      this.inputs[name] = { x, y, row: h("div", { class: "coord-row", dataset: { point: name } }, h("span", { class: "coord-name" }, NAMES[name]), h("span", { class: "muted small" }, "x"), x, h("span", { class: "muted small" }, "y"), y) };
+      coords.append(this.inputs[name].row);
+    }
+    this.mapEl = h("div", { class: "picker-map" });
+    this.legend = mapLegend(points);
+    this.hint = h("p", { class: "muted small picker-hint" }, "Click the map to place the selected point; it then moves on to the next. Or type x / y in metres.");
+    container.replaceChildren(h("div", { class: "picker-toolbar row" }, h("span", { class: "small muted" }, "Place:"), toolbar), this.mapEl, this.legend, this.hint, coords);
+    this.map = new MapView(this.mapEl, { label: "Scene map: click to place points", onPick: (p) => this.pick(p), maxHeight });
+  }
+
+  /** Show a scene: its terrain and default points spread over it. */
+  async setScene(summary, { keep = false } = {}) {
+    this.summary = summary;
+    this.frame = new MapFrame(summary);
+    this.map.setScene(summary);
+    const defaults = { start: this.frame.at(0.14, 0.16), goal: this.frame.at(0.84, 0.8), adversary: this.frame.at(0.55, 0.42) };
+    for (const name of this.points) {
+      if (!keep || !this.values[name] || !this.frame.contains(this.values[name])) this.values[name] = defaults[name];
+    }
+    this.render();
+    await this.map.setBase(`/api/scenes/${summary.id}/map.png`);
+  }
+
+  /** Offer only some of the points (the adversary only for concealment, say). */
+  enable(names) {
+    this.enabled = new Set(names);
+    for (const name of this.points) {
+      const on = this.enabled.has(name);
+      this.radios[name].disabled = !on;
+      this.radios[name].closest("label").hidden = !on;
+      this.inputs[name].row.hidden = !on;
+    }
+    this.legend.querySelectorAll("li").forEach((li, i) => { li.hidden = !this.enabled.has(this.points[i]); });
+    if (!this.enabled.has(this.active)) this.select(this.points.find((p) => this.enabled.has(p)));
+    this.render();
+  }
+
+  select(name) {
+    this.active = name;
+    this.radios[name].checked = true;
+  }
+
+  pick(point) {
+    if (!this.active) return;
+    this.set(this.active, point);
+    const order = this.points.filter((p) => this.enabled.has(p));
+    this.select(order[(order.indexOf(this.active) + 1) % order.length]);
+  }
+
+  set(name, point, { typed = false } = {}) {
+    this.values[name] = point;
+    this.render(typed ? name : null);
+    this.onChange(this.get());
+  }
+
+  /** The placed points that are enabled: {start, goal, adversary?}. */
+  get() {
+    const out = {};
+    for (const name of this.points) if (this.enabled.has(name) && this.values[name]) out[name] = this.values[name];
+    return out;
+  }
+
+  render(skipInput = null) {
+    for (const name of this.points) {
+      const v = this.values[name];
+      if (!v || name === skipInput) continue;
+      this.inputs[name].x.value = v[0];
+      this.inputs[name].y.value = v[1];
+    }
+    this.map.setMarkers(this.get());
+  }
+}
