@@ -1,9 +1,20 @@
 """The global planner: exactly optimal 8-connected grid search, compiled with numba.
 
-The search is A* (Hart, Nilsson & Raphael 1968) with the octile-distance
-heuristic scaled by the cheapest per-metre cost of any passable cell, which is
-admissible and consistent, so the first time the goal is taken from the open
-set its cost is optimal: the result equals Dijkstra's on the same graph.
+Two exact shortest-path searches, picked by the cost grid:
+
+* Dijkstra with Dinitz's bucket queue (Dinitz 1978; Dial 1969): when every
+  passable cell costs at least ``c_min > 0`` per metre, no step is cheaper than
+  ``delta = resolution * c_min``, so all cells whose tentative cost lies in the
+  lowest open bucket ``[k delta, (k + 1) delta)`` are already final and can be
+  settled in any order. The queue is a ring of ``ceil(max step / delta) + 1``
+  buckets with O(1) insert and pop: no heap, no log factor. Used when the cost
+  ratio ``c_max / c_min`` is at most :data:`BUCKET_MAX_RATIO` (Nav2 costmaps:
+  3).
+* A* (Hart, Nilsson & Raphael 1968) with a binary heap and the octile-distance
+  heuristic scaled by ``c_min``, which is consistent, for every other grid
+  (zero-cost cells, or a huge cost range that would need too many buckets).
+
+Both return the cost Dijkstra's algorithm gives on the same graph.
 
 The graph
 ---------
@@ -26,6 +37,8 @@ graph of ``MCP_Geometric``.
 
 The Nav2 costmap values become per-metre costs in :mod:`backend.planning.costs`
 (:func:`~backend.planning.costs.travel_cost`); :func:`plan_path` plans on them.
+The compiled searches are cached on disk by numba (``cache=True``), so only the
+first run after an install pays the compile time.
 """
 
 from __future__ import annotations
@@ -45,6 +58,13 @@ if TYPE_CHECKING:
 
 SQRT2 = math.sqrt(2.0)
 
+BUCKET_MAX_RATIO = 1000.0
+"""Largest ``c_max / c_min`` for the bucket queue: beyond it A* with a heap is used.
+
+The bucket search scans one bucket per ``delta`` of path cost, so a huge ratio
+(hence a tiny ``delta``) would make it scan mostly empty buckets.
+"""
+
 # The heuristic is multiplied by this so that floating-point rounding in the
 # octile sum can never make it exceed the true remaining cost by an ulp.
 _HEURISTIC_SAFETY = 1.0 - 1e-12
@@ -55,7 +75,7 @@ class PlanningError(ValueError):
 
 
 @numba.njit(cache=True, nogil=True)
-def _search(
+def _search_astar(
     cost: NDArray[np.float64],
     width: int,
     start: int,
@@ -121,6 +141,8 @@ def _search(
             return parent, g[goal]
         gu = g[u]
         cu = cost[u]
+        ur = u // width
+        uc = u - ur * width
         for d in range(8):
             v = u + offset[d]
             if closed[v]:
@@ -135,8 +157,8 @@ def _search(
             if ng < g[v]:
                 g[v] = ng
                 parent[v] = d
-                ar = abs(v // width - goal_r)
-                ac = abs(v % width - goal_c)
+                ar = abs(ur + dr[d] - goal_r)
+                ac = abs(uc + dc[d] - goal_c)
                 if ar > ac:
                     h = ar + diag_extra * ac
                 else:
@@ -163,6 +185,103 @@ def _search(
                         break
                 hkey[i] = key
                 hnode[i] = v
+    return parent, np.inf
+
+
+@numba.njit(cache=True, nogil=True)
+def _search_buckets(
+    cost: NDArray[np.float64],
+    width: int,
+    start: int,
+    goal: int,
+    step_scale: float,
+    delta: float,
+    n_buckets: int,
+    corner_cutting: bool,
+) -> tuple[NDArray[np.int8], float]:  # pragma: no cover - compiled
+    """Dijkstra with a ring of ``n_buckets`` buckets of width ``delta`` (<= the cheapest step).
+
+    Same grid, padding and return values as :func:`_search_astar`.
+    """
+    n = cost.size
+    dr = np.array([-1, 1, 0, 0, -1, -1, 1, 1])
+    dc = np.array([0, 0, -1, 1, -1, 1, -1, 1])
+    half_length = np.array([1.0, 1.0, 1.0, 1.0, SQRT2, SQRT2, SQRT2, SQRT2]) * (0.5 * step_scale)
+    offset = dr * width + dc
+    g = np.full(n, np.inf)
+    closed = np.zeros(n, np.bool_)
+    parent = np.full(n, -1, np.int8)
+    inv_delta = 1.0 / delta
+
+    # Each bucket is a linked list (LIFO) of entries in one pool; popped
+    # entries go to a free list. A cell may be queued several times; entries
+    # of cells already settled are skipped when popped.
+    head = np.full(n_buckets, -1, np.int64)
+    cap = 1 << 16
+    entry_cell = np.empty(cap, np.int64)
+    entry_next = np.empty(cap, np.int64)
+    free = -1
+    used = 1
+    entry_cell[0] = start
+    entry_next[0] = -1
+    head[0] = 0
+    queued = 1
+    g[start] = 0.0
+    k = 0  # the lowest open bucket, counted from 0 without wrapping
+    while queued > 0:
+        b = k % n_buckets
+        e = head[b]
+        if e == -1:
+            k += 1
+            continue
+        head[b] = entry_next[e]
+        u = entry_cell[e]
+        entry_next[e] = free
+        free = e
+        queued -= 1
+        if closed[u]:
+            continue
+        closed[u] = True
+        if u == goal:
+            return parent, g[goal]
+        gu = g[u]
+        cu = cost[u]
+        for d in range(8):
+            v = u + offset[d]
+            if closed[v]:
+                continue
+            cv = cost[v]
+            if cv == np.inf:
+                continue
+            if d >= 4 and not corner_cutting:
+                if cost[u + dr[d] * width] == np.inf or cost[u + dc[d]] == np.inf:
+                    continue
+            ng = gu + half_length[d] * (cu + cv)
+            if ng < g[v]:
+                g[v] = ng
+                parent[v] = d
+                kb = int(ng * inv_delta)
+                if kb < k:  # only by rounding: ng >= g[u] >= k * delta
+                    kb = k
+                if free != -1:
+                    ne = free
+                    free = entry_next[free]
+                else:
+                    if used == cap:
+                        cap *= 2
+                        grown = np.empty(cap, np.int64)
+                        grown[:used] = entry_cell[:used]
+                        entry_cell = grown
+                        grown = np.empty(cap, np.int64)
+                        grown[:used] = entry_next[:used]
+                        entry_next = grown
+                    ne = used
+                    used += 1
+                bb = kb % n_buckets
+                entry_cell[ne] = v
+                entry_next[ne] = head[bb]
+                head[bb] = ne
+                queued += 1
     return parent, np.inf
 
 
@@ -270,15 +389,25 @@ def plan_cells(
     padded = np.full((h + 2, w + 2), np.inf)
     padded[1:-1, 1:-1] = c
     finite = c[np.isfinite(c)]
-    # The cheapest cost per metre bounds every step from below, so this octile
-    # distance never overestimates what is left (A* stays exact).
-    h_scale = float(finite.min()) * resolution * _HEURISTIC_SAFETY
+    c_min, c_max = float(finite.min()), float(finite.max())
     width = w + 2
     start_i = (s[0] + 1) * width + (s[1] + 1)
     goal_i = (g[0] + 1) * width + (g[1] + 1)
-    parent, total = _search(
-        padded.ravel(), width, start_i, goal_i, float(resolution), h_scale, bool(corner_cutting)
-    )
+    flat = padded.ravel()
+    if c_min > 0 and c_max <= BUCKET_MAX_RATIO * c_min:
+        delta = resolution * c_min
+        # the dearest step is a diagonal between two c_max cells
+        n_buckets = int(math.ceil(SQRT2 * resolution * c_max / delta)) + 2
+        parent, total = _search_buckets(
+            flat, width, start_i, goal_i, float(resolution), delta, n_buckets, bool(corner_cutting)
+        )
+    else:
+        # The cheapest cost per metre bounds every step from below, so this
+        # octile distance never overestimates what is left (A* stays exact).
+        h_scale = c_min * resolution * _HEURISTIC_SAFETY
+        parent, total = _search_astar(
+            flat, width, start_i, goal_i, float(resolution), h_scale, bool(corner_cutting)
+        )
     if not np.isfinite(total):
         raise PlanningError(
             f"The goal cell (row {g[0]}, col {g[1]}) is unreachable from the start cell "

@@ -169,12 +169,20 @@ def test_bad_cost_grids_are_refused() -> None:
 
 # ---------------------------------------------------------------- optimality
 @pytest.mark.parametrize("corner_cutting", [False, True])
-@pytest.mark.parametrize(("size", "seed"), [(64, 0), (64, 1), (64, 2), (256, 3)])
+@pytest.mark.parametrize(
+    ("size", "seed", "costs"),
+    [(64, 0, "narrow"), (64, 1, "narrow"), (64, 2, "wide"), (256, 3, "narrow"), (256, 4, "wide")],
+)
 def test_cost_equals_scipy_dijkstra_on_random_costmaps(
-    size: int, seed: int, corner_cutting: bool
+    size: int, seed: int, costs: str, corner_cutting: bool
 ) -> None:
+    # "narrow" costs (ratio 15) take the bucket-queue search, "wide" ones
+    # (ratio 1e5, beyond BUCKET_MAX_RATIO) the A* search.
     rng = np.random.default_rng(seed)
-    cost = rng.uniform(0.2, 3.0, (size, size))
+    if costs == "narrow":
+        cost = rng.uniform(0.2, 3.0, (size, size))
+    else:
+        cost = 10.0 ** rng.uniform(-3.0, 2.0, (size, size))
     cost[rng.random(cost.shape) < 0.25] = np.inf
     free = np.argwhere(np.isfinite(cost))
     resolution = float(rng.choice([0.5, 1.0, 2.0]))
