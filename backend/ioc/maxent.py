@@ -467,9 +467,9 @@ def fit_ioc(
     frame: str = "auto",
     margin: int = 12,
     max_cells: int = 12_000,
-    max_iterations: int = 150,
-    learning_rate: float = 0.1,
-    tolerance: float = 1e-3,
+    max_iterations: int = 200,
+    learning_rate: float = 0.3,
+    tolerance: float = 1e-4,
     l2: float = 1e-3,
     time_limit: float | None = None,
 ) -> IocFit:
