@@ -19,6 +19,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import trimesh
+from trimesh.visual import TextureVisuals
+from trimesh.visual.material import PBRMaterial
 from numpy.typing import ArrayLike, NDArray
 
 from backend.world import World
@@ -143,7 +145,8 @@ def terrain_mesh(
     Returns
     -------
     A ``trimesh.Trimesh`` with R x C vertices (R, C <= max_side + 1),
-    2 (R - 1)(C - 1) triangles facing +z, RGBA vertex colours and smooth normals.
+    2 (R - 1)(C - 1) triangles facing +z, RGBA vertex colours (``visual.vertex_attributes
+    ["color"]``), a non-metallic material and smooth normals.
     """
     colors = np.asarray(colors)
     if colors.shape != (*world.shape, 3):
@@ -172,8 +175,12 @@ def terrain_mesh(
     tl, tr = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel()
     bl, br = idx[1:, :-1].ravel(), idx[1:, 1:].ravel()
     faces = np.concatenate([np.column_stack([tl, bl, tr]), np.column_stack([tr, bl, br])])
+    # glTF's default material is a metal, which shows nothing but reflections of
+    # an environment map; the ground is a rough dielectric lit by the scene's lights.
+    visual = TextureVisuals(material=PBRMaterial(metallicFactor=0.0, roughnessFactor=1.0))
+    visual.vertex_attributes["color"] = rgba
     mesh = trimesh.Trimesh(
-        vertices=vertices, faces=faces, vertex_colors=rgba, process=False, validate=False
+        vertices=vertices, faces=faces, visual=visual, process=False, validate=False
     )
     # Computed now so that the exported GLB carries normals: smooth shading of the slopes.
     _ = mesh.vertex_normals

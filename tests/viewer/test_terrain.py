@@ -83,7 +83,7 @@ def test_a_small_terrain_has_one_vertex_per_cell_coloured_and_raised_like_the_ce
     assert mesh.faces.shape == (2 * 2 * 3, 3)
     # Vertex 0 is cell (0, 0), the top-left: x = -1.5, y = +1.0 around the centre.
     assert mesh.vertices[0].tolist() == [-1.5, 1.0, 0.0]
-    assert mesh.visual.vertex_colors[0].tolist() == [10, 20, 200, 255]
+    assert mesh.visual.vertex_attributes["color"][0].tolist() == [10, 20, 200, 255]
     # The last vertex is cell (2, 3), bottom-right, 5 m up.
     assert mesh.vertices[-1].tolist() == [1.5, -1.0, 5.0]
     # Every face looks up (+z) on flat ground.
