@@ -19,8 +19,11 @@ import re
 import tempfile
 import threading
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
+import numpy as np
 import viser
 
 SCENE_VERSION = 1
@@ -85,3 +88,62 @@ class RecordingCache:
         with self._locks_lock:
             self._locks.pop(key, None)
         return target
+
+
+@dataclass(frozen=True)
+class RecordedMessage:
+    """One message of a recording: when it plays and what it says."""
+
+    time: float
+    """Seconds from the start of the recording."""
+    type: str
+    """viser's message type, e.g. ``"LineSegmentsMessage"``."""
+    name: str | None
+    """The scene node it is about (``"/trajectories/a"``), if any."""
+    body: dict[str, Any]
+    """The message's fields; binary arrays are flat numpy arrays of their dtype."""
+
+
+def read_recording(data: bytes) -> tuple[float, list[RecordedMessage]]:
+    """The duration (seconds) and messages of a ``.viser`` recording.
+
+    The format is viser's: an 8-byte little-endian size, then a zstd stream of
+    [8-byte msgpack length][msgpack {durationSeconds, messages, binaryBufferLengths}]
+    [binary buffers, each 8-byte aligned], where arrays in messages are
+    placeholders ``{"__binary_index": i, "dtype": ...}``.
+    """
+    import msgspec
+    import zstandard
+
+    if len(data) < 16:
+        raise ValueError(f"A viser recording is at least 16 bytes; got {len(data)}.")
+    size = int.from_bytes(data[:8], "little")
+    inner = zstandard.ZstdDecompressor().decompress(data[8:], max_output_size=size)
+    n = int.from_bytes(inner[:8], "little")
+    payload = msgspec.msgpack.decode(inner[8 : 8 + n])
+    buffers: list[memoryview] = []
+    offset = 8 + n
+    view = memoryview(inner)
+    for length in payload["binaryBufferLengths"]:
+        offset += (8 - offset % 8) % 8
+        buffers.append(view[offset : offset + length])
+        offset += length
+
+    def resolve(obj: Any) -> Any:
+        if isinstance(obj, dict):
+            if "__binary_index" in obj and "dtype" in obj:
+                return np.frombuffer(buffers[obj["__binary_index"]], dtype=np.dtype(obj["dtype"]))
+            return {k: resolve(v) for k, v in obj.items()}
+        if isinstance(obj, list | tuple):
+            return [resolve(v) for v in obj]
+        return obj
+
+    messages = []
+    for t, message in payload["messages"]:
+        body = resolve(message)
+        messages.append(
+            RecordedMessage(
+                time=float(t), type=str(body.get("type")), name=body.get("name"), body=body
+            )
+        )
+    return float(payload["durationSeconds"]), messages

@@ -19,9 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 import trimesh
+from numpy.typing import ArrayLike, NDArray
 from trimesh.visual import TextureVisuals
 from trimesh.visual.material import PBRMaterial
-from numpy.typing import ArrayLike, NDArray
 
 from backend.world import World
 
