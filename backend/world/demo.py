@@ -54,6 +54,12 @@ ROAD = _C["road"]
 SIDEWALK = _C["sidewalk"]
 _NATURAL = np.array([_C[c] for c in ("tree", "bush", "rock", "stones")])
 _SAND = np.array([_C[c] for c in ("gray sand", "yellow sand", "blue sand")])
+# Metres; for the odd object placed by the last-resort pass on tiny maps.
+_TYPICAL_HEIGHT = {
+    "tree": 7.0, "bush": 1.0, "building": 8.0, "wall": 2.5, "fence": 1.5, "pipe": 1.0,
+    "pole": 6.0, "boat": 1.5, "bench": 0.8, "flower box": 0.5, "factory": 11.0, "rock": 1.5,
+    "tower": 17.0, "billboard": 5.0, "door": 2.2, "vehicle": 1.7, "stones": 0.3,
+}  # fmt: skip
 
 
 # --------------------------------------------------------------------- fields
@@ -239,8 +245,8 @@ class _Builder:
         self._factory()
         self._countryside()
         self._boats()
-        self._ensure_all_classes()
         self._clear_corners()
+        self._ensure_all_classes()
         elevation = self.elevation
         bridge = labels == _C["bridge"]
         # A bridge deck stands a little above the water it crosses.
@@ -283,8 +289,11 @@ class _Builder:
             d = np.abs(rows - centre[cols]) / np.sqrt(1.0 + slope[cols] ** 2)
             hw = half_w[cols]
         del along
-        valley = np.exp(-((d / (3.0 * hw)) ** 2))
-        z = relief - (relief - (level - 0.6)) * valley.astype(np.float32)
+        # The river bed, then banks that rise back to the relief over a wide flood plain,
+        # so the shores stay gentle however high the land around.
+        bed = np.float32(level - 0.6)
+        rise = _smoothstep((d - 0.4 * hw) / (0.05 * n + 10.0)).astype(np.float32)
+        z = bed + (relief - bed) * rise
         self.river_vertical = transpose
         self.z = z.astype(np.float32)
 
@@ -314,28 +323,28 @@ class _Builder:
             arr[nb] = mid
             arr[0], arr[-1] = mid - self.town_half, mid + self.town_half
 
-        # Level the town: blend the land toward a flat plateau above the water.
+        # Distance (cells) from land to the nearest water, and where that water is. Levelling
+        # the town below only moves land that stays above the water level, so water is final.
+        self.water = water0
+        self.d_water, self.near_water = ndimage.distance_transform_edt(~water0, return_indices=True)
+        # Level the town: blend the land toward a flat plateau above the water, fading out
+        # near the shore so that the banks keep their gentle slope.
         rows, cols = np.ogrid[0:n, 0:n]
         t = self.town_half + 3 * self.hw_main
         dr = np.maximum(np.abs(rows - self.tr) - t, 0)
         dc = np.maximum(np.abs(cols - self.tc) - t, 0)
-        blend = np.exp(-((np.hypot(dr, dc) / (0.06 * n + 8)) ** 2)).astype(np.float32)
+        blend = np.exp(-((np.hypot(dr, dc) / (0.06 * n + 8)) ** 2))
+        blend *= _smoothstep(self.d_water / 12.0)
         z = self.z
         r0, r1 = max(self.tr - t, 0), min(self.tr + t, n)
         c0, c1 = max(self.tc - t, 0), min(self.tc + t, n)
         patch = z[r0:r1, c0:c1]
         land = patch[patch >= self.level]
         target = max(float(land.mean()) if land.size else self.level, self.level + 1.2)
-        lifted = z * (1 - blend) + np.float32(target) * blend
-        self.z = np.where(z >= self.level, np.maximum(lifted, self.level + 0.05), z).astype(
-            np.float32
-        )
-        self.water = self.z < self.level
-        self.elevation = np.where(self.water, np.float32(self.level), self.z).astype(np.float32)
-        # Distance (cells) from land to the nearest water, and where that water is.
-        self.d_water, self.near_water = ndimage.distance_transform_edt(
-            ~self.water, return_indices=True
-        )
+        b32 = blend.astype(np.float32)
+        lifted = z * (1 - b32) + np.float32(target) * b32
+        self.z = np.where(water0, z, np.maximum(lifted, self.level)).astype(np.float32)
+        self.elevation = np.where(water0, np.float32(self.level), self.z).astype(np.float32)
 
     def _plan_roads(self) -> None:
         """Centre lines of the main roads (town to every edge) and the town's street grid."""
@@ -471,7 +480,7 @@ class _Builder:
         tall = np.where(
             kinds == 0,
             rng.uniform(5.0, 10.0, m),
-            np.where(kinds == 1, rng.uniform(0.6, 1.5, m), rng.uniform(0.8, 2.5, m)),
+            np.where(kinds == 1, rng.uniform(0.8, 1.4, m), rng.uniform(0.8, 2.5, m)),
         )
         if m == 0:
             return
@@ -488,7 +497,7 @@ class _Builder:
         lab[paint] = cls_of_kind[k[paint]]
         # Crowns and boulders are domed: highest at their centre.
         frac = dist[paint] / np.maximum(radius[nearest[paint]], 1e-6)
-        dome = np.where(k[paint] == 0, 1.0 - 0.12 * frac**2, 1.0 - 0.4 * frac**2)
+        dome = 1.0 - np.array([0.12, 0.15, 0.4])[k[paint]] * frac**2
         cv.height[paint] = np.maximum(
             tall[nearest[paint]] * dome, np.where(k[paint] == 0, 5.0, 0.3)
         )
@@ -887,25 +896,35 @@ class _Builder:
                 placed += 1
 
     def _ensure_all_classes(self) -> None:
-        """On the smallest maps some sparse class may have found no room: put one on open grass."""
-        cv, rng = self.cv, self.rng
-        present = np.bincount(cv.labels.ravel(), minlength=len(DEFAULT_CLASSES)) > 0
-        heights = {"boat": 1.5, "bridge": 0.0, "tower": 16.0, "factory": 10.0, "building": 8.0}
+        """On the smallest maps some sparse class may have found no room: put one on open ground.
+
+        A missing door goes into the wall of a building; anything else becomes a
+        2 x 2 patch on grass (boats and bridges on water), away from the border.
+        """
+        cv, rng, n = self.cv, self.rng, self.n
+        lab = cv.labels
+        present = np.bincount(lab.ravel(), minlength=len(DEFAULT_CLASSES)) > 0
         for name in THESIS_CLASSES:
             if present[_C[name]]:
                 continue
+            h = _TYPICAL_HEIGHT.get(name, 0.0)
+            if name == "door" and present[_C["building"]]:
+                building = lab == _C["building"]
+                edge = building & ~ndimage.binary_erosion(building)
+                r, c = np.argwhere(edge)[int(rng.integers(int(edge.sum())))]
+                cv.rect(int(r), int(r) + 1, int(c), int(c) + 1, name, h)
+                continue
             ground = WATER if name in ("boat", "bridge") else GRASS
-            cells = np.flatnonzero(cv.labels.ravel() == ground)
+            inner = np.zeros(self.shape, bool)
+            inner[6 : n - 8, 6 : n - 8] = True
+            cells = np.flatnonzero((inner & (lab == ground)).ravel())
             if cells.size == 0:
-                cells = np.flatnonzero(cv.labels.ravel() == GRASS)
+                cells = np.flatnonzero(inner.ravel())
             for _ in range(200):
-                r, c = divmod(int(cells[int(rng.integers(cells.size))]), self.n)
+                r, c = divmod(int(cells[int(rng.integers(cells.size))]), n)
                 if cv.free(r, r + 2, c, c + 2, (ground,)):
-                    cv.rect(r, r + 2, c, c + 2, name, heights.get(name, 1.0))
                     break
-            else:
-                r, c = divmod(int(cells[0]), self.n)
-                cv.rect(r, r + 1, c, c + 1, name, heights.get(name, 1.0))
+            cv.rect(r, r + 2, c, c + 2, name, h)
 
     def _clear_corners(self) -> None:
         """Keep the four corners drivable: missions start and end there."""
