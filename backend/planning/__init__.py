@@ -1,11 +1,91 @@
-"""Costmaps from learned weights, the global planner and path metrics (Nav2 conventions)."""
+"""Costmaps from learned weights, the global planner and path metrics (Nav2 conventions).
 
+Weights become per-cell costs in :mod:`~backend.planning.costs` (the one place
+that does so); :mod:`~backend.planning.layers` stacks them with lethal cells and
+:mod:`~backend.planning.inflation` into a :class:`Costmap`
+(:mod:`~backend.planning.costmap`); :mod:`~backend.planning.planner` plans
+optimal paths on it; :mod:`~backend.planning.export` writes it in ROS formats;
+:mod:`~backend.planning.metrics` scores paths.
+"""
+
+from backend.planning.costmap import CONTEXTS, Costmap, blend_costs, build_costmap, mission_context
+from backend.planning.costs import (
+    COST_SCALE,
+    FREE,
+    INSCRIBED,
+    LETHAL,
+    MAX_NON_OBSTACLE,
+    NEUTRAL_COST,
+    NO_INFORMATION,
+    UNGROUPED_COST,
+    concealment_cost,
+    normalize_weights,
+    to_nav2_values,
+    travel_cost,
+    traversability_cost,
+    weight_vector,
+)
+from backend.planning.export import (
+    map_server_zip_bytes,
+    npy_bytes,
+    render_costmap,
+    save_costmap_png,
+    save_map_server,
+    save_npy,
+    to_occupancy_grid,
+)
+from backend.planning.inflation import (
+    WARTHOG_CIRCUMSCRIBED_RADIUS_M,
+    WARTHOG_INSCRIBED_RADIUS_M,
+    InflationParams,
+    inflation_values,
+    obstacle_distance,
+)
+from backend.planning.layers import COMBINE_RULES, Layer, combine_layers
+from backend.planning.metrics import FAILURES, modified_hausdorff, path_metrics
 from backend.planning.planner import PlannedPath, PlanningError, path_length, plan_cells, plan_path
 
 __all__ = [
+    "COMBINE_RULES",
+    "CONTEXTS",
+    "COST_SCALE",
+    "FAILURES",
+    "FREE",
+    "INSCRIBED",
+    "LETHAL",
+    "MAX_NON_OBSTACLE",
+    "NEUTRAL_COST",
+    "NO_INFORMATION",
+    "UNGROUPED_COST",
+    "WARTHOG_CIRCUMSCRIBED_RADIUS_M",
+    "WARTHOG_INSCRIBED_RADIUS_M",
+    "Costmap",
+    "InflationParams",
+    "Layer",
     "PlannedPath",
     "PlanningError",
+    "blend_costs",
+    "build_costmap",
+    "combine_layers",
+    "concealment_cost",
+    "inflation_values",
+    "map_server_zip_bytes",
+    "mission_context",
+    "modified_hausdorff",
+    "normalize_weights",
+    "npy_bytes",
+    "obstacle_distance",
     "path_length",
+    "path_metrics",
     "plan_cells",
     "plan_path",
+    "render_costmap",
+    "save_costmap_png",
+    "save_map_server",
+    "save_npy",
+    "to_nav2_values",
+    "to_occupancy_grid",
+    "traversability_cost",
+    "travel_cost",
+    "weight_vector",
 ]

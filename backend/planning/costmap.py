@@ -1,0 +1,259 @@
+"""The mission costmap: learned layers, lethal cells and inflation, as Nav2 values.
+
+:func:`build_costmap` stacks, in order (see :mod:`backend.planning.layers`):
+
+1. ``context`` (overwrite): the mission context's blend of the traversability
+   and concealment costs, ``a_T * C_T + a_C * C_C`` (thesis section 3.9),
+   scaled to Nav2's graded range 0..252;
+2. ``lethal`` (maximum): 254 on the world's lethal classes;
+3. ``inflation`` (maximum): Nav2's decay around them for the robot's footprint
+   (:mod:`backend.planning.inflation`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from backend.planning.costs import (
+    FREE,
+    INSCRIBED,
+    LETHAL,
+    MAX_NON_OBSTACLE,
+    NO_INFORMATION,
+    concealment_cost,
+    to_nav2_values,
+    traversability_cost,
+)
+from backend.planning.inflation import InflationParams, inflation_values, obstacle_distance
+from backend.planning.layers import Layer, combine_layers
+from backend.planning.planner import PlanningError
+from backend.world import Grid, World
+
+CONTEXTS: dict[str, tuple[float, float]] = {
+    "traverse": (1.0, 0.0),
+    "conceal": (0.0, 1.0),
+    "balance": (0.5, 0.5),
+}
+"""The thesis's mission contexts (its Table 4.2): (a_T, a_C)."""
+
+Weights = Mapping[str, float] | ArrayLike
+
+
+def mission_context(context: str | tuple[float, float] | ArrayLike) -> tuple[float, float]:
+    """A preset name (``traverse``, ``conceal``, ``balance``) or a pair -> (a_T, a_C).
+
+    Both factors must be >= 0 and finite.
+    """
+    if isinstance(context, str):
+        try:
+            return CONTEXTS[context]
+        except KeyError:
+            raise ValueError(
+                f"Unknown mission context '{context}'; use one of {', '.join(CONTEXTS)} or a pair "
+                "(a_T, a_C)."
+            ) from None
+    pair = np.asarray(context, dtype=np.float64).reshape(-1)
+    if pair.shape != (2,) or not np.isfinite(pair).all() or (pair < 0).any():
+        raise ValueError(f"A mission context is two factors (a_T, a_C) >= 0; got {context!r}.")
+    return (float(pair[0]), float(pair[1]))
+
+
+def blend_costs(
+    traversability: NDArray[np.float64] | None,
+    concealment: NDArray[np.float64] | None,
+    context: tuple[float, float],
+    shape: tuple[int, int],
+) -> NDArray[np.float64]:
+    """``a_T * C_T + a_C * C_C`` in [0, 1]; a missing layer must have factor 0.
+
+    Pairs summing to more than 1 are scaled down to sum 1, since the graded
+    range of the costmap is bounded; pairs summing to less keep their scale
+    (terrain then weighs less against distance).
+    """
+    a_t, a_c = context
+    out = np.zeros(shape, np.float64)
+    for a, c, name in ((a_t, traversability, "traversability"), (a_c, concealment, "concealment")):
+        if a == 0:
+            continue
+        if c is None:
+            raise ValueError(
+                f"The mission context weighs {name} by {a:g} but no {name} weights were given; "
+                f"give them or set its factor to 0."
+            )
+        out += a * c
+    total = a_t + a_c
+    if total > 1:
+        out /= total
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class Costmap:
+    """A Nav2 costmap over a world's grid, with the layers it was built from."""
+
+    grid: Grid
+    values: NDArray[np.uint8]
+    """(H, W) uint8 Nav2 values: 0..252 graded, 253 inscribed, 254 lethal, 255 unknown."""
+    layers: tuple[Layer, ...] = ()
+    """The layers, in the order they were combined (kept for previews)."""
+    traversability: NDArray[np.float64] | None = None
+    """(H, W) float64 traversability cost C_T in [0, 1], if given."""
+    concealment: NDArray[np.float64] | None = None
+    """(H, W) float64 concealment cost C_C in [0, 1], if given."""
+    context: tuple[float, float] = (1.0, 0.0)
+    """(a_T, a_C) of the mission context."""
+    inflation: InflationParams = field(default_factory=InflationParams)
+    obstacle_distance: NDArray[np.float64] | None = None
+    """(H, W) float64 metres from each cell centre to the nearest lethal cell centre."""
+    world: World | None = None
+    """The world it was built on (names obstacles in error messages)."""
+
+    def __post_init__(self) -> None:
+        v = np.asarray(self.values)
+        if v.shape != self.grid.shape or v.dtype != np.uint8:
+            raise ValueError(
+                f"Costmap values must be a {self.grid.shape} uint8 array; got {v.dtype} {v.shape}."
+            )
+        v = np.ascontiguousarray(v)
+        v.setflags(write=False)
+        object.__setattr__(self, "values", v)
+
+    @classmethod
+    def from_values(cls, values: ArrayLike, grid: Grid) -> Costmap:
+        """A costmap from Nav2 values alone (e.g. a loaded ``.npy``)."""
+        v = np.asarray(values)
+        if not np.issubdtype(v.dtype, np.integer) or v.ndim != 2:
+            raise ValueError(
+                f"Costmap values must be a 2-D integer array; got {v.dtype} {v.shape}."
+            )
+        if v.size and (v.min() < 0 or v.max() > 255):
+            raise ValueError("Costmap values must lie in 0..255 (Nav2 uint8).")
+        return cls(grid=grid, values=v.astype(np.uint8), context=(0.0, 0.0))
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.grid.shape
+
+    def layer(self, name: str) -> Layer:
+        """The layer called ``name``."""
+        for layer in self.layers:
+            if layer.name == name:
+                return layer
+        raise KeyError(
+            f"This costmap has no layer '{name}'; it has {[x.name for x in self.layers]}."
+        )
+
+    def check_point(self, point: ArrayLike, what: str) -> tuple[int, int]:
+        """The cell of an [x, y] ``what`` ("start", "goal"), if the robot may stand there.
+
+        Raises
+        ------
+        PlanningError
+            Off the map, inside an obstacle (naming its class when the world is
+            known), within the inscribed radius of one, or on an unknown cell.
+        """
+        try:
+            r, c = self.grid.cell_of(point, what)
+        except ValueError as exc:
+            raise PlanningError(str(exc)) from None
+        x, y = (float(v) for v in np.asarray(point, dtype=np.float64).reshape(-1))
+        v = int(self.values[r, c])
+        where = f"The {what} [{x:g}, {y:g}] (cell row {r}, col {c})"
+        if v == LETHAL:
+            what_obstacle = "an obstacle"
+            if self.world is not None and self.world.lethal_mask[r, c]:
+                what_obstacle = f"an obstacle ({self.world.classes[self.world.labels[r, c]]})"
+            raise PlanningError(f"{where} is inside {what_obstacle}; move it onto free ground.")
+        if v == INSCRIBED:
+            raise PlanningError(
+                f"{where} is within the robot's inscribed radius "
+                f"({self.inflation.inscribed_radius:g} m) of an obstacle; the robot would touch it "
+                "there, so move it away from the obstacle."
+            )
+        if v == NO_INFORMATION:
+            raise PlanningError(f"{where} is on an unknown cell; move it onto mapped ground.")
+        return r, c
+
+    def stats(self) -> dict[str, Any]:
+        """Cell counts and graded-cost summary, for the API and the CLI."""
+        v = self.values
+        graded = v[v <= MAX_NON_OBSTACLE]
+        return {
+            "cells": int(v.size),
+            "free": int((v == FREE).sum()),
+            "graded": int(((v > FREE) & (v <= MAX_NON_OBSTACLE)).sum()),
+            "inscribed": int((v == INSCRIBED).sum()),
+            "lethal": int((v == LETHAL).sum()),
+            "unknown": int((v == NO_INFORMATION).sum()),
+            "mean_graded_cost": float(graded.mean()) if graded.size else None,
+            "context": list(self.context),
+        }
+
+
+def build_costmap(
+    world: World,
+    *,
+    traversability: Weights | None = None,
+    concealment: Weights | None = None,
+    gamma: ArrayLike | None = None,
+    context: str | tuple[float, float] | None = None,
+    inflation: InflationParams | None = None,
+) -> Costmap:
+    """The costmap of a mission over ``world``.
+
+    Parameters
+    ----------
+    traversability, concealment
+        Learned weights per group (a mapping, or a (G,) array in
+        ``world.group_names`` order); either may be left out when its context
+        factor is 0.
+    gamma
+        (H, W, G) concealment features for the adversary (from
+        ``backend.sight``), needed with ``concealment``.
+    context
+        ``"traverse"``, ``"conceal"``, ``"balance"`` or (a_T, a_C). By default
+        the layers given: (1, 0) with traversability alone, (0, 1) with
+        concealment alone, (0.5, 0.5) with both, (0, 0) (obstacles only) with
+        neither.
+    inflation
+        The robot's inflation parameters (default: the Warthog's).
+    """
+    params = inflation if inflation is not None else InflationParams()
+    if context is None:
+        has_t, has_c = traversability is not None, concealment is not None
+        ctx = (0.5, 0.5) if has_t and has_c else (float(has_t), float(has_c))
+    else:
+        ctx = mission_context(context)
+    c_t = traversability_cost(world, traversability) if traversability is not None else None
+    c_c = None
+    if concealment is not None:
+        if gamma is None:
+            raise ValueError(
+                "Concealment weights need the adversary's concealment features (gamma); "
+                "give an adversary position."
+            )
+        c_c = concealment_cost(world, gamma, concealment)
+    blended = blend_costs(c_t, c_c, ctx, world.shape)
+    distance = obstacle_distance(world.lethal_mask, world.resolution)
+    lethal = np.where(world.lethal_mask, LETHAL, FREE).astype(np.uint8)
+    layers = (
+        Layer("context", to_nav2_values(blended), "overwrite"),
+        Layer("lethal", lethal, "maximum"),
+        Layer("inflation", inflation_values(distance, params), "maximum"),
+    )
+    return Costmap(
+        grid=world.grid,
+        values=combine_layers(layers, world.shape),
+        layers=layers,
+        traversability=c_t,
+        concealment=c_c,
+        context=ctx,
+        inflation=params,
+        obstacle_distance=distance,
+        world=world,
+    )
