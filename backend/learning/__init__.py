@@ -1,1 +1,44 @@
-"""backend.learning."""
+"""Preference-based reward learning: the thesis's Algorithm 1 with APReL's seams.
+
+User model (:class:`SoftmaxUser`), belief (:class:`SamplingBelief`), query types
+(:class:`PreferenceQuery`, :class:`WeakComparisonQuery`, :class:`Answer`),
+acquisition functions (:mod:`.acquisition`), query optimizers
+(:func:`select_query`, :func:`select_batch`), the simulated expert, and the
+trajectory candidates and features they all work on.
+"""
+
+from backend.learning.acquisition import (
+    ACQUISITIONS,
+    disagreement,
+    mutual_information,
+    regret,
+    volume_removal,
+)
+from backend.learning.alignment import alignment, sample_alignment
+from backend.learning.belief import SamplingBelief, effective_sample_size
+from backend.learning.expert import SimulatedExpert, weights_vector
+from backend.learning.optimizer import BATCH_METHODS, select_batch, select_query
+from backend.learning.query import Answer, PreferenceQuery, WeakComparisonQuery
+from backend.learning.user_model import CHOICES, SoftmaxUser
+
+__all__ = [
+    "ACQUISITIONS",
+    "BATCH_METHODS",
+    "CHOICES",
+    "Answer",
+    "PreferenceQuery",
+    "SamplingBelief",
+    "SimulatedExpert",
+    "SoftmaxUser",
+    "WeakComparisonQuery",
+    "alignment",
+    "disagreement",
+    "effective_sample_size",
+    "mutual_information",
+    "regret",
+    "sample_alignment",
+    "select_batch",
+    "select_query",
+    "volume_removal",
+    "weights_vector",
+]

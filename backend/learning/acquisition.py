@@ -1,0 +1,258 @@
+"""Acquisition functions: how much asking each pair of candidates would teach.
+
+Each function scores every unordered pair ``(i, j), i < j`` of K candidates,
+in ``numpy.triu_indices(K, 1)`` order, from the belief's M posterior samples,
+all pairs at once (APReL scores one query at a time in a Python loop, with one
+Python call per sample). Inputs are ``utilities`` ``U[m, k] = beta_m * w_m . phi_k``
+or, for regret and Thompson sampling, rewards ``R[m, k] = w_m . phi_k``.
+
+- ``mutual_information`` (the default), Biyik et al., "Asking Easy Questions"
+  (CoRL 2019): ``I = H(mean_m p_m) - mean_m H(p_m)`` with ``p_m`` the outcome
+  probabilities of the query under sample m (two outcomes, or three for weak
+  comparisons), in nats.
+- ``volume_removal``, Sadigh et al., "Active Preference-Based Learning of Reward
+  Functions" (RSS 2017): the expected fraction of the belief's mass an answer
+  removes, ``1 - sum_r pbar_r^2``, maximised. (APReL's code maximises
+  ``sum_r pbar_r^2``, the mass *kept*, and so picks the least informative pair.)
+- ``disagreement``: how evenly the samples split on which trajectory is better,
+  ``v (1 - v)`` with ``v`` the fraction preferring ``i`` (query by committee; APReL's
+  version picks two weight samples and plans for each, which a fixed candidate
+  set cannot do).
+- ``regret``, after Wilde et al., "Active Preference Learning using Maximum
+  Regret" (IROS 2020): each sample's best candidate; the pair (i, j) scores
+  ``p_i p_j (E[R(i) - R(j) | best is i] + E[R(j) - R(i) | best is j])``: the
+  probability that i and j are the two answers in contention times the reward
+  lost by taking the wrong one.
+- ``thompson``: draw two samples, score a pair by how good it is under them
+  (``i`` best under the first and ``j`` under the second), so that the two
+  trajectories each sample would pick are compared.
+- ``random``: uniform scores.
+
+The pair loop runs over rows ``i`` of the pair triangle with preallocated
+(K - 1, M) buffers, so memory stays at a few K x M arrays whatever the number
+of pairs, and no row allocates.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+ACQUISITIONS: tuple[str, ...] = (
+    "mutual_information",
+    "volume_removal",
+    "disagreement",
+    "regret",
+    "thompson",
+    "random",
+)
+
+_MAX_SPREAD = 300.0
+"""|scaled reward - its mean over candidates| is clipped here so exp() cannot overflow;
+beyond ~40 every probability is already 0 or 1 to double precision."""
+
+
+def pair_indices(k: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """(P,) first and (P,) second index of every pair ``i < j`` of ``k`` candidates."""
+    return np.triu_indices(k, 1)
+
+
+def pair_position(i: int, j: int, k: int) -> int:
+    """Position of the pair {i, j} in :func:`pair_indices` order."""
+    a, b = (i, j) if i < j else (j, i)
+    return a * k - a * (a + 1) // 2 + (b - a - 1)
+
+
+def _entropy(p: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Entropy in nats along the last axis, with 0 log 0 = 0."""
+    safe = np.where(p > 0, p, 1.0)
+    return -(p * np.log(safe)).sum(axis=-1)
+
+
+class _PairSums:
+    """Per-pair sums over samples of the quantities the outcome probabilities give.
+
+    For each pair (i, j) and sample m, with ``u = U_i - U_j``, ``t = e^u``,
+    ``a = e^delta``: ``P(a) = t / (t + a)``, ``P(b) = 1 / (1 + a t)`` and, for weak
+    comparisons, ``P(equal) = (a^2 - 1) P(a) P(b)``. ``exp`` is taken once per
+    (sample, candidate), not per (sample, pair): ``t = e^{U_i} e^{-U_j}``.
+    """
+
+    def __init__(self, utilities: NDArray[np.float64], delta: float, entropies: bool) -> None:
+        u = np.asarray(utilities, dtype=np.float64)
+        m, k = u.shape
+        self.m, self.k, self.delta = m, k, float(delta)
+        # Utilities enter only through differences, so a per-sample shift changes nothing
+        # and keeps exp() in range.
+        centred = u - u.mean(axis=1, keepdims=True)
+        np.clip(centred, -_MAX_SPREAD, _MAX_SPREAD, out=centred)
+        ut = np.ascontiguousarray(centred.T)
+        e = np.exp(ut)
+        einv = 1.0 / e
+        n_pairs = k * (k - 1) // 2
+        names = ["a", "b", "ab"] + (["h"] if entropies else [])
+        self.sums = {name: np.empty(n_pairs) for name in names}
+        if k < 2:
+            return
+        a = math.exp(self.delta)
+        weak = self.delta > 0
+        buf = [np.empty((k - 1, m)) for _ in range(5)]
+        pos = 0
+        for i in range(k - 1):
+            n = k - 1 - i
+            sl = slice(pos, pos + n)
+            t, s1, s2, pa, pb = (b[:n] for b in buf)
+            np.multiply(einv[i + 1 :], e[i], out=t)
+            if weak:
+                np.add(t, a, out=s1)
+                np.divide(t, s1, out=pa)
+                np.multiply(t, a, out=s2)
+                s2 += 1.0
+                np.divide(1.0, s2, out=pb)
+            else:
+                np.add(t, 1.0, out=s1)
+                np.divide(t, s1, out=pa)
+                np.subtract(1.0, pa, out=pb)
+            self.sums["a"][sl] = pa.sum(axis=1)
+            self.sums["b"][sl] = pb.sum(axis=1)
+            self.sums["ab"][sl] = np.einsum("ij,ij->i", pa, pb)
+            if entropies:
+                du = s2 if not weak else t  # reuse a free buffer for u = U_i - U_j
+                if weak:
+                    # log P(a) = u - log(t + a); log P(b) = -log(1 + a t);
+                    # -H = lA (1 - pB) + lB (1 - pA) + log(a^2 - 1) P(equal).
+                    np.subtract(ut[i], ut[i + 1 :], out=du)
+                    np.log(s1, out=s1)
+                    np.subtract(du, s1, out=s1)  # s1 = log P(a)
+                    np.log(s2, out=s2)  # s2 = -log P(b)
+                    neg_h = (
+                        s1.sum(axis=1)
+                        - np.einsum("ij,ij->i", s1, pb)
+                        - s2.sum(axis=1)
+                        + np.einsum("ij,ij->i", s2, pa)
+                        + math.log(math.expm1(2 * self.delta))
+                        * math.expm1(2 * self.delta)
+                        * self.sums["ab"][sl]
+                    )
+                    self.sums["h"][sl] = -neg_h
+                else:
+                    # H = log(1 + t) - P(a) u for the two-outcome (Bradley-Terry) query.
+                    np.subtract(ut[i], ut[i + 1 :], out=du)
+                    np.log(s1, out=s1)
+                    self.sums["h"][sl] = s1.sum(axis=1) - np.einsum("ij,ij->i", pa, du)
+            pos += n
+
+    def mean_probabilities(self) -> NDArray[np.float64]:
+        """(P, n_outcomes) the outcome probabilities averaged over samples."""
+        pa = self.sums["a"] / self.m
+        pb = self.sums["b"] / self.m
+        if self.delta > 0:
+            pe = math.expm1(2 * self.delta) * self.sums["ab"] / self.m
+            return np.stack([pa, pb, pe], axis=1)
+        return np.stack([pa, pb], axis=1)
+
+
+def mutual_information(utilities: NDArray[np.float64], delta: float) -> NDArray[np.float64]:
+    """(P,) mutual information in nats between each pair's answer and the weights.
+
+    Parameters
+    ----------
+    utilities
+        (M, K) ``beta_m * w_m . phi_k``.
+    delta
+        The weak-comparison margin; 0 for two-outcome preference queries.
+
+    Examples
+    --------
+    >>> u = np.array([[0.0, 5.0], [5.0, 0.0]])  # two samples that disagree
+    >>> bool(mutual_information(u, 0.0)[0] > 0.6)
+    True
+    """
+    sums = _PairSums(utilities, delta, entropies=True)
+    return _entropy(sums.mean_probabilities()) - sums.sums["h"] / sums.m
+
+
+def volume_removal(utilities: NDArray[np.float64], delta: float) -> NDArray[np.float64]:
+    """(P,) expected fraction of belief volume an answer removes, ``1 - sum_r pbar_r^2``."""
+    pbar = _PairSums(utilities, delta, entropies=False).mean_probabilities()
+    return 1.0 - (pbar**2).sum(axis=1)
+
+
+def disagreement(utilities: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(P,) ``v (1 - v)``, ``v`` = the fraction of samples that rank ``i`` above ``j``."""
+    u = np.asarray(utilities, dtype=np.float64)
+    i, j = pair_indices(u.shape[1])
+    ut = np.ascontiguousarray(u.T)
+    v = np.empty(i.size)
+    pos = 0
+    for a in range(u.shape[1] - 1):
+        n = u.shape[1] - 1 - a
+        v[pos : pos + n] = (ut[a] > ut[a + 1 :]).mean(axis=1)
+        pos += n
+    return v * (1.0 - v)
+
+
+def regret(rewards: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(P,) expected regret of confusing the best candidates of two samples (see module doc)."""
+    r = np.asarray(rewards, dtype=np.float64)
+    m, k = r.shape
+    best = np.argmax(r, axis=1)
+    onehot = np.zeros((m, k))
+    onehot[np.arange(m), best] = 1.0
+    count = onehot.sum(axis=0)
+    total = onehot.T @ r  # total[i, j] = sum of R_m(j) over the samples whose best is i
+    own = np.diag(total)
+    i, j = pair_indices(k)
+    return (count[j] * (own[i] - total[i, j]) + count[i] * (own[j] - total[j, i])) / m**2
+
+
+def thompson(rewards: NDArray[np.float64], rng: np.random.Generator) -> NDArray[np.float64]:
+    """(P,) a pair's reward under two random samples, each trajectory under its own."""
+    r = np.asarray(rewards, dtype=np.float64)
+    m, k = r.shape
+    m1, m2 = rng.choice(m, 2, replace=False) if m > 1 else (0, 0)
+    i, j = pair_indices(k)
+    return np.maximum(r[m1, i] + r[m2, j], r[m1, j] + r[m2, i])
+
+
+def random_scores(k: int, rng: np.random.Generator) -> NDArray[np.float64]:
+    """(P,) uniform random scores: a random pair."""
+    return rng.random(k * (k - 1) // 2)
+
+
+def acquisition_scores(
+    acquisition: str,
+    samples: NDArray[np.float64],
+    beta: NDArray[np.float64],
+    features: NDArray[np.float64],
+    delta: float,
+    rng: np.random.Generator,
+) -> NDArray[np.float64]:
+    """(P,) scores of every pair under ``acquisition``, higher = ask first.
+
+    Parameters
+    ----------
+    samples
+        (M, G) posterior weight samples.
+    beta
+        (M,) rationality per sample.
+    features
+        (K, G) the candidates' features.
+    """
+    rewards = np.asarray(samples) @ np.asarray(features, dtype=np.float64).T
+    table: dict[str, Callable[[], NDArray[np.float64]]] = {
+        "mutual_information": lambda: mutual_information(rewards * beta[:, None], delta),
+        "volume_removal": lambda: volume_removal(rewards * beta[:, None], delta),
+        "disagreement": lambda: disagreement(rewards),
+        "regret": lambda: regret(rewards),
+        "thompson": lambda: thompson(rewards, rng),
+        "random": lambda: random_scores(rewards.shape[1], rng),
+    }
+    if acquisition not in table:
+        raise ValueError(
+            f"Unknown acquisition function {acquisition!r}; choose one of {', '.join(ACQUISITIONS)}."
+        )
+    return table[acquisition]()

@@ -1,0 +1,511 @@
+"""The belief over the expert's reward weights: posterior samples by Metropolis-Hastings.
+
+APReL's ``SamplingBasedBelief`` (Biyik et al., "APReL: A Library for Active
+Preference-based Reward Learning Algorithms", HRI 2022) runs one Metropolis-
+Hastings chain in Python; here many chains run side by side, vectorised in
+numpy, so a belief update takes milliseconds and yields hundreds of effective
+samples.
+
+The posterior is over unit-norm weights ``w`` (a reward's scale is absorbed by
+the rationality ``beta``) with a prior uniform on the sphere, and the
+likelihood of :class:`~backend.learning.user_model.SoftmaxUser`.
+
+Identifiability
+    Only reward *differences* between candidates enter the likelihood, so a
+    direction ``v`` with ``v . (phi_i - phi_j) = 0`` for every pair of candidates
+    can never be learned. With ``identifiable=True`` (the default) the chains live
+    on the unit sphere of the span of the candidates' feature differences. For
+    traversability, one-hot-mean features sum to one, so that span is orthogonal
+    to the all-ones direction: the weights are *centred* (they sum to zero, and
+    adding a constant to every weight changes no preference). A group absent
+    from every candidate (or present in the same share everywhere) is reported
+    in :attr:`SamplingBelief.uninformed_groups` and gets weight 0.
+
+Sampler
+    ``n_chains = ceil(n_samples / draws_per_chain)`` independent chains. The
+    proposal is ``normalise(w + sigma * noise)`` with isotropic Gaussian noise in
+    the identifiable subspace, which is symmetric on the sphere. After each
+    answer the chains continue from where they stopped (warm start), run
+    ``burn_in`` iterations in which ``sigma`` adapts towards an acceptance rate of
+    0.3, then record ``draws_per_chain`` states ``thin`` iterations apart with
+    ``sigma`` fixed (a valid Markov chain). The defaults (500 chains for 1,000
+    samples, 40 burn-in iterations, 2 draws 40 iterations apart) give an
+    effective sample size above 500 of 1,000 after 100 answers: one new answer
+    moves the posterior little, so a short burn-in from the previous posterior
+    suffices, while a random walk at 30 % acceptance in 5-7 dimensions needs
+    tens of iterations to forget where it was -- hence many chains with few,
+    widely thinned draws each rather than few long chains.
+
+Determinism
+    The chains' random numbers after ``n`` answers come from a generator seeded
+    with ``(seed, n)``; the state after ``n`` answers is always computed from the
+    state after ``n - 1`` answers (a skip leaves it as it was). An update runs only
+    the steps after the longest prefix its answers share with the current
+    belief's (the states after each answer are kept, so undo costs nothing);
+    new features replay every step from the prior. So the weights are a function of
+    (features, answers, seed) alone: a rebuild after a restart gives bit-identical
+    samples, whether done in one call or answer by answer.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from backend.learning.query import Answer, as_answers
+from backend.learning.user_model import DEFAULT_BETA, DEFAULT_DELTA, SoftmaxUser, log_sigmoid
+
+TARGET_ACCEPTANCE = 0.3
+_ADAPT_EVERY = 10
+_SIGMA_RANGE = (1e-4, 2.0)
+_LOG_BETA_PRIOR_SD = 1.0
+"""Spread (in log units) of the log-normal prior on beta when beta is inferred."""
+
+
+@dataclass(frozen=True)
+class _ChainState:
+    """Where the chains are after some number of answers."""
+
+    z: NDArray[np.float64]
+    """(C, r) chain positions, unit vectors in the identifiable subspace's coordinates."""
+    log_beta: NDArray[np.float64]
+    """(C,) log rationality of each chain (constant when beta is fixed)."""
+    sigma: float
+    sigma_beta: float
+    draws: NDArray[np.float64]
+    """(S, C, r) recorded states: the posterior samples."""
+    draws_log_beta: NDArray[np.float64]
+    """(S, C) their log beta."""
+    ess: float
+    acceptance: float
+
+
+@dataclass(frozen=True)
+class _Evidence:
+    """The answers as difference vectors, in subspace coordinates."""
+
+    strict: NDArray[np.float64]
+    """(n_strict, r) phi_winner - phi_loser for every "a"/"b" answer."""
+    equal: NDArray[np.float64]
+    """(n_equal, r) phi_i - phi_j for every "equal" answer."""
+
+
+def uniform_on_sphere(
+    rng: np.random.Generator, shape: tuple[int, ...], dim: int
+) -> NDArray[np.float64]:
+    """``shape + (dim,)`` points uniform on the unit sphere of R^dim."""
+    x = rng.standard_normal((*shape, dim))
+    norm = np.linalg.norm(x, axis=-1, keepdims=True)
+    # A zero draw has probability 0; guard anyway so that no NaN can appear.
+    return x / np.where(norm > 0, norm, 1.0)
+
+
+def effective_sample_size(draws: NDArray[np.float64]) -> float:
+    """Multi-chain effective sample size, the smallest over coordinates.
+
+    Gelman et al., Bayesian Data Analysis (3rd ed.), section 11.5: the
+    autocorrelation at lag t from the variogram across chains, summed by
+    Geyer's initial positive sequence, with the between-chain variance in the
+    variance estimate (so chains that have not mixed lower the figure).
+
+    Parameters
+    ----------
+    draws
+        (S, C, d) ``S`` draws of each of ``C`` chains.
+
+    Returns
+    -------
+    The effective number of independent draws, at most ``S * C``.
+    """
+    s, c, d = draws.shape
+    n = s * c
+    if s < 2 or c < 2:
+        return float(n)
+    chain_mean = draws.mean(axis=0)
+    within = draws.var(axis=0, ddof=1).mean(axis=0)
+    between = s * chain_mean.var(axis=0, ddof=1)
+    var_plus = (s - 1) / s * within + between / s
+    rho = np.ones((s, d))
+    for t in range(1, s):
+        vario = ((draws[t:] - draws[:-t]) ** 2).mean(axis=(0, 1))
+        rho[t] = 1.0 - vario / (2.0 * np.where(var_plus > 0, var_plus, 1.0))
+    best = float(n)
+    for k in range(d):
+        if var_plus[k] <= 1e-300:
+            continue  # a coordinate that never moves (e.g. a 1-D sphere's sign) is not a rate
+        tau = -1.0
+        for t in range(0, s - 1, 2):
+            pair = rho[t, k] + rho[t + 1, k]
+            if pair < 0:
+                break
+            tau += 2.0 * pair
+        best = min(best, n / max(tau, 1.0))
+    return best
+
+
+class SamplingBelief:
+    """Posterior samples of the expert's unit-norm reward weights.
+
+    Parameters
+    ----------
+    n_features
+        G, the number of feature groups.
+    seed
+        Seeds every random number of this belief (with the number of answers).
+    n_samples
+        M, the number of posterior samples kept.
+    beta, delta
+        The user model (:class:`SoftmaxUser`); ``delta > 0`` allows "equal".
+    identifiable
+        Sample on the span of the candidates' feature differences (see the module
+        docstring); ``False`` samples the whole sphere as APReL does.
+    infer_beta
+        Also sample beta, with a log-normal prior around ``beta``.
+    draws_per_chain, burn_in, thin
+        The sampler's schedule per answer.
+
+    Examples
+    --------
+    >>> phi = np.array([[1.0, 0.0], [0.0, 1.0], [0.5, 0.5]])
+    >>> b = SamplingBelief(2, seed=0, n_samples=200).update(phi, [(0, 1, "a")] * 5)
+    >>> bool(b.mean[0] > b.mean[1]), b.centred
+    (True, True)
+    """
+
+    def __init__(
+        self,
+        n_features: int,
+        *,
+        seed: int = 0,
+        n_samples: int = 1000,
+        beta: float = DEFAULT_BETA,
+        delta: float = DEFAULT_DELTA,
+        identifiable: bool = True,
+        infer_beta: bool = False,
+        draws_per_chain: int = 2,
+        burn_in: int = 40,
+        thin: int = 40,
+    ) -> None:
+        if int(n_features) < 1:
+            raise ValueError(f"A belief needs at least one feature; got n_features={n_features}.")
+        if int(n_samples) < 1:
+            raise ValueError(f"n_samples must be at least 1; got {n_samples}.")
+        if int(draws_per_chain) < 1 or int(burn_in) < 0 or int(thin) < 1:
+            raise ValueError("draws_per_chain and thin must be >= 1 and burn_in >= 0.")
+        self.n_features = int(n_features)
+        self.seed = int(seed)
+        self.n_samples = int(n_samples)
+        self.user = SoftmaxUser(beta=beta, delta=delta)
+        self.identifiable = bool(identifiable)
+        self.infer_beta = bool(infer_beta)
+        self.draws_per_chain = int(draws_per_chain)
+        self.n_chains = math.ceil(self.n_samples / self.draws_per_chain)
+        self.burn_in = int(burn_in)
+        self.thin = int(thin)
+        self._features: NDArray[np.float64] | None = None
+        self._answers: list[Answer] = []
+        self._basis = np.eye(self.n_features)
+        self._uninformed: tuple[int, ...] = ()
+        self._state = self._prior_state(self.n_features)
+        self._history: list[_ChainState] = [self._state]
+        """``_history[n]`` is the state after ``n`` answers: undo and edits restart there."""
+        self._samples: NDArray[np.float64] | None = None
+
+    # ------------------------------------------------------------------ results
+    @property
+    def answers(self) -> list[Answer]:
+        """Every answer this belief has seen, skips included."""
+        return list(self._answers)
+
+    @property
+    def n_answers(self) -> int:
+        return len(self._answers)
+
+    @property
+    def features(self) -> NDArray[np.float64] | None:
+        """(K, G) the candidates' features of the last update (None before it)."""
+        return self._features
+
+    @property
+    def samples(self) -> NDArray[np.float64]:
+        """(M, G) posterior samples of the weights, each of unit norm."""
+        if self._samples is None:
+            s = self._state
+            z = s.draws.reshape(-1, s.draws.shape[-1])[: self.n_samples]
+            w = z @ self._basis.T
+            w.setflags(write=False)
+            self._samples = w
+        return self._samples
+
+    @property
+    def beta_samples(self) -> NDArray[np.float64]:
+        """(M,) the rationality of each sample (all equal to ``beta`` unless inferred)."""
+        lb = self._state.draws_log_beta.reshape(-1)[: self.n_samples]
+        return np.exp(lb)
+
+    @property
+    def mean(self) -> NDArray[np.float64]:
+        """(G,) the normalised mean of the samples (unit norm; zeros if they cancel exactly)."""
+        m = self.samples.mean(axis=0)
+        norm = float(np.linalg.norm(m))
+        return m / norm if norm > 0 else m
+
+    @property
+    def std(self) -> NDArray[np.float64]:
+        """(G,) per-group standard deviation of the samples."""
+        return self.samples.std(axis=0)
+
+    @property
+    def convergence(self) -> float:
+        """Mean resultant length of the samples in [0, 1]: 0 spread over the sphere, 1 collapsed."""
+        return min(1.0, float(np.linalg.norm(self.samples.mean(axis=0))))
+
+    @property
+    def ess(self) -> float:
+        """Effective sample size of the last update (``n_samples`` for exact prior draws)."""
+        return float(min(self._state.ess, self.n_samples))
+
+    @property
+    def acceptance(self) -> float:
+        """Metropolis-Hastings acceptance rate while recording the last samples."""
+        return self._state.acceptance
+
+    @property
+    def centred(self) -> bool:
+        """Whether the weights are orthogonal to the all-ones direction (sum to zero)."""
+        if not self.identifiable or self._features is None:
+            return False
+        ones = np.ones(self.n_features) / math.sqrt(self.n_features)
+        return bool(np.linalg.norm(self._basis.T @ ones) < 1e-8)
+
+    @property
+    def uninformed_groups(self) -> tuple[int, ...]:
+        """Indices of groups whose share is the same in every candidate: no answer informs them."""
+        return self._uninformed
+
+    @property
+    def rank(self) -> int:
+        """Dimension of the space the samples live in."""
+        return int(self._basis.shape[1])
+
+    def utilities(self, features: ArrayLike) -> NDArray[np.float64]:
+        """(M, K) ``beta_m * w_m . phi_k``: each sample's scaled reward of each candidate."""
+        phi = np.asarray(features, dtype=np.float64)
+        return (self.samples @ phi.T) * self.beta_samples[:, None]
+
+    def summary(self, group_names: Sequence[str]) -> dict[str, object]:
+        """The belief as the API reports it: mean, std per group, convergence, centring."""
+        if len(group_names) != self.n_features:
+            raise ValueError(
+                f"{len(group_names)} group names given for a belief over {self.n_features} features."
+            )
+        mean, std = self.mean, self.std
+        return {
+            "features": list(group_names),
+            "mean": {g: float(v) for g, v in zip(group_names, mean, strict=True)},
+            "std": {g: float(v) for g, v in zip(group_names, std, strict=True)},
+            "n_answers": self.n_answers,
+            "convergence": self.convergence,
+            "centred": self.centred,
+            "uninformed": [group_names[k] for k in self.uninformed_groups],
+            "ess": self.ess,
+        }
+
+    # ------------------------------------------------------------------ update
+    def update(
+        self, features: ArrayLike, answers: Sequence[Answer | tuple[int, int, str]]
+    ) -> SamplingBelief:
+        """The belief after ``answers`` (all of them, oldest first) on candidates ``features``.
+
+        Parameters
+        ----------
+        features
+            (K, G) the candidates' features.
+        answers
+            ``(i, j, choice)`` for every answer so far, skips included.
+
+        Returns
+        -------
+        A new belief; ``self`` is unchanged. Each answer after the prefix shared
+        with the current answers costs one sampler run.
+        """
+        phi = np.array(features, dtype=np.float64)
+        if phi.ndim != 2 or phi.shape[1] != self.n_features:
+            raise ValueError(
+                f"features must be a (K, {self.n_features}) array; got shape {phi.shape}."
+            )
+        if not np.all(np.isfinite(phi)):
+            raise ValueError("features must be finite numbers.")
+        new = as_answers(answers, phi.shape[0])
+        out = self._copy()
+        same_features = self._features is not None and np.array_equal(self._features, phi)
+        start = 0
+        if same_features:
+            while start < min(len(new), len(self._answers)) and new[start] == self._answers[start]:
+                start += 1
+            out._history = self._history[: start + 1]
+        else:
+            out._set_features(phi)
+            out._history = [out._state]
+        out._state = out._history[-1]
+        phi.setflags(write=False)
+        out._features = phi
+        rows = phi @ out._basis
+        for n in range(start + 1, len(new) + 1):
+            if new[n - 1].choice != "skip":
+                out._state = out._sample(out._state, out._evidence(rows, new[:n]), n)
+            out._history.append(out._state)
+        out._answers = list(new)
+        out._samples = None
+        return out
+
+    def _copy(self) -> SamplingBelief:
+        out = object.__new__(SamplingBelief)
+        out.__dict__.update(self.__dict__)
+        out._answers = list(self._answers)
+        out._history = list(self._history)
+        return out
+
+    def _set_features(self, phi: NDArray[np.float64]) -> None:
+        g = self.n_features
+        spread = np.ptp(phi, axis=0) if phi.shape[0] else np.zeros(g)
+        self._uninformed = tuple(int(k) for k in np.nonzero(spread <= 1e-12)[0])
+        if self.identifiable:
+            diffs = phi - phi.mean(axis=0)
+            _, sv, vt = np.linalg.svd(diffs, full_matrices=False)
+            tol = 1e-9 * max(1.0, float(sv[0]) if sv.size else 0.0)
+            r = int((sv > tol).sum())
+            if r == 0:
+                raise ValueError(
+                    "Every candidate has the same features, so no answer can say anything "
+                    "about the weights; make candidates that differ in terrain."
+                )
+            self._basis = np.ascontiguousarray(vt[:r].T)
+        else:
+            self._basis = np.eye(g)
+        self._state = self._prior_state(self._basis.shape[1])
+
+    def _evidence(self, rows: NDArray[np.float64], answers: list[Answer]) -> _Evidence:
+        r = rows.shape[1]
+        strict = [
+            rows[a.i] - rows[a.j] if a.choice == "a" else rows[a.j] - rows[a.i]
+            for a in answers
+            if a.choice in ("a", "b")
+        ]
+        equal = [rows[a.i] - rows[a.j] for a in answers if a.choice == "equal"]
+        if equal and not self.user.weak:
+            raise ValueError(
+                "An 'equal' answer needs a weak-comparison user model; create the belief with delta > 0."
+            )
+        return _Evidence(
+            strict=np.array(strict).reshape(-1, r),
+            equal=np.array(equal).reshape(-1, r),
+        )
+
+    # ------------------------------------------------------------------ sampler
+    def _prior_state(self, r: int) -> _ChainState:
+        rng = np.random.default_rng([self.seed, 0])
+        c, s = self.n_chains, self.draws_per_chain
+        z = uniform_on_sphere(rng, (c,), r)
+        draws = uniform_on_sphere(rng, (s, c), r)
+        lb0 = math.log(self.user.beta)
+        if self.infer_beta:
+            log_beta = lb0 + _LOG_BETA_PRIOR_SD * rng.standard_normal(c)
+            draws_lb = lb0 + _LOG_BETA_PRIOR_SD * rng.standard_normal((s, c))
+        else:
+            log_beta = np.full(c, lb0)
+            draws_lb = np.full((s, c), lb0)
+        return _ChainState(
+            z=z,
+            log_beta=log_beta,
+            sigma=0.5,
+            sigma_beta=0.5,
+            draws=draws,
+            draws_log_beta=draws_lb,
+            ess=float(s * c),
+            acceptance=1.0,
+        )
+
+    def _loglik(
+        self, z: NDArray[np.float64], log_beta: NDArray[np.float64], ev: _Evidence
+    ) -> NDArray[np.float64]:
+        """(C,) log-likelihood of the evidence at each chain's (w, beta), plus beta's log-prior."""
+        beta = np.exp(log_beta)[:, None]
+        d = self.user.delta
+        ll = np.zeros(z.shape[0])
+        if ev.strict.shape[0]:
+            x = beta * (z @ ev.strict.T)
+            ll += log_sigmoid(x - d).sum(axis=1)
+        if ev.equal.shape[0]:
+            y = beta * (z @ ev.equal.T)
+            ll += (log_sigmoid(y - d) + log_sigmoid(-y - d)).sum(axis=1)
+            ll += ev.equal.shape[0] * math.log(math.expm1(2.0 * d))
+        if self.infer_beta:
+            lb0 = math.log(self.user.beta)
+            ll -= 0.5 * ((log_beta - lb0) / _LOG_BETA_PRIOR_SD) ** 2
+        return ll
+
+    def _sample(self, prev: _ChainState, ev: _Evidence, n: int) -> _ChainState:
+        rng = np.random.default_rng([self.seed, n])
+        z = prev.z.copy()
+        log_beta = prev.log_beta.copy()
+        c, r = z.shape
+        sigma, sigma_b = prev.sigma, prev.sigma_beta
+        ll = self._loglik(z, log_beta, ev)
+        s = self.draws_per_chain
+        draws = np.empty((s, c, r))
+        draws_lb = np.empty((s, c))
+        n_iter = self.burn_in + s * self.thin
+        acc_w = acc_b = 0
+        rec_acc = rec_total = 0
+        for t in range(n_iter):
+            prop = z + sigma * rng.standard_normal((c, r))
+            prop /= np.linalg.norm(prop, axis=1, keepdims=True)
+            ll_prop = self._loglik(prop, log_beta, ev)
+            accept = np.log(rng.random(c)) < ll_prop - ll
+            z[accept] = prop[accept]
+            ll[accept] = ll_prop[accept]
+            n_acc = int(accept.sum())
+            acc_w += n_acc
+            if self.infer_beta:
+                prop_b = log_beta + sigma_b * rng.standard_normal(c)
+                ll_b = self._loglik(z, prop_b, ev)
+                accept_b = np.log(rng.random(c)) < ll_b - ll
+                log_beta[accept_b] = prop_b[accept_b]
+                ll[accept_b] = ll_b[accept_b]
+                acc_b += int(accept_b.sum())
+            if t < self.burn_in:
+                if (t + 1) % _ADAPT_EVERY == 0:
+                    # Robbins-Monro-like multiplicative tuning; frozen after burn-in.
+                    rate = acc_w / (_ADAPT_EVERY * c)
+                    sigma = float(
+                        np.clip(sigma * math.exp(2.0 * (rate - TARGET_ACCEPTANCE)), *_SIGMA_RANGE)
+                    )
+                    rate_b = acc_b / (_ADAPT_EVERY * c)
+                    sigma_b = float(
+                        np.clip(
+                            sigma_b * math.exp(2.0 * (rate_b - TARGET_ACCEPTANCE)), *_SIGMA_RANGE
+                        )
+                    )
+                    acc_w = acc_b = 0
+            else:
+                rec_acc += n_acc
+                rec_total += c
+                k = t - self.burn_in + 1
+                if k % self.thin == 0:
+                    draws[k // self.thin - 1] = z
+                    draws_lb[k // self.thin - 1] = log_beta
+        return _ChainState(
+            z=z,
+            log_beta=log_beta,
+            sigma=sigma,
+            sigma_beta=sigma_b,
+            draws=draws,
+            draws_log_beta=draws_lb,
+            ess=effective_sample_size(draws),
+            acceptance=rec_acc / max(rec_total, 1),
+        )

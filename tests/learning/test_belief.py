@@ -1,0 +1,149 @@
+"""SamplingBelief: reproducible, informed by answers, on the identifiable subspace."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.stats import kendalltau
+
+from backend.learning import SamplingBelief, SimulatedExpert, effective_sample_size
+
+# Four trajectories over three groups, one-hot-mean features (rows sum to 1).
+ONEHOT = np.array(
+    [
+        [1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [0.5, 0.5, 0.0],
+    ]
+)
+
+
+def random_answers(phi: np.ndarray, expert: SimulatedExpert, n: int, seed: int) -> list:
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        i, j = (int(x) for x in rng.choice(len(phi), 2, replace=False))
+        out.append((i, j, expert.answer(phi[i], phi[j])))
+    return out
+
+
+def test_prior_is_uniform_unit_vectors() -> None:
+    b = SamplingBelief(4, seed=1, n_samples=400)
+    assert b.samples.shape == (400, 4)
+    assert np.allclose(np.linalg.norm(b.samples, axis=1), 1.0)
+    assert b.convergence < 0.2
+    assert b.ess == 400
+
+
+def test_answers_move_the_belief_towards_the_preferred_group() -> None:
+    b = SamplingBelief(3, seed=0, n_samples=300).update(
+        ONEHOT, [(0, 1, "a")] * 6 + [(0, 2, "a")] * 6
+    )
+    assert np.argmax(b.mean) == 0
+    assert np.linalg.norm(b.mean) == pytest.approx(1.0)
+    assert 0.0 <= b.convergence <= 1.0
+    assert b.n_answers == 12
+
+
+def test_one_hot_features_give_centred_weights() -> None:
+    b = SamplingBelief(3, seed=0, n_samples=200).update(ONEHOT, [(0, 1, "a")])
+    assert b.centred
+    assert np.allclose(b.samples.sum(axis=1), 0.0, atol=1e-12)
+    assert b.uninformed_groups == ()
+    assert b.rank == 2
+    # Concealment-like features with no constant row sum are not centred.
+    phi = np.array([[0.2, 0.1, 0.0], [0.0, 0.3, 0.5], [0.4, 0.4, 0.1]])
+    assert not SamplingBelief(3, seed=0, n_samples=100).update(phi, []).centred
+    # ...and APReL's whole-sphere sampling can be asked for.
+    raw = SamplingBelief(3, seed=0, n_samples=100, identifiable=False).update(ONEHOT, [(0, 1, "a")])
+    assert not raw.centred and raw.rank == 3
+
+
+def test_a_group_in_no_candidate_is_reported_and_left_at_zero() -> None:
+    phi = np.array([[0.5, 0.2, 0.0, 0.0], [0.0, 0.5, 0.3, 0.0], [0.4, 0.0, 0.5, 0.0]])
+    b = SamplingBelief(4, seed=0, n_samples=200).update(phi, [(0, 1, "a"), (2, 1, "a")])
+    assert b.uninformed_groups == (3,)
+    assert np.allclose(b.samples[:, 3], 0.0, atol=1e-12)
+    summary = b.summary(("tree", "grass", "sand", "rock"))
+    assert summary["uninformed"] == ["rock"] and summary["centred"] is False
+
+
+def test_identical_candidates_cannot_inform_anything() -> None:
+    with pytest.raises(ValueError, match="same features"):
+        SamplingBelief(2, seed=0).update(np.array([[0.5, 0.5], [0.5, 0.5]]), [])
+
+
+def test_skip_changes_nothing_but_is_counted() -> None:
+    base = SamplingBelief(3, seed=4, n_samples=200).update(ONEHOT, [(0, 1, "a")])
+    skipped = base.update(ONEHOT, [(0, 1, "a"), (2, 3, "skip")])
+    assert skipped.n_answers == 2
+    assert np.array_equal(skipped.samples, base.samples)
+
+
+def test_equal_answers_pull_the_two_rewards_together() -> None:
+    phi = ONEHOT
+    equal = SamplingBelief(3, seed=0, n_samples=500).update(phi, [(0, 1, "equal")] * 8)
+    prior = SamplingBelief(3, seed=0, n_samples=500).update(phi, [])
+    gap = lambda b: np.abs(b.samples @ (phi[0] - phi[1])).mean()  # noqa: E731
+    assert gap(equal) < 0.5 * gap(prior)
+    with pytest.raises(ValueError, match="delta > 0"):
+        SamplingBelief(3, seed=0, delta=0.0).update(phi, [(0, 1, "equal")])
+
+
+def test_belief_is_a_function_of_answers_and_seed() -> None:
+    expert = SimulatedExpert([1.0, -0.5, -0.5], beta=20, seed=1)
+    answers = random_answers(ONEHOT, expert, 12, seed=2)
+    answers[5] = (answers[5][0], answers[5][1], "skip")
+    step = SamplingBelief(3, seed=7, n_samples=200)
+    for n in range(len(answers) + 1):
+        step = step.update(ONEHOT, answers[:n])
+    once = SamplingBelief(3, seed=7, n_samples=200).update(ONEHOT, answers)
+    assert np.array_equal(step.samples, once.samples)
+    assert np.array_equal(step.mean, once.mean)
+    # Undo, then answer again: the same as never having undone.
+    undone = once.update(ONEHOT, answers[:-1]).update(ONEHOT, answers)
+    assert np.array_equal(undone.samples, once.samples)
+    assert np.array_equal(
+        once.update(ONEHOT, answers[:-1]).samples,
+        SamplingBelief(3, seed=7, n_samples=200).update(ONEHOT, answers[:-1]).samples,
+    )
+    other = SamplingBelief(3, seed=8, n_samples=200).update(ONEHOT, answers)
+    assert not np.array_equal(other.samples, once.samples)
+
+
+def test_near_rational_expert_is_ranked_right() -> None:
+    rng = np.random.default_rng(0)
+    g = 5
+    phi = rng.dirichlet(np.ones(g), size=25)
+    true = np.array([0.6, 0.3, 0.0, -0.3, -0.6])
+    expert = SimulatedExpert(true, beta=200.0, seed=0)
+    b = SamplingBelief(g, seed=0, n_samples=300).update(
+        phi, random_answers(phi, expert, 60, seed=1)
+    )
+    tau = kendalltau(b.mean, true).statistic
+    assert tau == pytest.approx(1.0)
+    assert b.convergence > 0.9
+
+
+def test_inferring_beta_tells_a_careless_expert_from_a_careful_one() -> None:
+    rng = np.random.default_rng(3)
+    phi = rng.dirichlet(np.ones(3), size=20)
+    true = np.array([1.0, 0.0, -1.0]) / np.sqrt(2)
+    means = []
+    for beta in (3.0, 100.0):
+        answers = random_answers(phi, SimulatedExpert(true, beta=beta, seed=1), 40, seed=2)
+        b = SamplingBelief(3, seed=0, n_samples=200, beta=20.0, infer_beta=True).update(
+            phi, answers
+        )
+        means.append(float(np.exp(np.log(b.beta_samples).mean())))
+    assert means[0] < 20.0 < means[1]
+
+
+def test_effective_sample_size() -> None:
+    rng = np.random.default_rng(0)
+    iid = rng.standard_normal((4, 500, 2))
+    assert effective_sample_size(iid) > 1500
+    # Chains that never move after their start: four copies of each start.
+    stuck = np.repeat(rng.standard_normal((1, 500, 2)), 4, axis=0)
+    assert effective_sample_size(stuck) <= 500  # 500 distinct values
