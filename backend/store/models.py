@@ -186,6 +186,10 @@ class WeightSnapshot(Base):
     mean: Mapped[list[Any]]
     std: Mapped[list[Any]]
     convergence: Mapped[float]
+    centred: Mapped[bool] = mapped_column(Boolean)
+    """The weights are mean-centred (traversability: only differences between groups count)."""
+    uninformed: Mapped[list[Any]]
+    """Groups no answer can inform (the same share in every candidate)."""
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
 
 

@@ -3,7 +3,7 @@ costmaps, missions and IOC fits.
 
 Revision ID: 0001
 Revises: (none)
-Create Date: 2026-12-13 15:59:27.327513
+Create Date: 2026-12-13 16:07:12.250603
 """
 
 from collections.abc import Sequence
@@ -222,6 +222,8 @@ def upgrade() -> None:
         sa.Column("mean", sa.JSON(), nullable=False),
         sa.Column("std", sa.JSON(), nullable=False),
         sa.Column("convergence", sa.Double(), nullable=False),
+        sa.Column("centred", sa.Boolean(), nullable=False),
+        sa.Column("uninformed", sa.JSON(), nullable=False),
         sa.Column("created_at", sa.DateTime(timezone=True), nullable=False),
         sa.ForeignKeyConstraint(
             ["answer_id"],

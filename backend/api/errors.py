@@ -1,0 +1,78 @@
+"""How refusals become HTTP responses: always ``{"detail": "..."}``, never a traceback.
+
+- ``ValueError`` from the core or a service (a point off the map, a malformed
+  file, an unreachable goal) -> 400 with its one-sentence message;
+- :class:`NotFoundError` -> 404, :class:`ConflictError` -> 409,
+  :class:`UnauthorizedError` -> 401, :class:`PayloadTooLargeError` -> 413;
+- anything else is our bug: logged with its traceback, answered with a 500
+  that says so and leaks nothing.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import pydantic
+from fastapi import FastAPI, Request
+from fastapi.responses import JSONResponse
+
+from backend.services.errors import (
+    ConflictError,
+    NotFoundError,
+    PayloadTooLargeError,
+    UnauthorizedError,
+)
+
+log = logging.getLogger("stealthnav.api")
+
+
+def _detail(exc: BaseException, fallback: str) -> str:
+    text = str(exc).strip()
+    if isinstance(exc, KeyError) and text.startswith("'"):
+        text = text.strip("'\"")
+    return text or fallback
+
+
+def install_error_handlers(app: FastAPI) -> None:
+    """Register the exception handlers on ``app``."""
+
+    @app.exception_handler(NotFoundError)
+    async def not_found(_request: Request, exc: NotFoundError) -> JSONResponse:
+        return JSONResponse({"detail": _detail(exc, "Not found.")}, status_code=404)
+
+    @app.exception_handler(ConflictError)
+    async def conflict(_request: Request, exc: ConflictError) -> JSONResponse:
+        return JSONResponse({"detail": _detail(exc, "Conflict.")}, status_code=409)
+
+    @app.exception_handler(UnauthorizedError)
+    async def unauthorized(_request: Request, exc: UnauthorizedError) -> JSONResponse:
+        return JSONResponse(
+            {"detail": _detail(exc, "A token is needed.")},
+            status_code=401,
+            headers={"WWW-Authenticate": "Bearer"},
+        )
+
+    @app.exception_handler(PayloadTooLargeError)
+    async def too_large(_request: Request, exc: PayloadTooLargeError) -> JSONResponse:
+        return JSONResponse({"detail": _detail(exc, "Too large.")}, status_code=413)
+
+    @app.exception_handler(pydantic.ValidationError)
+    async def our_validation_bug(request: Request, exc: pydantic.ValidationError) -> JSONResponse:
+        # A pydantic error outside request parsing is a model we built wrongly, not the client's.
+        return _internal(request, exc)
+
+    @app.exception_handler(ValueError)
+    async def refused(request: Request, exc: ValueError) -> JSONResponse:
+        return JSONResponse({"detail": _detail(exc, "The request was refused.")}, status_code=400)
+
+    @app.exception_handler(Exception)
+    async def internal(request: Request, exc: Exception) -> JSONResponse:
+        return _internal(request, exc)
+
+
+def _internal(request: Request, exc: BaseException) -> JSONResponse:
+    log.error("unexpected error in %s %s", request.method, request.url.path, exc_info=exc)
+    return JSONResponse(
+        {"detail": "The server failed on this request; the error has been logged."},
+        status_code=500,
+    )

@@ -1,0 +1,138 @@
+"""The FastAPI app: every router under ``/api``, the static pages, error handling, request log.
+
+``create_app(settings)`` builds an app on its own runtime (database engine, data
+dir, caches). On start-up it migrates the database and loads the demo world when
+there is no scene (``Settings.prepare_on_start``). Routers live one per resource
+in ``backend.api.routes``; a router of another component (the 3D viewer's) is
+included when its module exists.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import logging
+import time
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from typing import Any
+
+from fastapi import APIRouter, FastAPI
+from fastapi.concurrency import run_in_threadpool
+from fastapi.staticfiles import StaticFiles
+
+from backend import __version__
+from backend.api.errors import install_error_handlers
+from backend.api.routes import costmaps, health, ioc, pages, plan, queries, scenes, sessions
+from backend.config import Settings, get_settings
+from backend.services.runtime import Runtime, build_runtime
+from backend.services.startup import prepare, start_live_viewer
+
+access_log = logging.getLogger("stealthnav.access")
+
+DESCRIPTION = """
+Learn how a ground robot should value terrain from an expert's pairwise
+preferences, and plan missions with what it learned.
+
+Points are `[x, y]` metres in the map frame. Errors are `{"detail": "..."}`:
+404 unknown id, 422 a body that does not fit the schema, 400 a request the
+domain refuses, 401 a missing or wrong token, 409 a conflicting repeat.
+Admin endpoints need `Authorization: Bearer <admin token>`; changing a
+labelling session needs its `X-Session-Token`.
+"""
+
+TAGS = [
+    {"name": "health", "description": "Is the service up."},
+    {"name": "scenes", "description": "Worlds: demo, upload, map image, visibility."},
+    {"name": "sessions", "description": "Labelling sessions: queries, answers, undo, weights."},
+    {"name": "queries", "description": "One query by id."},
+    {"name": "costmaps", "description": "Nav2 costmaps from learned or given weights."},
+    {"name": "plan", "description": "Missions: a path and its metrics over a costmap."},
+    {"name": "ioc", "description": "The demonstration baseline (max-entropy IOC)."},
+]
+
+
+class RequestLog:
+    """One log line per request: method, path, status, milliseconds (pure ASGI, cheap)."""
+
+    def __init__(self, app: Any) -> None:
+        self.app = app
+
+    async def __call__(self, scope: dict[str, Any], receive: Any, send: Any) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        start = time.perf_counter()
+        status = [500]
+
+        async def send_logged(message: dict[str, Any]) -> None:
+            if message["type"] == "http.response.start":
+                status[0] = message["status"]
+            await send(message)
+
+        try:
+            await self.app(scope, receive, send_logged)
+        finally:
+            path = scope.get("path", "")
+            if scope.get("query_string"):
+                path += "?" + scope["query_string"].decode("latin-1")
+            access_log.info(
+                "%s %s %d %.1f ms",
+                scope.get("method", "-"),
+                path,
+                status[0],
+                (time.perf_counter() - start) * 1000.0,
+            )
+
+
+def _optional_router(module: str) -> APIRouter | None:
+    """The ``router`` of ``module`` when that module exists (import errors still surface)."""
+    if importlib.util.find_spec(module) is None:
+        return None
+    return importlib.import_module(module).router  # type: ignore[no-any-return]
+
+
+def create_app(settings: Settings | None = None) -> FastAPI:
+    """The Stealthnav app on ``settings`` (default: :func:`get_settings`)."""
+    settings = settings or get_settings()
+    runtime: Runtime = build_runtime(settings)
+
+    @asynccontextmanager
+    async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
+        if settings.prepare_on_start:
+            await run_in_threadpool(prepare, runtime)
+        viewer = start_live_viewer(runtime) if settings.live_viewer else None
+        try:
+            yield
+        finally:
+            stop = getattr(viewer, "stop", None)
+            if callable(stop):
+                stop()
+            runtime.dispose()
+
+    app = FastAPI(
+        title="Stealthnav",
+        version=__version__,
+        description=DESCRIPTION,
+        openapi_tags=TAGS,
+        lifespan=lifespan,
+    )
+    app.state.runtime = runtime
+    install_error_handlers(app)
+    if settings.log_requests:
+        app.add_middleware(RequestLog)  # type: ignore[arg-type]
+
+    api = APIRouter(prefix="/api")
+    for module in (health, scenes, sessions, queries, costmaps, plan, ioc):
+        api.include_router(module.router)
+    app.include_router(api)
+    viewer = _optional_router("backend.api.routes.viewer")
+    if viewer is not None:
+        app.include_router(viewer)
+    app.include_router(pages.router)
+    app.mount(
+        "/static",
+        StaticFiles(directory=settings.frontend_dir, check_dir=False),
+        name="static",
+    )
+    return app

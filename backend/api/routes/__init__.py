@@ -1,0 +1,1 @@
+"""One router per resource; ``backend.api.main`` gathers them."""

@@ -1,0 +1,80 @@
+"""Costmaps: build one from layers, and download it as PNG, NPY or a map_server zip."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter, Response
+
+from backend.api.deps import DbDep
+from backend.api.schemas.common import error_responses
+from backend.api.schemas.costmaps import CostmapCreate, CostmapPublic
+from backend.services import costmaps
+
+router = APIRouter(prefix="/costmaps", tags=["costmaps"])
+
+
+def _file(media_type: str, what: str) -> dict[int | str, dict[str, Any]]:
+    return {200: {"content": {media_type: {}}, "description": what}, **error_responses(404)}
+
+
+@router.post(
+    "",
+    status_code=201,
+    response_model=CostmapPublic,
+    summary="Build a costmap from learned or given weights",
+    responses=error_responses(400, 404),
+)
+def create_costmap(body: CostmapCreate, db: DbDep) -> dict[str, Any]:
+    fields = body.model_dump(exclude={"scene_id"}, exclude_none=True)
+    row = costmaps.create_costmap(db, scene_id=body.scene_id, fields=fields)
+    return costmaps.costmap_summary(row)
+
+
+# The file routes come before "/{costmap_id}" so that "<id>.png" is not read as an id.
+@router.get(
+    "/{costmap_id}.png",
+    response_class=Response,
+    summary="A coloured preview of the costmap",
+    responses=_file("image/png", "A PNG image."),
+)
+def costmap_png(costmap_id: str, db: DbDep) -> Response:
+    return Response(costmaps.costmap_png(db, costmap_id), media_type="image/png")
+
+
+@router.get(
+    "/{costmap_id}.npy",
+    response_class=Response,
+    summary="The Nav2 values (uint8 H x W) as a NumPy .npy file",
+    responses=_file("application/octet-stream", "A .npy file."),
+)
+def costmap_npy(costmap_id: str, db: DbDep) -> Response:
+    return Response(
+        costmaps.costmap_npy(db, costmap_id),
+        media_type="application/octet-stream",
+        headers={"Content-Disposition": f'attachment; filename="costmap-{costmap_id}.npy"'},
+    )
+
+
+@router.get(
+    "/{costmap_id}/ros.zip",
+    response_class=Response,
+    summary="The costmap as a ROS map_server YAML + PGM (zip)",
+    responses=_file("application/zip", "A zip file."),
+)
+def costmap_ros_zip(costmap_id: str, db: DbDep) -> Response:
+    return Response(
+        costmaps.costmap_ros_zip(db, costmap_id),
+        media_type="application/zip",
+        headers={"Content-Disposition": f'attachment; filename="costmap-{costmap_id}.zip"'},
+    )
+
+
+@router.get(
+    "/{costmap_id}",
+    response_model=CostmapPublic,
+    summary="A costmap's summary",
+    responses=error_responses(404),
+)
+def get_costmap(costmap_id: str, db: DbDep) -> dict[str, Any]:
+    return costmaps.costmap_summary(costmaps.get_costmap_row(db, costmap_id))

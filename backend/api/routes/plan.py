@@ -1,0 +1,36 @@
+"""Missions: plan a path over a stored costmap or one described inline."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter
+
+from backend.api.deps import DbDep
+from backend.api.schemas.common import error_responses
+from backend.api.schemas.costmaps import PlanCreate, PlanPublic
+from backend.services import missions
+
+router = APIRouter(prefix="/plan", tags=["plan"])
+
+
+@router.post(
+    "",
+    response_model=PlanPublic,
+    summary="Plan a mission: the optimal path and its metrics",
+    responses=error_responses(400, 404),
+)
+def plan(body: PlanCreate, db: DbDep) -> dict[str, Any]:
+    fields = None
+    if body.costmap_id is None:
+        fields = body.model_dump(
+            exclude={"scene_id", "start", "goal", "costmap_id"}, exclude_none=True
+        )
+    return missions.plan_mission(
+        db,
+        scene_id=body.scene_id,
+        start=body.start,
+        goal=body.goal,
+        costmap_id=body.costmap_id,
+        fields=fields,
+    )

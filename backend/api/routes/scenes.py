@@ -1,0 +1,166 @@
+"""Scenes: list, make a demo world, upload a file, summary, map image, visibility, delete."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from fastapi import APIRouter, File, Form, Query, Request, Response, UploadFile
+from fastapi.concurrency import run_in_threadpool
+
+from backend.api.deps import AdminDep, DbDep, RuntimeDep
+from backend.api.schemas.common import error_responses
+from backend.api.schemas.scenes import (
+    SceneCreate,
+    ScenePublic,
+    VisibilityPublic,
+    VisibilityRequest,
+)
+from backend.services import scenes
+from backend.services.errors import PayloadTooLargeError
+
+router = APIRouter(prefix="/scenes", tags=["scenes"])
+
+PNG = {200: {"content": {"image/png": {}}, "description": "A PNG image."}}
+
+
+@router.get("", response_model=list[ScenePublic], summary="Every scene")
+def list_scenes(db: DbDep) -> list[dict[str, object]]:
+    return [scenes.scene_summary(row) for row in scenes.list_scenes(db)]
+
+
+@router.post(
+    "",
+    status_code=201,
+    response_model=ScenePublic,
+    summary="Make a scene of the built-in demo world",
+    responses=error_responses(400),
+)
+def create_scene(body: SceneCreate, db: DbDep) -> dict[str, object]:
+    row = scenes.create_demo_scene(
+        db,
+        name=body.name,
+        seed=body.demo.seed,
+        size=body.demo.size,
+        resolution=body.demo.resolution,
+    )
+    return scenes.scene_summary(row)
+
+
+@router.post(
+    "/upload",
+    status_code=201,
+    response_model=ScenePublic,
+    summary="Upload a native .npz scene or a ROS bundle .zip",
+    responses=error_responses(400, 413),
+)
+async def upload_scene(
+    request: Request,
+    db: DbDep,
+    runtime: RuntimeDep,
+    file: Annotated[UploadFile, File(description="A native .npz or a ROS bundle .zip.")],
+    name: Annotated[str, Form(max_length=200)] = "",
+) -> dict[str, object]:
+    limit = runtime.settings.max_upload_bytes
+    declared = request.headers.get("content-length")
+    if declared is not None and declared.isdigit() and int(declared) > limit + 64 * 1024:
+        raise PayloadTooLargeError(_too_large(limit))
+    filename = file.filename or "upload"
+
+    def store() -> dict[str, object]:
+        with runtime.data.temporary(suffix=".upload") as tmp:
+            with open(tmp, "wb") as out:
+                copied = 0
+                while chunk := file.file.read(1024 * 1024):
+                    copied += len(chunk)
+                    if copied > limit:
+                        raise PayloadTooLargeError(_too_large(limit))
+                    out.write(chunk)
+            if copied == 0:
+                raise ValueError(
+                    f"'{filename}' is empty; upload a .npz scene or a ROS bundle .zip."
+                )
+            row = scenes.import_scene_file(db, path=tmp, filename=filename, name=name)
+        return scenes.scene_summary(row)
+
+    return await run_in_threadpool(store)
+
+
+def _too_large(limit: int) -> str:
+    return f"The file is larger than the {limit / 1e6:g} MB this server accepts; crop or downsample the scene."
+
+
+@router.get(
+    "/{scene_id}",
+    response_model=ScenePublic,
+    summary="A scene's summary",
+    responses=error_responses(404),
+)
+def get_scene(scene_id: str, db: DbDep) -> dict[str, object]:
+    return scenes.scene_summary(scenes.get_scene(db, scene_id))
+
+
+@router.get(
+    "/{scene_id}/map.png",
+    response_class=Response,
+    summary="The terrain in its class colours",
+    responses={**PNG, **error_responses(404)},
+)
+def map_png(scene_id: str, db: DbDep) -> Response:
+    return Response(scenes.map_png(db, scene_id), media_type="image/png")
+
+
+@router.post(
+    "/{scene_id}/visibility",
+    response_model=VisibilityPublic,
+    summary="What an adversary at a point sees",
+    responses=error_responses(400, 404),
+)
+def post_visibility(scene_id: str, body: VisibilityRequest, db: DbDep) -> VisibilityPublic:
+    world = scenes.get_world(db, scene_id)
+    params = scenes.VisibilityParams(
+        adversary=(body.adversary[0], body.adversary[1]),
+        eye_height=body.eye_height,
+        target_height=body.target_height,
+        exclusion_radius=body.exclusion_radius,
+    )
+    vis = scenes.visibility_layers(db, world, params)
+    return VisibilityPublic(
+        visible_fraction=scenes.visible_fraction(vis.visible),
+        image=f"/api/scenes/{scene_id}/visibility.png?{params.query_string()}",
+    )
+
+
+@router.get(
+    "/{scene_id}/visibility.png",
+    response_class=Response,
+    summary="The visible cells tinted over the terrain (the image of POST .../visibility)",
+    responses={**PNG, **error_responses(400, 404)},
+)
+def visibility_png(
+    scene_id: str,
+    db: DbDep,
+    x: Annotated[float, Query(allow_inf_nan=False, description="Adversary x, metres.")],
+    y: Annotated[float, Query(allow_inf_nan=False, description="Adversary y, metres.")],
+    eye_height: Annotated[float, Query(ge=0, le=1000, allow_inf_nan=False)] = 1.5,
+    target_height: Annotated[float, Query(ge=0, le=1000, allow_inf_nan=False)] = 1.0,
+    exclusion_radius: Annotated[float, Query(ge=0, le=100000, allow_inf_nan=False)] = 10.0,
+) -> Response:
+    params = scenes.VisibilityParams(
+        adversary=(x, y),
+        eye_height=eye_height,
+        target_height=target_height,
+        exclusion_radius=exclusion_radius,
+    )
+    return Response(scenes.visibility_png(db, scene_id, params), media_type="image/png")
+
+
+@router.delete(
+    "/{scene_id}",
+    status_code=204,
+    response_class=Response,
+    summary="Delete a scene and everything made on it (admin)",
+    responses=error_responses(401, 404),
+)
+def delete_scene(scene_id: str, db: DbDep, _admin: AdminDep) -> Response:
+    scenes.delete_scene(db, scene_id)
+    return Response(status_code=204)

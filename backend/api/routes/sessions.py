@@ -1,0 +1,146 @@
+"""Labelling sessions: create, the query to show, answers, undo, weights, export, delete."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter, Response
+
+from backend.api.deps import AdminDep, DbDep, SessionTokenDep
+from backend.api.schemas.common import error_responses
+from backend.api.schemas.sessions import (
+    AnswerCreate,
+    AnswerPublic,
+    QueryPublic,
+    SessionCreate,
+    SessionCreated,
+    SessionExport,
+    SessionPublic,
+    UndoPublic,
+    WeightsPublic,
+)
+from backend.services import sessions
+
+router = APIRouter(prefix="/sessions", tags=["sessions"])
+
+
+@router.post(
+    "",
+    status_code=201,
+    response_model=SessionCreated,
+    summary="Start a labelling session (makes the candidates and returns the session token)",
+    responses=error_responses(400, 404),
+)
+def create_session(body: SessionCreate, db: DbDep) -> dict[str, Any]:
+    made = sessions.create_session(
+        db,
+        scene_id=body.scene_id,
+        annotator=body.annotator,
+        mode=body.mode,
+        start=body.start,
+        goal=body.goal,
+        adversary=body.adversary,
+        n_candidates=body.n_candidates,
+        acquisition=body.acquisition,
+        seed=body.seed,
+    )
+    out = sessions.session_summary(made.row, 0)
+    out["n_candidates"] = made.n_candidates
+    out["token"] = made.token
+    return out
+
+
+@router.get(
+    "",
+    response_model=list[SessionPublic],
+    summary="Every session, newest first (admin)",
+    responses=error_responses(401),
+)
+def list_sessions(db: DbDep, _admin: AdminDep) -> list[dict[str, Any]]:
+    return sessions.list_sessions(db)
+
+
+@router.get(
+    "/{session_id}",
+    response_model=SessionPublic,
+    summary="A session's summary",
+    responses=error_responses(404),
+)
+def get_session(session_id: str, db: DbDep) -> dict[str, Any]:
+    return sessions.describe_session(db, session_id)
+
+
+@router.get(
+    "/{session_id}/query",
+    response_model=QueryPublic,
+    summary="The pair to show now (the same until it is answered)",
+    responses=error_responses(404, 409),
+)
+def get_query(session_id: str, db: DbDep) -> dict[str, Any]:
+    return sessions.current_query(db, session_id)
+
+
+@router.post(
+    "/{session_id}/answers",
+    status_code=201,
+    response_model=AnswerPublic,
+    summary="Answer the current query (idempotent: the same answer again -> 200)",
+    responses={
+        200: {
+            "model": AnswerPublic,
+            "description": "This query was already answered with this choice.",
+        },
+        **error_responses(401, 404, 409),
+    },
+)
+def post_answer(
+    session_id: str, body: AnswerCreate, db: DbDep, token: SessionTokenDep, response: Response
+) -> dict[str, Any]:
+    sessions.check_session_token(sessions.get_session(db, session_id), token)
+    out, created = sessions.answer_query(db, session_id, query_id=body.query_id, choice=body.choice)
+    if not created:
+        response.status_code = 200
+    return out
+
+
+@router.delete(
+    "/{session_id}/answers/last",
+    response_model=UndoPublic,
+    summary="Undo the last answer (its query becomes the current one again)",
+    responses=error_responses(401, 404, 409),
+)
+def undo_answer(session_id: str, db: DbDep, token: SessionTokenDep) -> dict[str, Any]:
+    sessions.check_session_token(sessions.get_session(db, session_id), token)
+    return sessions.undo_last_answer(db, session_id)
+
+
+@router.get(
+    "/{session_id}/weights",
+    response_model=WeightsPublic,
+    summary="The learned weights after every stored answer",
+    responses=error_responses(404),
+)
+def get_weights(session_id: str, db: DbDep) -> dict[str, Any]:
+    return sessions.session_weights(db, session_id)
+
+
+@router.get(
+    "/{session_id}/export",
+    response_model=SessionExport,
+    summary="The whole record of a session (admin)",
+    responses=error_responses(401, 404),
+)
+def export_session(session_id: str, db: DbDep, _admin: AdminDep) -> dict[str, Any]:
+    return sessions.export_session(db, session_id)
+
+
+@router.delete(
+    "/{session_id}",
+    status_code=204,
+    response_class=Response,
+    summary="Delete a session and its answers (admin)",
+    responses=error_responses(401, 404),
+)
+def delete_session(session_id: str, db: DbDep, _admin: AdminDep) -> Response:
+    sessions.delete_session(db, session_id)
+    return Response(status_code=204)

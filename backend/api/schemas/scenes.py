@@ -1,0 +1,107 @@
+"""Scenes: what a client sends to make one and what it gets back."""
+
+from __future__ import annotations
+
+from datetime import datetime
+
+from pydantic import BaseModel, ConfigDict, Field
+
+from backend.api.schemas.common import Metres, Point
+
+
+class DemoSpec(BaseModel):
+    """The built-in demo world: deterministic from its seed and size."""
+
+    seed: int = Field(0, examples=[7])
+    size: int = Field(256, ge=64, le=2048, description="Cells a side.", examples=[256])
+    resolution: float = Field(
+        1.0, gt=0, le=100, allow_inf_nan=False, description="Metres per cell."
+    )
+
+
+class SceneCreate(BaseModel):
+    model_config = ConfigDict(
+        json_schema_extra={"examples": [{"name": "demo", "demo": {"seed": 7, "size": 256}}]}
+    )
+
+    name: str = Field("", max_length=200)
+    demo: DemoSpec
+
+
+class ScenePublic(BaseModel):
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {
+                    "id": "3f2a9c0e5b7d4e1f8a6b2c3d4e5f6a7b",
+                    "name": "demo",
+                    "width": 256,
+                    "height": 256,
+                    "resolution": 1.0,
+                    "origin": [0.0, 0.0],
+                    "classes": ["tree", "bush", "grass", "water"],
+                    "groups": {"tree_bush": ["tree", "bush"], "water": ["water"]},
+                    "lethal": ["building"],
+                    "source": "demo",
+                    "created_at": "2026-01-01T12:00:00Z",
+                }
+            ]
+        }
+    )
+
+    id: str
+    name: str
+    width: int
+    height: int
+    resolution: float
+    origin: list[float]
+    classes: list[str]
+    groups: dict[str, list[str]]
+    lethal: list[str]
+    source: str = Field(description="'demo' or 'upload'.")
+    created_at: datetime
+
+
+class VisibilityRequest(BaseModel):
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {
+                    "adversary": [128.0, 128.0],
+                    "eye_height": 1.5,
+                    "target_height": 1.0,
+                    "exclusion_radius": 10.0,
+                }
+            ]
+        }
+    )
+
+    adversary: Point
+    eye_height: Metres = Field(
+        1.5, ge=0, le=1000, description="Metres above the adversary's cell surface."
+    )
+    target_height: Metres = Field(
+        1.0, ge=0, le=1000, description="Metres above each target cell's ground."
+    )
+    exclusion_radius: Metres = Field(
+        10.0,
+        ge=0,
+        le=100000,
+        description="Concealers nearer than this to the adversary do not count.",
+    )
+
+
+class VisibilityPublic(BaseModel):
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {
+                    "visible_fraction": 0.31,
+                    "image": "/api/scenes/3f2a9c0e5b7d4e1f8a6b2c3d4e5f6a7b/visibility.png?x=128&y=128&eye_height=1.5&target_height=1&exclusion_radius=10",
+                }
+            ]
+        }
+    )
+
+    visible_fraction: float = Field(description="Share of the map's cells the adversary sees.")
+    image: str = Field(description="URL of a PNG: the visible cells tinted over the terrain.")

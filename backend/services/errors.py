@@ -1,0 +1,24 @@
+"""The refusals a service can give, each mapped to one HTTP status by the API.
+
+A ``ValueError`` from the core or a service (a point off the map, a malformed
+file, an unreachable goal...) is a domain refusal: 400. The classes here are
+the other outcomes a client can cause.
+"""
+
+from __future__ import annotations
+
+
+class NotFoundError(Exception):
+    """An id that names nothing (404)."""
+
+
+class ConflictError(Exception):
+    """A request that conflicts with what is stored: a stale or repeated answer (409)."""
+
+
+class UnauthorizedError(Exception):
+    """A missing or wrong token (401)."""
+
+
+class PayloadTooLargeError(ValueError):
+    """An upload over the configured size limit (413)."""

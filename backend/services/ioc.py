@@ -1,0 +1,87 @@
+"""IOC fits: weights learned from driven or drawn demonstrations (the baseline)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from sqlalchemy.orm import Session
+
+from backend.services import scenes
+from backend.services.errors import NotFoundError
+from backend.store.models import IocFitRow
+
+# A request waits for its fit; this bounds the wait (the fit then stops, not converged).
+FIT_TIME_LIMIT_S = 60.0
+
+
+def fit_summary(row: IocFitRow, group_names: Sequence[str]) -> dict[str, Any]:
+    return {
+        "id": row.id,
+        "scene_id": row.scene_id,
+        "mode": row.mode,
+        "weights": dict(zip(group_names, row.weights, strict=True)),
+        "iterations": row.iterations,
+        "log_likelihood": row.log_likelihood,
+    }
+
+
+def create_fit(
+    db: Session,
+    *,
+    scene_id: str,
+    mode: str,
+    demonstrations: Sequence[Sequence[Sequence[float]]],
+    adversary: Sequence[float] | None = None,
+) -> dict[str, Any]:
+    """Fit MaxEnt IOC weights to ``demonstrations`` ([[x, y], ...] each) and store them.
+
+    Raises ``ValueError`` for a concealment fit without an adversary, a point off the
+    map, or a demonstration the fit cannot use (the IOC's own message).
+    """
+    from backend.ioc import fit_ioc
+
+    world = scenes.get_world(db, scene_id)
+    gamma = None
+    if mode == "concealment":
+        if adversary is None:
+            raise ValueError(
+                "A concealment fit needs the adversary [x, y] the demonstrations hid from."
+            )
+    if adversary is not None:
+        vis = scenes.visibility_layers(
+            db, world, scenes.VisibilityParams(adversary=(adversary[0], adversary[1]))
+        )
+        gamma = vis.gamma if mode == "concealment" else None
+    demos = []
+    for k, demo in enumerate(demonstrations):
+        pts = np.asarray(demo, np.float64).reshape(-1, 2)
+        if len(pts) < 2:
+            raise ValueError(
+                f"Demonstration {k} has {len(pts)} point; a demonstration needs a start and a goal."
+            )
+        for p in (pts[0], pts[-1]):
+            scenes.check_point(world, p.tolist(), f"point of demonstration {k}")
+        demos.append(pts)
+    fit = fit_ioc(world, demos, mode, gamma, frame="points", time_limit=FIT_TIME_LIMIT_S)
+    row = IocFitRow(
+        scene_id=scene_id,
+        mode=mode,
+        adversary_x=None if adversary is None else float(adversary[0]),
+        adversary_y=None if adversary is None else float(adversary[1]),
+        demonstrations=[d.round(4).tolist() for d in demos],
+        weights=[float(v) for v in fit.weights],
+        iterations=int(fit.iterations),
+        log_likelihood=float(fit.log_likelihood),
+    )
+    db.add(row)
+    db.commit()
+    return fit_summary(row, world.group_names)
+
+
+def get_fit(db: Session, fit_id: str) -> dict[str, Any]:
+    row = db.get(IocFitRow, fit_id)
+    if row is None:
+        raise NotFoundError(f"There is no IOC fit '{fit_id}'.")
+    return fit_summary(row, scenes.get_world(db, row.scene_id).group_names)

@@ -1,0 +1,79 @@
+"""Missions: the optimal path between a start and a goal over a costmap, and its metrics."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from sqlalchemy.orm import Session
+
+from backend.services import costmaps, scenes
+from backend.store.models import MissionRow
+
+
+def plan_mission(
+    db: Session,
+    *,
+    scene_id: str,
+    start: Sequence[float],
+    goal: Sequence[float],
+    costmap_id: str | None = None,
+    fields: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
+    """Plan on costmap ``costmap_id``, or on a new one built from ``fields``; store the mission.
+
+    ``unconcealed_fraction`` is measured against the costmap's adversary (None without
+    one). Raises ``ValueError`` (``PlanningError``) naming why when the start or goal is
+    unusable or the goal unreachable.
+    """
+    from backend.planning import path_metrics, plan_path
+
+    world = scenes.get_world(db, scene_id)
+    if costmap_id is not None:
+        row = costmaps.get_costmap_row(db, costmap_id)
+        if row.scene_id != scene_id:
+            raise ValueError(
+                f"Costmap '{costmap_id}' was built on scene '{row.scene_id}', not on scene "
+                f"'{scene_id}'; plan on that scene or build a costmap for this one."
+            )
+    else:
+        row = costmaps.create_costmap(db, scene_id=scene_id, fields=fields or {})
+    costmap = costmaps.load_costmap(db, row)
+    path = plan_path(costmap, list(start), list(goal))
+    visible = None
+    if row.adversary_x is not None:
+        visible = scenes.visibility_layers(
+            db,
+            world,
+            scenes.VisibilityParams(adversary=(row.adversary_x, row.adversary_y)),  # type: ignore[arg-type]
+        ).visible
+    metrics = path_metrics(world, path.cells, costmap=costmap, visible=visible)
+    points = np.asarray(path.points, np.float64).round(4).tolist()
+    unconcealed = metrics.get("unconcealed_fraction")
+    mission = MissionRow(
+        scene_id=scene_id,
+        costmap_id=row.id,
+        start_x=float(start[0]),
+        start_y=float(start[1]),
+        goal_x=float(goal[0]),
+        goal_y=float(goal[1]),
+        path=points,
+        length_m=float(path.length_m),
+        unconcealed_fraction=None if unconcealed is None else float(unconcealed),
+        cost=float(path.cost),
+        failure=metrics.get("failure"),
+        planning_ms=float(path.planning_ms),
+    )
+    db.add(mission)
+    db.commit()
+    return {
+        "path": points,
+        "length_m": mission.length_m,
+        "unconcealed_fraction": mission.unconcealed_fraction,
+        "cost": mission.cost,
+        "failure": mission.failure,
+        "planning_ms": mission.planning_ms,
+        "mission_id": mission.id,
+        "costmap_id": row.id,
+    }

@@ -1,0 +1,145 @@
+"""What the services share within one process: settings, database, data dir and caches.
+
+A :class:`Runtime` is made once per app. Every database session made by its
+``session_factory`` carries it in ``Session.info``, so a service function needs
+only the ``db`` argument (``runtime_of(db)``) to reach files and caches.
+
+The caches here only ever hold what can be rebuilt from the database and the
+data dir: worlds loaded from scene files, candidate sets, beliefs keyed by the
+exact answers they were built from. Another process (a second worker) keeps
+its own; a stale entry is detected by its key and rebuilt.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections import OrderedDict
+from collections.abc import Callable, Hashable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from typing import Any, Generic, TypeVar
+
+from sqlalchemy import Engine
+from sqlalchemy.orm import Session, sessionmaker
+
+from backend.config import Settings
+from backend.store import DataDir, make_engine
+
+T = TypeVar("T")
+
+
+class LruCache(Generic[T]):
+    """A small thread-safe least-recently-used cache."""
+
+    def __init__(self, maxsize: int) -> None:
+        self.maxsize = maxsize
+        self._items: OrderedDict[Hashable, T] = OrderedDict()
+        self._lock = threading.Lock()
+
+    def get(self, key: Hashable) -> T | None:
+        with self._lock:
+            value = self._items.get(key)
+            if value is not None:
+                self._items.move_to_end(key)
+            return value
+
+    def put(self, key: Hashable, value: T) -> None:
+        with self._lock:
+            self._items[key] = value
+            self._items.move_to_end(key)
+            while len(self._items) > self.maxsize:
+                self._items.popitem(last=False)
+
+    def get_or_make(self, key: Hashable, make: Callable[[], T]) -> T:
+        value = self.get(key)
+        if value is None:
+            value = make()
+            self.put(key, value)
+        return value
+
+    def discard(self, key: Hashable) -> None:
+        with self._lock:
+            self._items.pop(key, None)
+
+    def discard_where(self, predicate: Callable[[Hashable], bool]) -> None:
+        with self._lock:
+            for key in [k for k in self._items if predicate(k)]:
+                del self._items[key]
+
+    def clear(self) -> None:
+        with self._lock:
+            self._items.clear()
+
+
+class KeyedLocks:
+    """One re-entrant lock per key (a labelling session), made on first use.
+
+    Serialises one session's answers within this process; the database's unique
+    constraints and row locks do it across processes.
+    """
+
+    def __init__(self) -> None:
+        self._locks: dict[str, threading.RLock] = {}
+        self._guard = threading.Lock()
+
+    @contextmanager
+    def hold(self, key: str) -> Iterator[None]:
+        with self._guard:
+            lock = self._locks.setdefault(key, threading.RLock())
+        with lock:
+            yield
+
+
+@dataclass
+class Runtime:
+    """The process-wide state of one app."""
+
+    settings: Settings
+    engine: Engine
+    session_factory: sessionmaker[Session]
+    data: DataDir
+    admin_token: str = ""
+    admin_token_made: bool = False
+    """The token was made at this start (and is printed once)."""
+    worlds: LruCache[Any] = field(default_factory=lambda: LruCache(8))
+    visibility: LruCache[Any] = field(default_factory=lambda: LruCache(32))
+    costmaps: LruCache[Any] = field(default_factory=lambda: LruCache(16))
+    candidates: LruCache[Any] = field(default_factory=lambda: LruCache(512))
+    beliefs: LruCache[Any] = field(default_factory=lambda: LruCache(512))
+    session_locks: KeyedLocks = field(default_factory=KeyedLocks)
+
+    def clear_caches(self) -> None:
+        """Forget everything held in memory (as a restart would)."""
+        for cache in (self.worlds, self.visibility, self.costmaps, self.candidates, self.beliefs):
+            cache.clear()
+
+    def dispose(self) -> None:
+        self.engine.dispose()
+
+
+def build_runtime(settings: Settings) -> Runtime:
+    """The runtime for ``settings``: engine, session factory and data dir (made if missing)."""
+    data = DataDir(settings.data_dir)
+    engine = make_engine(settings.resolved_database_url)
+    factory: sessionmaker[Session] = sessionmaker(engine, expire_on_commit=False)
+    from backend.services.startup import resolve_admin_token
+
+    token, made = resolve_admin_token(settings, data.root)
+    runtime = Runtime(
+        settings=settings,
+        engine=engine,
+        session_factory=factory,
+        data=data,
+        admin_token=token,
+        admin_token_made=made,
+    )
+    factory.configure(info={"runtime": runtime})
+    return runtime
+
+
+def runtime_of(db: Session) -> Runtime:
+    """The runtime a database session was made by."""
+    runtime = db.info.get("runtime")
+    if runtime is None:
+        raise RuntimeError("This database session was not made by a service runtime.")
+    return runtime  # type: ignore[no-any-return]
