@@ -122,8 +122,11 @@ def save_npz(world: World, path: str | os.PathLike[str]) -> Path:
 def npz_bytes(world: World) -> bytes:
     """The native ``.npz`` file of ``world`` as bytes."""
     buf = io.BytesIO()
+    # Attribution is owed for imported data (OSM...): kept, as one extra key, when there is any.
+    extra = {"attribution": np.array(world.attribution)} if world.attribution else {}
     np.savez_compressed(
         buf,
+        **extra,
         labels=world.labels,
         classes=np.array(world.classes, dtype=str),
         elevation=world.elevation,
@@ -204,7 +207,8 @@ def load_npz(src: Source, *, name: str | None = None) -> World:
         lethal = get("lethal")
         if lethal.ndim != 1 or (lethal.size and lethal.dtype.kind != "U"):
             raise WorldFormatError(f"{where}: 'lethal' must be a 1-D array of class names.")
-        stored_name = str(npz["name"]) if "name" in npz.files else None
+        stored_name = str(get("name")) if "name" in npz.files else None
+        attribution = str(get("attribution")) if "attribution" in npz.files else ""
     return _build_world(
         where,
         classes=tuple(str(c) for c in classes),
@@ -216,6 +220,7 @@ def load_npz(src: Source, *, name: str | None = None) -> World:
         resolution=float(resolution),
         origin=(float(origin[0]), float(origin[1])),
         name=name if name is not None else (stored_name or _stem(src)),
+        attribution=attribution,
     )
 
 
@@ -337,6 +342,8 @@ def ros_bundle_bytes(world: World, *, heights: str = "npy") -> bytes:
         "lethal": list(world.lethal),
         "layers": layers,
     }
+    if world.attribution:
+        scene["attribution"] = world.attribution
     for key in ("elevation", "object_height"):
         arr = getattr(world, key)
         if heights == "npy":
@@ -448,6 +455,10 @@ def load_ros_bundle(src: Source, *, name: str | None = None) -> World:
             if key not in scene:
                 raise WorldFormatError(f"{sw} lacks the field '{key}'.")
         resolution = _number(scene["resolution"], f"{sw} 'resolution'")
+        if resolution <= 0:
+            raise WorldFormatError(
+                f"{sw} 'resolution' must be a positive number of metres per cell; got {resolution}."
+            )
         origin = scene["origin"]
         if not isinstance(origin, list) or len(origin) not in (2, 3):
             raise WorldFormatError(f"{sw} 'origin' must be [x, y] (or map_server's [x, y, yaw]).")
@@ -526,6 +537,7 @@ def load_ros_bundle(src: Source, *, name: str | None = None) -> World:
             for key in ("elevation", "object_height")
         }
         scene_title = scene.get("name")
+        attribution = str(scene.get("attribution") or "")
     return _build_world(
         where,
         classes=classes,
@@ -537,6 +549,7 @@ def load_ros_bundle(src: Source, *, name: str | None = None) -> World:
         resolution=resolution,
         origin=(ox, oy),
         name=name if name is not None else (str(scene_title) if scene_title else _stem(src)),
+        attribution=attribution,
     )
 
 
