@@ -119,6 +119,275 @@ def _import_osm(ns: argparse.Namespace) -> None:
         print(f"wrote {ns.png}")
 
 
+# ---------------------------------------------------------------------- planning
+_COSTMAP_ARGS = (
+    arg("world", help="a world file (.npz, ROS bundle .zip)"),
+    arg("--trav-weights", default=None, metavar="G=W,...",
+        help="traversability weight per group, e.g. road=1,grass=0.5,water=-1 (every group)"),
+    arg("--conc-weights", default=None, metavar="G=W,...", help="concealment weight per group"),
+    arg("--adversary", type=float, nargs=2, metavar=("X", "Y"), default=None,
+        help="adversary position in metres (needed for concealment)"),
+    arg("--context", nargs="+", default=None, metavar="A",
+        help="traverse | conceal | balance, or two factors A_T A_C (default: the layers given)"),
+    arg("--inscribed-radius", type=float, default=None, help="metres (default: Warthog, 0.69)"),
+    arg("--inflation-radius", type=float, default=None, help="metres (default 2.5)"),
+    arg("--cost-scaling-factor", type=float, default=None, help="per metre (default 3.0)"),
+)
+
+
+def _parse_weights(text: str | None, flag: str) -> dict[str, float] | None:
+    if text is None:
+        return None
+    weights: dict[str, float] = {}
+    for item in text.split(","):
+        name, sep, value = item.partition("=")
+        try:
+            weights[name.strip()] = float(value)
+        except ValueError:
+            sep = ""
+        if not sep or not name.strip():
+            raise CommandError(f"{flag} takes GROUP=WEIGHT pairs separated by commas; got '{item}'.")
+    return weights
+
+
+def _mission_costmap(ns: argparse.Namespace) -> tuple[Any, Any, Any]:
+    """(world, costmap, visibility or None) from the shared costmap options."""
+    from dataclasses import replace
+
+    from backend.planning import InflationParams, build_costmap
+    from backend.world.formats import load_world
+
+    world = load_world(ns.world)
+    vis = None
+    if ns.adversary is not None:
+        from backend.sight import visibility
+
+        vis = visibility(world, ns.adversary)
+    context: Any = None
+    if ns.context is not None:
+        if len(ns.context) == 1:
+            context = ns.context[0]
+        elif len(ns.context) == 2:
+            try:
+                context = (float(ns.context[0]), float(ns.context[1]))
+            except ValueError:
+                raise CommandError(f"--context takes a preset name or two numbers; got {ns.context}.") from None
+        else:
+            raise CommandError(f"--context takes a preset name or two numbers; got {ns.context}.")
+    changes = {
+        k: getattr(ns, k)
+        for k in ("inscribed_radius", "inflation_radius", "cost_scaling_factor")
+        if getattr(ns, k) is not None
+    }
+    costmap = build_costmap(
+        world,
+        traversability=_parse_weights(ns.trav_weights, "--trav-weights"),
+        concealment=_parse_weights(ns.conc_weights, "--conc-weights"),
+        gamma=None if vis is None else vis.gamma,
+        context=context,
+        inflation=replace(InflationParams(), **changes),
+    )
+    return world, costmap, vis
+
+
+@command(
+    "costmap",
+    "Build a mission costmap from learned weights and write it as PNG, NPY and/or ROS map_server files.",
+    *_COSTMAP_ARGS,
+    arg("--out-png", default=None, help="coloured preview PNG"),
+    arg("--out-npy", default=None, help="Nav2 uint8 values as .npy"),
+    arg("--out-ros", default=None, help="map_server YAML + PGM into this directory (or a .zip)"),
+    arg("--ros-mode", choices=("scale", "trinary"), default="scale", help="map_server mode (default scale)"),
+)
+def _costmap(ns: argparse.Namespace) -> None:
+    from backend.planning import save_costmap_png, save_map_server, save_npy
+
+    _, costmap, _ = _mission_costmap(ns)
+    stats = costmap.stats()
+    print(
+        f"costmap {costmap.grid.width} x {costmap.grid.height}, context {stats['context']}: "
+        f"{stats['lethal']} lethal, {stats['inscribed']} inscribed, {stats['graded']} graded, "
+        f"{stats['free']} free cells"
+    )
+    if not (ns.out_png or ns.out_npy or ns.out_ros):
+        print("(nothing written: give --out-png, --out-npy or --out-ros)")
+    if ns.out_png:
+        print(f"wrote {save_costmap_png(costmap, ns.out_png)}")
+    if ns.out_npy:
+        print(f"wrote {save_npy(costmap, ns.out_npy)}")
+    if ns.out_ros:
+        print(f"wrote {save_map_server(costmap, ns.out_ros, mode=ns.ros_mode)}")
+
+
+@command(
+    "plan",
+    "Plan the optimal path of a mission over its costmap and print the path's metrics.",
+    *_COSTMAP_ARGS,
+    arg("--start", type=float, nargs=2, metavar=("X", "Y"), required=True, help="metres"),
+    arg("--goal", type=float, nargs=2, metavar=("X", "Y"), required=True, help="metres"),
+    arg("--out-png", default=None, help="the costmap preview with the path drawn in white"),
+)
+def _plan(ns: argparse.Namespace) -> None:
+    from backend.planning import path_metrics, plan_path
+
+    world, costmap, vis = _mission_costmap(ns)
+    path = plan_path(costmap, ns.start, ns.goal)
+    metrics = path_metrics(
+        world, path.cells, costmap=costmap, visible=None if vis is None else vis.visible
+    )
+    unconcealed = metrics["unconcealed_fraction"]
+    clearance = metrics["min_clearance_m"]
+    print(f"path: {len(path.cells)} cells, planned in {path.planning_ms:.1f} ms")
+    print(f"  length_m              {metrics['length_m']:.2f}")
+    print(f"  cost                  {metrics['cost']:.2f}")
+    print(f"  unconcealed_fraction  {'n/a (no --adversary)' if unconcealed is None else f'{unconcealed:.3f}'}")
+    print(f"  min_clearance_m       {'n/a (no obstacles)' if clearance is None else f'{clearance:.2f}'}")
+    print(f"  failure               {metrics['failure'] or 'none'}")
+    if ns.out_png:
+        from backend.planning import render_costmap
+        from backend.world.render import png_bytes
+
+        rgb = render_costmap(costmap).copy()
+        rgb[path.cells[:, 0], path.cells[:, 1]] = (255, 255, 255)
+        with open(ns.out_png, "wb") as fh:
+            fh.write(png_bytes(rgb))
+        print(f"wrote {ns.out_png}")
+
+
+# ---------------------------------------------------------------------- service
+@command(
+    "serve",
+    "Serve the REST API, the pages and the 3D viewer (migrates the database first).",
+    arg("--host", default=None, help="interface to listen on (default 127.0.0.1)"),
+    arg("--port", type=int, default=None, help="HTTP port (default 8000)"),
+    arg("--data-dir", default=None, help="runtime data: database, scenes, caches (default data)"),
+    arg("--viewer-port", type=int, default=None, help="live 3D viewer port (default 8081)"),
+)
+def _serve(ns: argparse.Namespace) -> None:
+    from backend.app import serve
+
+    serve(host=ns.host, port=ns.port, data_dir=ns.data_dir, viewer_port=ns.viewer_port)
+
+
+@command(
+    "db",
+    "Database maintenance: 'upgrade' migrates to the newest schema (DATABASE_URL or the data dir's SQLite).",
+    arg("action", choices=["upgrade"]),
+    arg("--data-dir", default=None, help="where the SQLite file lives (default data)"),
+)
+def _db(ns: argparse.Namespace) -> None:
+    from backend.app import upgrade
+
+    print(upgrade(data_dir=ns.data_dir))
+
+
+# ---------------------------------------------------------------------- viewer
+@command(
+    "render-query",
+    "Write the 3D scene of a pair of planned trajectories as a viser recording (.viser).",
+    arg("--world", required=True, help="a world file (.npz, ROS bundle .zip) or 'demo'"),
+    arg("--size", type=int, default=256, help="cells a side of the demo world"),
+    arg("--seed", type=int, default=0, help="seed of the demo world"),
+    arg("--start", type=float, nargs=2, required=True, metavar=("X", "Y"), help="metres"),
+    arg("--goal", type=float, nargs=2, required=True, metavar=("X", "Y"), help="metres"),
+    arg("--adversary", type=float, nargs=2, default=None, metavar=("X", "Y"), help="metres"),
+    arg("--still", action="store_true", help="no replay of the robots driving"),
+    arg("--out", required=True, help="output .viser path; play it with viser's client"),
+)
+def _render_query(ns: argparse.Namespace) -> None:
+    from pathlib import Path
+
+    from viewer.pair import plan_pair
+    from viewer.scene import QueryScene, record_query_scene
+
+    if ns.world == "demo":
+        from backend.world.demo import demo_world
+
+        world = demo_world(seed=ns.seed, size=ns.size)
+    else:
+        from backend.world.formats import load_world
+
+        world = load_world(ns.world)
+    a, b, names = plan_pair(world, tuple(ns.start), tuple(ns.goal))
+    query = QueryScene(
+        world=world,
+        start=tuple(ns.start),
+        goal=tuple(ns.goal),
+        adversary=None if ns.adversary is None else tuple(ns.adversary),
+        a=a,
+        b=b,
+    )
+    data = record_query_scene(query, animate=not ns.still)
+    Path(ns.out).write_bytes(data)
+    print(f"wrote {ns.out}: {len(data) / 1e6:.2f} MB; A ({names[0]}, blue) {len(a)} points, "
+          f"B ({names[1]}, pink) {len(b)} points")
+
+
+# ---------------------------------------------------------------------- evaluation
+@command(
+    "evaluate",
+    "Run the thesis's experiments (PbIRL vs IOC, simulated experts) and write the report.",
+    arg("--world", required=True, help="'demo' or a world file (.npz, ROS bundle .zip, .png with --legend)"),
+    arg("--legend", default=None, help="legend JSON for a semantic colour image"),
+    arg("--out", required=True, help="output directory for report.md, results.json and plots"),
+    arg("--quick", action="store_true", help="a small run (256 m demo world, 2 seeds): a few minutes"),
+    arg("--seeds", type=int, default=None, help="simulated experts (default 3, or 2 with --quick)"),
+    arg("--missions", type=int, default=None, help="missions per seed"),
+    arg("--demo-size", type=int, default=None, help="demo world cells a side (default 1280, 256 with --quick)"),
+    arg("--demo-seed", type=int, default=0),
+)
+def _evaluate(ns: argparse.Namespace) -> None:
+    import dataclasses
+    import time
+
+    from backend.evaluation import EvaluationConfig, run_evaluation, write_report
+
+    config = EvaluationConfig.quick() if ns.quick else EvaluationConfig()
+    if ns.seeds is not None:
+        if ns.seeds < 1:
+            raise CommandError("--seeds must be at least 1.")
+        config = dataclasses.replace(config, seeds=ns.seeds)
+    if ns.missions is not None:
+        if ns.missions < 1:
+            raise CommandError("--missions must be at least 1.")
+        config = dataclasses.replace(config, missions=ns.missions)
+    if ns.world == "demo":
+        from backend.world.demo import demo_world
+
+        size = ns.demo_size or (256 if ns.quick else 1280)
+        world = demo_world(seed=ns.demo_seed, size=size)
+    else:
+        from backend.world.formats import load_world
+
+        world = load_world(ns.world, legend=ns.legend)
+    t0 = time.perf_counter()
+    bars: dict[str, Any] = {}
+    plain = not sys.stderr.isatty()
+
+    def progress(stage: str, done: int, total: int) -> None:
+        # One line per step in a log file; a progress bar per stage on a terminal.
+        if plain:
+            print(f"[{time.perf_counter() - t0:7.1f} s] {stage} {done}/{total}", file=sys.stderr, flush=True)
+            return
+        from tqdm import tqdm
+
+        bar = bars.get(stage)
+        if bar is None:
+            bar = bars[stage] = tqdm(total=total, desc=stage, leave=False, file=sys.stderr)
+        bar.update(done - bar.n)
+        if done >= total:
+            bar.close()
+
+    print(
+        f"evaluating on {world.name or ns.world} ({world.width} x {world.height} cells): "
+        f"{config.seeds} seeds x {config.missions} missions",
+        file=sys.stderr,
+    )
+    results = run_evaluation(world, config, progress=progress)
+    written = write_report(results, ns.out, world=world)
+    print(f"wrote {written['report']} and {len(written) - 1} more files in {results['seconds'] / 60:.1f} min")
+
+
 # ---------------------------------------------------------------------- entry
 def build_parser() -> argparse.ArgumentParser:
     from backend import __version__
