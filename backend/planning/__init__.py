@@ -43,7 +43,14 @@ from backend.planning.inflation import (
 )
 from backend.planning.layers import COMBINE_RULES, Layer, combine_layers
 from backend.planning.metrics import FAILURES, modified_hausdorff, path_metrics
-from backend.planning.planner import PlannedPath, PlanningError, path_length, plan_cells, plan_path
+from backend.planning.planner import (
+    PlannedPath,
+    PlanningError,
+    path_length,
+    plan_cells,
+    plan_path,
+    warm_up,
+)
 
 __all__ = [
     "COMBINE_RULES",
@@ -87,5 +94,6 @@ __all__ = [
     "to_occupancy_grid",
     "traversability_cost",
     "travel_cost",
+    "warm_up",
     "weight_vector",
 ]

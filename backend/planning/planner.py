@@ -417,6 +417,19 @@ def plan_cells(
     return cells, float(total)
 
 
+def warm_up() -> None:
+    """Load (or, on the first run after an install, compile) both searches now.
+
+    numba compiles on the first call and caches the machine code on disk; a
+    later process still spends a moment loading it on its first plan. A
+    server calls this at start so that no request pays for it.
+    """
+    grid = np.ones((3, 3))
+    plan_cells(grid, (0, 0), (2, 2))
+    grid[1, 1] = 0.0  # a zero-cost cell takes the A* search
+    plan_cells(grid, (0, 0), (2, 2))
+
+
 @dataclass(frozen=True)
 class PlannedPath:
     """A planned path over a costmap."""
