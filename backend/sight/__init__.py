@@ -18,6 +18,7 @@ from backend.sight.cache import (
 from backend.sight.exact import exact_cells, exact_visibility
 from backend.sight.expected import expected_visibility
 from backend.sight.model import Observer, SightParams, Visibility
+from backend.sight.render import render_visibility, save_visibility_png, visibility_png
 from backend.sight.viewshed import visibility
 
 __all__ = [
@@ -31,6 +32,9 @@ __all__ = [
     "exact_visibility",
     "expected_visibility",
     "load_visibility",
+    "render_visibility",
     "save_visibility",
+    "save_visibility_png",
     "visibility",
+    "visibility_png",
 ]
