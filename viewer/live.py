@@ -15,9 +15,11 @@ its own database session rather than borrow a request's.
 
 from __future__ import annotations
 
+import os
 import threading
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import viser
@@ -122,19 +124,53 @@ class LiveViewer:
         self.server.stop()
 
 
+def session_pairs(session_factory: Callable[[], Any]) -> PairForSession:
+    """A :data:`PairForSession` reading a session's latest query from the database.
+
+    Each call opens its own database session from ``session_factory`` (viser runs
+    it in its own thread) and only reads: it never marks a pair as shown, so an
+    admin watching does not change the annotator's response times.
+    """
+
+    def pair_for_session(session_id: str) -> QueryScene:
+        from backend.services import sessions
+
+        with session_factory() as db:
+            queries = sessions.export_session(db, session_id)["queries"]
+            if not queries:
+                raise ValueError(f"Session '{session_id}' has no query yet.")
+            pair = sessions.get_query_pair(db, queries[-1]["query_id"])
+        return QueryScene(
+            world=pair.world,
+            start=pair.start,
+            goal=pair.goal,
+            adversary=pair.adversary,
+            a=pair.a_points,
+            b=pair.b_points,
+        )
+
+    return pair_for_session
+
+
 def start_live_viewer(
     port: int,
     *,
     host: str = "127.0.0.1",
+    session_factory: Callable[[], Any] | None = None,
     pair_for_session: PairForSession | None = None,
+    data_dir: str | os.PathLike[str] | None = None,
     label: str = "Stealthnav",
 ) -> LiveViewer:
     """Start the live viewer on ``host:port`` (``port=0``: any free port).
 
-    With ``pair_for_session``, the panel has a session id field and a button that
-    shows that session's current pair; the callback runs in one of viser's
-    threads.
+    With ``session_factory`` (a SQLAlchemy sessionmaker) or ``pair_for_session``,
+    the panel has a session id field and a button that shows that session's
+    latest pair; the lookup runs in one of viser's threads. ``data_dir`` is
+    accepted from the service's call and not used: the live viewer keeps nothing
+    on disk.
     """
+    if pair_for_session is None and session_factory is not None:
+        pair_for_session = session_pairs(session_factory)
     server = viser.ViserServer(host=host, port=port, label=label, verbose=False)
     server.scene.configure_environment_map(hdri=None)
     server.gui.configure_theme(show_share_button=False, show_logo=False)
