@@ -16,9 +16,12 @@ from backend.learning.acquisition import (
 )
 from backend.learning.alignment import alignment, sample_alignment
 from backend.learning.belief import SamplingBelief, effective_sample_size
+from backend.learning.candidates import CandidateSet, Trajectory, make_candidates
 from backend.learning.expert import SimulatedExpert, weights_vector
+from backend.learning.features import feature_names, features_matrix, trajectory_features
 from backend.learning.optimizer import BATCH_METHODS, select_batch, select_query
 from backend.learning.query import Answer, PreferenceQuery, WeakComparisonQuery
+from backend.learning.simulate import SimulationRecord, simulate_session
 from backend.learning.user_model import CHOICES, SoftmaxUser
 
 __all__ = [
@@ -26,19 +29,27 @@ __all__ = [
     "BATCH_METHODS",
     "CHOICES",
     "Answer",
+    "CandidateSet",
     "PreferenceQuery",
     "SamplingBelief",
     "SimulatedExpert",
+    "SimulationRecord",
     "SoftmaxUser",
+    "Trajectory",
     "WeakComparisonQuery",
     "alignment",
     "disagreement",
     "effective_sample_size",
+    "feature_names",
+    "features_matrix",
+    "make_candidates",
     "mutual_information",
     "regret",
     "sample_alignment",
     "select_batch",
     "select_query",
+    "simulate_session",
+    "trajectory_features",
     "volume_removal",
     "weights_vector",
 ]
