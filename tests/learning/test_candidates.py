@@ -1,0 +1,119 @@
+"""Candidate trajectories: valid, distinct, spread, reproducible; clear errors."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+from backend.learning import make_candidates
+from backend.learning.candidates import CandidateSet, forbidden_cells
+from backend.planning.metrics import modified_hausdorff
+from backend.world import World
+
+
+def open_field(make_flat_world: Callable[..., World]) -> World:
+    """30 x 30 of mixed terrain with a wall (two gaps) across the middle."""
+    rng = np.random.default_rng(0)
+    cells: dict[str, list[tuple[int, int]]] = {"sand": [], "tree": [], "water": []}
+    for r in range(30):
+        for c in range(30):
+            x = rng.random()
+            if x < 0.2:
+                cells["sand"].append((r, c))
+            elif x < 0.3:
+                cells["tree"].append((r, c))
+            elif x < 0.35:
+                cells["water"].append((r, c))
+    cells["building"] = [(15, c) for c in range(30) if c not in (5, 6, 22, 23)]
+    return make_flat_world(30, 30, cells=cells)
+
+
+def check_valid(
+    world: World, cs: CandidateSet, start_cell: tuple[int, int], goal_cell: tuple[int, int]
+) -> None:
+    forbidden = forbidden_cells(world)
+    for t in cs.trajectories:
+        assert tuple(t.cells[0]) == start_cell and tuple(t.cells[-1]) == goal_cell
+        steps = np.abs(np.diff(t.cells, axis=0))
+        assert steps.max() <= 1 and steps.sum(axis=1).min() >= 1  # 8-connected, no repeats
+        assert len({tuple(c) for c in t.cells.tolist()}) == len(t.cells)
+        assert not forbidden[t.cells[:, 0], t.cells[:, 1]].any()
+        assert np.allclose(t.points, world.grid.cells_to_points(t.cells))
+
+
+def test_candidates_are_valid_distinct_and_reproducible(
+    make_flat_world: Callable[..., World],
+) -> None:
+    world = open_field(make_flat_world)
+    start, goal = world.grid.cell_to_world(2, 3), world.grid.cell_to_world(27, 26)
+    cs = make_candidates(world, start, goal, k=8, seed=3)
+    assert len(cs) == 8 and cs.requested == 8 and cs.message == ""
+    check_valid(world, cs, (2, 3), (27, 26))
+    for a in range(len(cs)):
+        for b in range(a):
+            mhd = modified_hausdorff(cs.trajectories[a].cells, cs.trajectories[b].cells)
+            assert mhd >= 2.0 - 0.5  # the separation, less the thinning tolerance
+    assert np.allclose(cs.features.sum(axis=1), 1.0)
+    # Both gaps in the wall get used.
+    assert {int(t.cells[t.cells[:, 0] == 15][0, 1]) < 15 for t in cs.trajectories} == {True, False}
+    again = make_candidates(world, start, goal, k=8, seed=3)
+    assert all(
+        np.array_equal(a.cells, b.cells)
+        for a, b in zip(cs.trajectories, again.trajectories, strict=True)
+    )
+
+
+def test_fewer_routes_than_asked_are_reported(make_flat_world: Callable[..., World]) -> None:
+    # A one-cell-wide corridor: there is one route.
+    world = make_flat_world(3, 10, fill="building", cells={"grass": [(1, c) for c in range(10)]})
+    cs = make_candidates(world, world.grid.cell_to_world(1, 0), world.grid.cell_to_world(1, 9), k=5)
+    assert len(cs) == 1
+    assert "Only 1 distinct trajectories of the 5" in cs.message
+
+
+def test_bad_endpoints_name_themselves(make_flat_world: Callable[..., World]) -> None:
+    world = open_field(make_flat_world)
+    ok = world.grid.cell_to_world(2, 3)
+    with pytest.raises(ValueError, match="start .* is off the map"):
+        make_candidates(world, [-5.0, 3.0], ok)
+    with pytest.raises(ValueError, match=r"goal .* inside an obstacle \(building\)"):
+        make_candidates(world, ok, world.grid.cell_to_world(15, 0))
+    with pytest.raises(ValueError, match="same cell"):
+        make_candidates(world, ok, ok)
+    fine = make_flat_world(10, 10, cells={"building": [(5, 5)]}, resolution=0.5)
+    with pytest.raises(
+        ValueError, match=r"start .* within the robot's inscribed radius \(0.69 m\)"
+    ):
+        make_candidates(fine, fine.grid.cell_to_world(5, 6), fine.grid.cell_to_world(0, 0))
+    walled = make_flat_world(10, 10, cells={"building": [(5, c) for c in range(10)]})
+    with pytest.raises(ValueError, match="cannot be reached"):
+        make_candidates(walled, walled.grid.cell_to_world(0, 0), walled.grid.cell_to_world(9, 9))
+
+
+def test_concealment_candidates_on_the_demo_world(demo_world_256: World) -> None:
+    from backend.sight import visibility
+
+    world = demo_world_256
+    forbidden = forbidden_cells(world)
+    free = np.argwhere(~forbidden)
+    start_cell = tuple(free[np.argmin(((free - [40, 40]) ** 2).sum(axis=1))])
+    goal_cell = tuple(free[np.argmin(((free - [215, 210]) ** 2).sum(axis=1))])
+    vis = visibility(world, list(world.grid.cell_to_world(128, 128)))
+    cs = make_candidates(
+        world,
+        world.grid.cell_to_world(*start_cell),
+        world.grid.cell_to_world(*goal_cell),
+        k=15,
+        seed=0,
+        mode="concealment",
+        gamma=vis,
+    )
+    assert len(cs) == 15, cs.message
+    check_valid(world, cs, start_cell, goal_cell)
+    gamma = vis.gamma.astype(float)
+    for t in cs.trajectories:
+        assert np.allclose(t.features, gamma[t.cells[:, 0], t.cells[:, 1]].mean(axis=0))
+    # Spread: the candidates' concealment features are not all alike.
+    assert cs.features.std(axis=0).max() > 0.05
