@@ -69,3 +69,47 @@ def demo_world_256() -> World:
     from backend.world.demo import demo_world
 
     return demo_world(seed=1, size=256)
+
+
+POSTGRES_SERVER = "postgresql+psycopg://postgres@127.0.0.1:5432/test"
+"""The local PostgreSQL server the database tests use (trust auth)."""
+
+
+@pytest.fixture(scope="session")
+def postgres_schema_factory() -> Any:
+    """Make URLs whose connections live in a fresh PostgreSQL schema; all dropped at the end.
+
+    Calling it skips the test, saying why, when no server answers at 127.0.0.1:5432.
+    A unique schema name per call keeps parallel test workers apart.
+    """
+    import uuid
+
+    made: list[str] = []
+
+    def make() -> str:
+        import psycopg
+        from sqlalchemy import create_engine, text
+
+        try:
+            psycopg.connect(
+                "host=127.0.0.1 port=5432 user=postgres dbname=test", connect_timeout=3
+            ).close()
+        except psycopg.OperationalError as exc:
+            pytest.skip(f"No PostgreSQL server answers at 127.0.0.1:5432 (database 'test'): {exc}")
+        schema = f"t_{uuid.uuid4().hex[:12]}"
+        engine = create_engine(POSTGRES_SERVER)
+        with engine.begin() as conn:
+            conn.execute(text(f'CREATE SCHEMA "{schema}"'))
+        engine.dispose()
+        made.append(schema)
+        return f"{POSTGRES_SERVER}?options=-csearch_path%3D{schema}"
+
+    yield make
+    if made:
+        from sqlalchemy import create_engine, text
+
+        engine = create_engine(POSTGRES_SERVER)
+        with engine.begin() as conn:
+            for schema in made:
+                conn.execute(text(f'DROP SCHEMA IF EXISTS "{schema}" CASCADE'))
+        engine.dispose()

@@ -167,7 +167,9 @@ def import_scene_file(db: Session, *, path: Path, filename: str, name: str = "")
         )
     from backend.world.formats import load_npz, load_ros_bundle
 
-    world = load_npz(path) if suffix == ".npz" else load_ros_bundle(path)
+    # Read as bytes, so that messages about a malformed file name no temporary path.
+    data = path.read_bytes()
+    world = load_npz(data) if suffix == ".npz" else load_ros_bundle(data)
     return add_world(
         db,
         world,

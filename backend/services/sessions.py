@@ -344,7 +344,7 @@ def create_session(
             )
             gamma = vis.gamma
 
-    from backend.learning import make_candidates
+    from backend.learning.candidates import make_candidates
 
     made = make_candidates(
         world, list(start), list(goal), k=n_candidates, seed=seed, mode=mode, gamma=gamma

@@ -48,6 +48,9 @@ def prepare(runtime: Runtime) -> None:
     upgrade_database(runtime.settings.resolved_database_url)
     with runtime.session_factory() as db:
         scenes.ensure_demo_scene(db)
+    from backend.planning.planner import warm_up
+
+    warm_up()  # load the compiled planner now, so that no request waits for it
     if runtime.admin_token_made:
         print(
             f"stealthnav: admin token (kept in {runtime.data.root / ADMIN_TOKEN_FILE}): "
