@@ -322,6 +322,19 @@ class _Builder:
         for arr, mid in ((self.street_r, self.tr), (self.street_c, self.tc)):
             arr[nb] = mid
             arr[0], arr[-1] = mid - self.town_half, mid + self.town_half
+        # Which blocks are built: all of the inner half, fewer towards the edge, so that the
+        # town's outline is ragged. Block (a, b) lies between streets a, a+1 and b, b+1.
+        k = np.arange(-nb, nb) + 0.5
+        ring = np.maximum(np.abs(k)[:, None], np.abs(k)[None, :]) / nb
+        self.active = (self.rng.uniform(size=ring.shape) < np.clip(1.7 - 1.2 * ring, 0.3, 1.0)) | (
+            ring <= 0.5
+        )
+        self.town_zone = np.zeros(self.shape, bool)
+        pad = self.hw_main + self.sidewalk + 1
+        for a, b in np.argwhere(self.active):
+            r0, r1 = self.street_r[a] - pad, self.street_r[a + 1] + pad + 1
+            c0, c1 = self.street_c[b] - pad, self.street_c[b + 1] + pad + 1
+            self.town_zone[max(r0, 0) : max(r1, 0), max(c0, 0) : max(c1, 0)] = True
 
         # Distance (cells) from land to the nearest water, and where that water is. Levelling
         # the town below only moves land that stays above the water level, so water is final.
@@ -350,7 +363,8 @@ class _Builder:
         """Centre lines of the main roads (town to every edge) and the town's street grid."""
         n, rng = self.n, self.rng
         tr, tc, half = self.tr, self.tc, self.town_half
-        self.centre_lines: list[tuple[NDArray[np.int64], int]] = []
+        # (cells, half width, whether it has sidewalks): main roads get them in town only.
+        self.centre_lines: list[tuple[NDArray[np.int64], int, bool]] = []
         self.main_samples: list[NDArray[np.float64]] = []
         for direction in ((0, 1), (0, -1), (1, 0), (-1, 0)):
             dr, dc = direction
@@ -369,21 +383,27 @@ class _Builder:
             c = tc + dc * t + (dr != 0) * offset
             pts = np.stack([r, c], axis=1)
             self.main_samples.append(pts)
-            self.centre_lines.append((np.rint(pts).astype(np.int64), self.hw_main))
-        for k in range(-self.nb, self.nb + 1):
-            if k == 0:
+            self.centre_lines.append((np.rint(pts).astype(np.int64), self.hw_main, True))
+        # Town streets: each side of every built block (street k runs between blocks k-1 and k).
+        nb2, act = 2 * self.nb, self.active
+        sr_, sc_ = self.street_r, self.street_c
+        for k in range(nb2 + 1):
+            if k == self.nb:
                 continue  # the main roads
-            rk, ck = int(self.street_r[k + self.nb]), int(self.street_c[k + self.nb])
-            for line in (
-                _line_cells((rk, tc - half), (rk, tc + half)),
-                _line_cells((tr - half, ck), (tr + half, ck)),
-            ):
-                # Town streets stop at the water; only the main roads have bridges.
-                inside = (line >= 0).all(axis=1) & (line < n).all(axis=1)
-                line = line[inside]
-                self.centre_lines.append(
-                    (line[~self.water[line[:, 0], line[:, 1]]], self.hw_street)
-                )
+            segments = []
+            for a in range(nb2):
+                if (k > 0 and act[k - 1, a]) or (k < nb2 and act[k, a]):
+                    segments.append(_line_cells((sr_[k], sc_[a]), (sr_[k], sc_[a + 1])))
+                if (k > 0 and act[a, k - 1]) or (k < nb2 and act[a, k]):
+                    segments.append(_line_cells((sr_[a], sc_[k]), (sr_[a + 1], sc_[k])))
+            if not segments:
+                continue
+            line = np.concatenate(segments)
+            # Town streets stop at the water; only the main roads have bridges.
+            line = line[(line >= 0).all(axis=1) & (line < n).all(axis=1)]
+            self.centre_lines.append(
+                (line[~self.water[line[:, 0], line[:, 1]]], self.hw_street, True)
+            )
 
     def _plan_factory(self) -> None:
         """Pick an industrial site on land, away from the town and roads, near water."""
@@ -423,7 +443,7 @@ class _Builder:
         i = int(np.argmin(np.hypot(main[:, 0] - gate[0], main[:, 1] - gate[1])))
         target = (float(main[i, 0]), float(main[i, 1]))
         self.factory_gate_dir = (np.sign(target[0] - gate[0]), np.sign(target[1] - gate[1]))
-        self.centre_lines.append((_line_cells(gate, target), self.hw_street))
+        self.centre_lines.append((_line_cells(gate, target), self.hw_street, False))
 
     def _natural(self) -> None:
         """Sand shores, stones, then trees, bushes and rocks as discs (one distance transform)."""
@@ -468,8 +488,7 @@ class _Builder:
             | ((kinds == 2) & np.isin(ground, (GRASS, *_SAND)))
         )
         # Nothing wild inside the town; parks get their own trees.
-        t = self.town_half + self.hw_street + 2
-        keep &= ~((np.abs(ir - self.tr) < t) & (np.abs(ic - self.tc) < t))
+        keep &= ~self.town_zone[ir, ic]
         kinds, ir, ic = kinds[keep], ir[keep], ic[keep]
         m = kinds.size
         radius = np.where(
@@ -507,26 +526,28 @@ class _Builder:
         n, cv = self.n, self.cv
         lab = cv.labels
         hw_img = np.zeros(self.shape, np.float32)
-        for cells, hw in self.centre_lines:
+        walk_img = np.zeros(self.shape, bool)
+        for cells, hw, walks in self.centre_lines:
             ok = (cells[:, 0] >= 0) & (cells[:, 0] < n) & (cells[:, 1] >= 0) & (cells[:, 1] < n)
             c = cells[ok]
             np.maximum.at(hw_img, (c[:, 0], c[:, 1]), np.float32(hw))
+            if walks:
+                walk_img[c[:, 0], c[:, 1]] = True
+        walk_img &= self.town_zone
         dist, (nr, nc) = ndimage.distance_transform_edt(hw_img == 0, return_indices=True)
         width = hw_img[nr, nc]
+        has_walk = walk_img[nr, nc]
         del nr, nc
         road = dist <= width
         self.road_dist = dist
-        t = self.town_half + self.hw_street + self.sidewalk
         rows, cols = np.ogrid[0:n, 0:n]
-        in_town = (np.abs(rows - self.tr) <= t) & (np.abs(cols - self.tc) <= t)
-        walk = in_town & ~road & (dist <= width + self.sidewalk) & ~self.water
+        walk = has_walk & ~road & (dist <= width + self.sidewalk) & ~self.water
         lab[walk] = SIDEWALK
         cv.height[walk] = 0.0
         on_water = road & self.water
         lab[road] = ROAD
         lab[on_water] = _C["bridge"]
         cv.height[road] = 0.0
-        self.in_town = in_town
 
         # The roundabout where the main roads meet: a ring around a planted island.
         outer = self.roundabout_outer
@@ -546,18 +567,18 @@ class _Builder:
         """Blocks between the streets: houses, walled compounds, parks, parking lots; poles."""
         cv, rng = self.cv, self.rng
         lab = cv.labels
-        tr, tc, nb = self.tr, self.tc, self.nb
+        nb = self.nb
         sr_, sc_ = self.street_r, self.street_c
-        t = self.town_half
-        # Clear the wild things inside the town box (sand beaches stay).
-        box = (slice(max(tr - t, 0), tr + t), slice(max(tc - t, 0), tc + t))
-        wild = np.isin(lab[box], _NATURAL)
-        lab[box][wild] = GRASS
-        cv.height[box][wild] = 0.0
+        # Clear the wild things inside the town (sand beaches stay).
+        wild = self.town_zone & np.isin(lab, _NATURAL)
+        lab[wild] = GRASS
+        cv.height[wild] = 0.0
 
         blocks = []
         for i in range(-nb, nb):
             for j in range(-nb, nb):
+                if not self.active[i + nb, j + nb]:
+                    continue
                 e_top = (self.hw_main if i == 0 else self.hw_street) + self.sidewalk + 2
                 e_bot = (self.hw_main if i == -1 else self.hw_street) + self.sidewalk + 2
                 e_left = (self.hw_main if j == 0 else self.hw_street) + self.sidewalk + 2
@@ -581,7 +602,7 @@ class _Builder:
             if k < len(guaranteed):
                 kind = guaranteed[k]
             else:
-                weights = np.array([0.5, 0.16, 0.1, 0.07, 0.12 + 0.6 * max(0.0, ring - 0.6)])
+                weights = np.array([0.55, 0.14, 0.12, 0.05, 0.08 + 0.4 * max(0.0, ring - 0.6)])
                 kind = str(
                     rng.choice(
                         ["houses", "walled", "park", "parking", "empty"], p=weights / weights.sum()
@@ -755,18 +776,17 @@ class _Builder:
                     cv.rect(row0, row0 + 4, c, c + 2, "vehicle", float(rng.uniform(1.4, 2.0)))
 
     def _block_empty(self, rect: tuple[int, int, int, int]) -> None:
-        """A vacant lot: grass and a few bushes."""
+        """A vacant lot gone wild: grass, bushes and a tree or two."""
         cv, rng = self.cv, self.rng
         r0, r1, c0, c1 = rect
-        for _ in range(max(1, (r1 - r0) * (c1 - c0) // 120)):
-            cv.disc(
-                rng.uniform(r0, r1),
-                rng.uniform(c0, c1),
-                float(rng.uniform(0.8, 1.6)),
-                "bush",
-                float(rng.uniform(0.6, 1.4)),
-                only=(GRASS,),
-            )
+        area = max(1, (r1 - r0) * (c1 - c0))
+        for _ in range(max(1, area // 90)):
+            cv.disc(rng.uniform(r0, r1), rng.uniform(c0, c1), float(rng.uniform(0.8, 1.6)),
+                    "bush", float(rng.uniform(0.8, 1.4)), only=(GRASS,))  # fmt: skip
+        for _ in range(area // 250):
+            cv.disc(rng.uniform(r0 + 2, r1 - 2), rng.uniform(c0 + 2, c1 - 2),
+                    float(rng.uniform(1.8, 3.0)), "tree", float(rng.uniform(5.0, 10.0)),
+                    only=(GRASS, _C["bush"]))  # fmt: skip
 
     def _factory(self) -> None:
         """The industrial site: a fenced paved yard, the factory, a tower and a pipe to the water."""
@@ -797,7 +817,7 @@ class _Builder:
             wr, wc = sr + (wr - sr) * 0.3 * self.n / length, sc + (wc - sc) * 0.3 * self.n / length
         cells = _line_cells((sr + 1, sc), (float(wr), float(wc)))
         ok = np.isin(cv.labels[cells[:, 0], cells[:, 1]], (GRASS, ROAD, *_SAND, *_NATURAL))
-        ok &= ~self.in_town[cells[:, 0], cells[:, 1]]
+        ok &= ~self.town_zone[cells[:, 0], cells[:, 1]]
         ok &= self.road_dist[cells[:, 0], cells[:, 1]] > self.hw_main + 1
         c = cells[ok]
         cv.labels[c[:, 0], c[:, 1]] = _C["pipe"]
