@@ -284,22 +284,28 @@ def _db(ns: argparse.Namespace) -> None:
 # ---------------------------------------------------------------------- viewer
 @command(
     "render-query",
-    "Write the 3D scene of a pair of planned trajectories as a viser recording (.viser).",
+    "Write the 3D scene of a pair of candidate trajectories as a viser recording (.viser).",
     arg("--world", required=True, help="a world file (.npz, ROS bundle .zip) or 'demo'"),
     arg("--size", type=int, default=256, help="cells a side of the demo world"),
-    arg("--seed", type=int, default=0, help="seed of the demo world"),
+    arg("--seed", type=int, default=0, help="seed of the demo world and of the candidates"),
     arg("--start", type=float, nargs=2, required=True, metavar=("X", "Y"), help="metres"),
     arg("--goal", type=float, nargs=2, required=True, metavar=("X", "Y"), help="metres"),
-    arg("--adversary", type=float, nargs=2, default=None, metavar=("X", "Y"), help="metres"),
+    arg("--adversary", type=float, nargs=2, default=None, metavar=("X", "Y"),
+        help="metres; makes concealment candidates"),
+    arg("--candidates", type=int, default=8, help="candidates to choose the most different pair from"),
+    arg("--drape-visibility", action="store_true",
+        help="tint the ground the adversary sees (needs --adversary)"),
     arg("--still", action="store_true", help="no replay of the robots driving"),
     arg("--out", required=True, help="output .viser path; play it with viser's client"),
 )
 def _render_query(ns: argparse.Namespace) -> None:
     from pathlib import Path
 
-    from viewer.pair import plan_pair
+    from viewer.pair import candidate_pair
     from viewer.scene import QueryScene, record_query_scene
 
+    if ns.drape_visibility and ns.adversary is None:
+        raise CommandError("--drape-visibility needs --adversary X Y.")
     if ns.world == "demo":
         from backend.world.demo import demo_world
 
@@ -308,19 +314,24 @@ def _render_query(ns: argparse.Namespace) -> None:
         from backend.world.formats import load_world
 
         world = load_world(ns.world)
-    a, b, names = plan_pair(world, tuple(ns.start), tuple(ns.goal))
-    query = QueryScene(
-        world=world,
-        start=tuple(ns.start),
-        goal=tuple(ns.goal),
-        adversary=None if ns.adversary is None else tuple(ns.adversary),
-        a=a,
-        b=b,
+    adversary = None if ns.adversary is None else tuple(ns.adversary)
+    pair = candidate_pair(
+        world, tuple(ns.start), tuple(ns.goal), adversary=adversary, k=ns.candidates, seed=ns.seed
     )
+    drape = None
+    if ns.drape_visibility:
+        from backend.sight import render_visibility
+
+        drape = render_visibility(world, pair.visibility)
+    query = QueryScene(
+        world=world, start=tuple(ns.start), goal=tuple(ns.goal), adversary=adversary,
+        a=pair.a, b=pair.b, drape=drape,
+    )  # fmt: skip
     data = record_query_scene(query, animate=not ns.still)
     Path(ns.out).write_bytes(data)
-    print(f"wrote {ns.out}: {len(data) / 1e6:.2f} MB; A ({names[0]}, blue) {len(a)} points, "
-          f"B ({names[1]}, pink) {len(b)} points")
+    print(f"wrote {ns.out}: {len(data) / 1e6:.2f} MB; {pair.mode} pair of {pair.n_candidates} "
+          f"candidates, {pair.distance_m:.1f} m apart: A (blue) {len(pair.a)} points, "
+          f"B (pink) {len(pair.b)} points")
 
 
 # ---------------------------------------------------------------------- evaluation
@@ -388,39 +399,100 @@ def _evaluate(ns: argparse.Namespace) -> None:
     print(f"wrote {written['report']} and {len(written) - 1} more files in {results['seconds'] / 60:.1f} min")
 
 
-# ---------------------------------------------------------------------- sight
+# ---------------------------------------------------------------------- learning
 @command(
-    "visibility",
-    "What an adversary sees of a world: write the visible region as a PNG (and the layers as .npz).",
-    arg("world", help="a .npz, ROS bundle .zip, or a semantic .png with --legend"),
-    arg("--legend", default=None, help="legend JSON for a semantic colour image"),
-    arg("--adversary", type=float, nargs=2, metavar=("X", "Y"), required=True, help="metres"),
-    arg("--eye-height", type=float, default=1.5, help="metres above the adversary's surface (default 1.5)"),
-    arg("--target-height", type=float, default=1.0, help="metres above each cell's ground (default 1.0)"),
-    arg("--exclusion-radius", type=float, default=10.0, help="metres; nearer concealers do not count (default 10)"),
-    arg("--out", required=True, help="output PNG: visible cells tinted over the terrain"),
-    arg("--npz", default=None, help="also write visible and gamma (H x W x G) to this .npz"),
-)
-def _visibility(ns: argparse.Namespace) -> None:
-    from backend.sight import save_visibility, save_visibility_png, visibility
-    from backend.world.formats import load_world
+    "simulate",
+    "Label a session with a simulated expert and print the alignment after each answer.",
+    arg("--world", default="demo", help="a world file (.npz, ROS bundle .zip) or 'demo'"),
+    arg("--size", type=int, default=256, help="cells a side of the demo world"),
+    arg("--mode", choices=("traversability", "concealment"), default="traversability"),
+    arg("--queries", type=int, default=30, help="answers to collect"),
+    arg("--candidates", type=int, default=40, help="candidate trajectories"),
+    arg("--acquisition", default="mutual_information",
+        help="mutual_information, volume_removal, disagreement, regret, thompson or random"),
+    arg("--true-weights", default=None,
+        help="the expert's weights as GROUP=W,... (default: random, unit norm)"),
+    arg("--beta", type=float, default=30.0, help="the expert's rationality"),
+    arg("--start", type=float, nargs=2, default=None, metavar=("X", "Y"),
+        help="metres (default: free ground near the lower-left corner)"),
+    arg("--goal", type=float, nargs=2, default=None, metavar=("X", "Y"),
+        help="metres (default: free ground near the upper-right corner)"),
+    arg("--adversary", type=float, nargs=2, default=None, metavar=("X", "Y"),
+        help="metres (concealment; default the map centre)"),
+    arg("--seed", type=int, default=0, help="seeds the demo world, candidates, expert and belief"),
+)  # fmt: skip
+def _simulate(ns: argparse.Namespace) -> None:
+    import numpy as np
+    from tqdm import tqdm
 
-    world = load_world(ns.world, legend=ns.legend)
-    vis = visibility(
-        world,
-        ns.adversary,
-        eye_height=ns.eye_height,
-        target_height=ns.target_height,
-        exclusion_radius=ns.exclusion_radius,
+    from backend.learning import SamplingBelief, SimulatedExpert, make_candidates, simulate_session
+    from backend.learning.candidates import free_point_near
+    from backend.learning.expert import weights_vector
+
+    if ns.queries < 1 or ns.candidates < 2:
+        raise CommandError("--queries must be at least 1 and --candidates at least 2.")
+    if ns.world == "demo":
+        from backend.world.demo import demo_world
+
+        world = demo_world(seed=ns.seed, size=ns.size)
+    else:
+        from backend.world.formats import load_world
+
+        world = load_world(ns.world)
+    x0, x1, y0, y1 = world.grid.extent
+    corner = lambda fx, fy: free_point_near(world, [x0 + fx * (x1 - x0), y0 + fy * (y1 - y0)])  # noqa: E731
+    start = tuple(ns.start) if ns.start else corner(0.15, 0.15)
+    goal = tuple(ns.goal) if ns.goal else corner(0.85, 0.85)
+    gamma = None
+    if ns.mode == "concealment":
+        from backend.sight import visibility
+
+        adversary = tuple(ns.adversary) if ns.adversary else ((x0 + x1) / 2, (y0 + y1) / 2)
+        gamma = visibility(world, list(adversary)).gamma
+        print(f"adversary at [{adversary[0]:g}, {adversary[1]:g}]")
+    names = world.group_names
+    if ns.true_weights:
+        true = weights_vector(_parse_weights(ns.true_weights, "--true-weights") or {}, names)
+    else:
+        true = np.random.default_rng([ns.seed, 5]).standard_normal(len(names))
+        if ns.mode == "traversability":
+            true -= true.mean()  # only differences between groups matter
+    norm = float(np.linalg.norm(true))
+    if norm == 0:
+        raise CommandError("--true-weights are all zero; the expert would have no preference.")
+    true = true / norm
+    print("true weights: " + ", ".join(f"{g}={w:+.3f}" for g, w in zip(names, true, strict=True)))
+    print(f"start [{start[0]:g}, {start[1]:g}], goal [{goal[0]:g}, {goal[1]:g}]")
+    cands = make_candidates(
+        world, start, goal, k=ns.candidates, seed=ns.seed, mode=ns.mode, gamma=gamma
     )
-    print(f"visible fraction {vis.visible_fraction:.4f} from [{vis.adversary[0]:g}, {vis.adversary[1]:g}]")
-    concealed = vis.gamma.reshape(-1, world.n_groups).mean(axis=0)
-    for name, share in zip(world.group_names, concealed, strict=True):
-        print(f"  concealed by {name:<30} {100 * share:6.2f}%")
-    print(f"wrote {save_visibility_png(world, vis, ns.out)}")
-    if ns.npz:
-        save_visibility(vis, ns.npz)
-        print(f"wrote {ns.npz}")
+    print(f"{len(cands)} candidates in {cands.attempts} attempts. {cands.message}".rstrip())
+    if len(cands) < 2:
+        raise CommandError("A query needs at least two candidates.")
+    expert = SimulatedExpert(true, beta=ns.beta, mode=ns.mode, seed=ns.seed)
+    belief = SamplingBelief(len(names), seed=ns.seed)
+    bar = tqdm(total=ns.queries, desc="answers", unit="answer", file=sys.stderr, leave=False)
+
+    def report(n: int, answer: Any, b: Any, align: float) -> None:
+        bar.update(1)
+        bar.write(
+            f"{n:3d}  pair ({answer.i:2d}, {answer.j:2d}) -> {answer.choice:<5}  "
+            f"alignment {align:.4f}  convergence {b.convergence:.3f}",
+            file=sys.stdout,
+        )
+
+    record = simulate_session(
+        cands.features, expert, queries=ns.queries, acquisition=ns.acquisition,
+        belief=belief, seed=ns.seed, on_answer=report,
+    )  # fmt: skip
+    bar.close()
+    final = record.belief
+    assert final is not None
+    print("learned weights: " + ", ".join(f"{g}={w:+.3f}" for g, w in zip(names, final.mean, strict=True)))
+    notes = ["centred (sum zero)" if final.centred else "not centred"]
+    if final.uninformed_groups:
+        notes.append("uninformed: " + ", ".join(names[k] for k in final.uninformed_groups))
+    print(f"alignment {record.alignment[-1]:.4f} after {len(record.answers)} answers; " + "; ".join(notes))
 
 
 # ---------------------------------------------------------------------- entry

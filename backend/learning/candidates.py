@@ -86,6 +86,25 @@ def forbidden_cells(world: World, inscribed_radius: float | None = None) -> NDAr
     return world.lethal_mask | (obstacle_distance(world.lethal_mask, world.resolution) <= radius)
 
 
+def free_point_near(
+    world: World, point: ArrayLike, inscribed_radius: float | None = None
+) -> tuple[float, float]:
+    """The [x, y] centre of the allowed cell (see :func:`forbidden_cells`) nearest ``point``.
+
+    Raises
+    ------
+    ValueError
+        If the world has no allowed cell at all.
+    """
+    allowed = np.argwhere(~forbidden_cells(world, inscribed_radius))
+    if allowed.size == 0:
+        raise ValueError("Every cell of this world is an obstacle or next to one.")
+    p = np.asarray(point, dtype=np.float64).reshape(1, 2)
+    rc = world.grid.points_to_cells(p)[0]
+    best = allowed[np.argmin(((allowed - rc) ** 2).sum(axis=1))]
+    return world.grid.cell_to_world(int(best[0]), int(best[1]))  # type: ignore[no-any-return]
+
+
 def _endpoint(
     world: World, point: ArrayLike, what: str, forbidden: NDArray[np.bool_], radius: float
 ) -> tuple[int, int]:
