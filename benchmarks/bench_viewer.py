@@ -3,8 +3,8 @@
 A query's recording is built on the first request for it, so its build time is
 what an annotator waits for on a new pair. The figure is the wall time of
 ``record_query_scene`` (terrain mesh, object boxes, both trajectories, markers,
-the replay, viser's serialisation and compression) for two planned paths across
-the map; the file size is what the browser downloads. The baseline, measured in
+the replay, viser's serialisation and compression) for a pair of concealment
+candidates across the map; the file size is what the browser downloads. The baseline, measured in
 the same run, is compressing the world's raw label and elevation arrays with
 zstd at viser's level (12): the ratio says what the scene costs above moving
 that much data through the compressor on this machine.
@@ -30,7 +30,7 @@ def main() -> int:
     import zstandard
 
     from backend.world.demo import demo_world
-    from viewer.pair import plan_pair
+    from viewer.pair import candidate_pair
     from viewer.scene import QueryScene, record_query_scene
 
     world = demo_world(seed=0, size=SIZE)
@@ -39,7 +39,9 @@ def main() -> int:
     start = (x_min + 0.12 * span_x, y_min + 0.15 * span_y)
     goal = (x_min + 0.85 * span_x, y_min + 0.86 * span_y)
     t0 = time.perf_counter()
-    a, b, _ = plan_pair(world, start, goal)
+    adversary = (x_min + 0.55 * span_x, y_min + 0.45 * span_y)
+    pair = candidate_pair(world, start, goal, adversary=adversary, k=6)
+    a, b = pair.a, pair.b
     plan_s = time.perf_counter() - t0
     query = QueryScene(
         world=world,
@@ -58,7 +60,7 @@ def main() -> int:
     size_mb = len(data) / 1e6
 
     print(
-        f"world {SIZE} x {SIZE}, paths of {len(a)} and {len(b)} points (planned in {plan_s:.2f} s, not timed)"
+        f"world {SIZE} x {SIZE}, paths of {len(a)} and {len(b)} points (the most different 2 of {pair.n_candidates} concealment candidates, made in {plan_s:.1f} s, not timed)"
     )
     print(
         f"query scene build + serialise: {build_s:.3f} s (target <= {BUILD_LIMIT_S:g} s) "

@@ -1,51 +1,90 @@
-"""Two contrasting candidate trajectories between a start and a goal, for a scene to show.
+"""A pair of candidate trajectories between a start and a goal, for a scene to show offline.
 
 Used where there is no labelling session to take a pair from (``stealthnav
-render-query``, the viewer benchmark): the planner's optimal paths over two
-traversability costmaps, one for a driver who wants open, fast ground and one
-for a driver who keeps to tree and bush cover. Both are real plans over the
-world's costmap (lethal cells, inflation), so they avoid obstacles the way a
-session's candidates do.
+render-query``, the viewer benchmark). The candidates are the learning
+module's (:func:`backend.learning.make_candidates`: plans over randomly
+perturbed costmaps and via-points, none through obstacles), for concealment
+when an adversary is given and for traversability otherwise; of those, the two
+that differ most (largest Modified Hausdorff distance) make the pair, so the
+scene shows a real choice.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from itertools import combinations
+
 import numpy as np
 from numpy.typing import NDArray
 
-from backend.planning import PlanningError, build_costmap, plan_path
+from backend.learning import make_candidates
+from backend.planning import modified_hausdorff
 from backend.world import World
 
-OPEN_GROUND = {
-    "road": 1.0,
-    "grass": 0.7,
-    "sand": 0.5,
-    "rock": 0.2,
-    "tree_bush": -0.6,
-    "water": -1.0,
-}
-"""Weights of a driver who wants fast, open ground (groups absent from a world are ignored)."""
-UNDER_COVER = {"tree_bush": 1.0, "grass": 0.1, "road": 0.0, "sand": 0.0, "rock": 0.0, "water": -1.0}
-"""Weights of a driver who keeps to tree and bush cover."""
+
+@dataclass(frozen=True, eq=False)
+class CandidatePair:
+    """Two candidate trajectories and what they were made for."""
+
+    a: NDArray[np.float64]
+    """(N, 2) float64 [x, y] points of trajectory A."""
+    b: NDArray[np.float64]
+    """(M, 2) float64 [x, y] points of trajectory B."""
+    mode: str
+    """"traversability" or "concealment"."""
+    distance_m: float
+    """Modified Hausdorff distance between A and B in metres."""
+    n_candidates: int
+    """How many candidates the pair was chosen from."""
+    visibility: object | None = None
+    """The adversary's :class:`backend.sight.Visibility` (concealment), else None."""
 
 
-def plan_pair(
-    world: World, start: tuple[float, float], goal: tuple[float, float]
-) -> tuple[NDArray[np.float64], NDArray[np.float64], tuple[str, str]]:
-    """(N, 2) and (M, 2) [x, y] paths from ``start`` to ``goal``, and their names.
+def candidate_pair(
+    world: World,
+    start: tuple[float, float],
+    goal: tuple[float, float],
+    *,
+    adversary: tuple[float, float] | None = None,
+    k: int = 8,
+    seed: int = 0,
+) -> CandidatePair:
+    """The two most different of ``k`` candidates from ``start`` to ``goal``.
 
-    Raises ``PlanningError`` (a ``ValueError``) naming the point when the start or
-    goal is off the map, in an obstacle, or the goal cannot be reached.
+    Raises ``ValueError`` naming the point when the start, goal or adversary is
+    off the map or the start or goal is in an obstacle, and when fewer than two
+    distinct candidates can be made (saying how many could).
     """
-    paths = []
-    for weights in (OPEN_GROUND, UNDER_COVER):
-        w = {g: weights.get(g, 0.0) for g in world.group_names}
-        if len(set(w.values())) < 2:
-            raise PlanningError(
-                "The world's groups give no contrast between open ground and cover "
-                f"({', '.join(world.group_names) or 'no groups'}); two candidates need "
-                "groups named like the demo world's (road, grass, tree_bush, water...)."
-            )
-        costmap = build_costmap(world, traversability=w)
-        paths.append(plan_path(costmap, start, goal).points)
-    return paths[0], paths[1], ("open ground", "under cover")
+    visibility = None
+    mode = "traversability"
+    if adversary is not None:
+        from backend.sight import visibility as sight
+
+        world.grid.cell_of(adversary, "adversary")
+        visibility = sight(world, adversary)
+        mode = "concealment"
+    cands = make_candidates(world, start, goal, k=k, seed=seed, mode=mode, gamma=visibility)
+    trajectories = cands.trajectories
+    if len(trajectories) < 2:
+        raise ValueError(
+            cands.message
+            or f"Only {len(trajectories)} candidate could be made between the start and the goal; "
+            "a pair needs two."
+        )
+    best = max(
+        combinations(range(len(trajectories)), 2),
+        key=lambda ij: modified_hausdorff(
+            trajectories[ij[0]].cells, trajectories[ij[1]].cells, resolution=world.resolution
+        ),
+    )
+    i, j = best
+    return CandidatePair(
+        a=trajectories[i].points,
+        b=trajectories[j].points,
+        mode=mode,
+        distance_m=modified_hausdorff(
+            trajectories[i].cells, trajectories[j].cells, resolution=world.resolution
+        ),
+        n_candidates=len(trajectories),
+        visibility=visibility,
+    )
