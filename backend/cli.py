@@ -399,6 +399,41 @@ def _evaluate(ns: argparse.Namespace) -> None:
     print(f"wrote {written['report']} and {len(written) - 1} more files in {results['seconds'] / 60:.1f} min")
 
 
+# ---------------------------------------------------------------------- sight
+@command(
+    "visibility",
+    "What an adversary sees of a world: write the visible region as a PNG (and the layers as .npz).",
+    arg("world", help="a .npz, ROS bundle .zip, or a semantic .png with --legend"),
+    arg("--legend", default=None, help="legend JSON for a semantic colour image"),
+    arg("--adversary", type=float, nargs=2, metavar=("X", "Y"), required=True, help="metres"),
+    arg("--eye-height", type=float, default=1.5, help="metres above the adversary's surface (default 1.5)"),
+    arg("--target-height", type=float, default=1.0, help="metres above each cell's ground (default 1.0)"),
+    arg("--exclusion-radius", type=float, default=10.0, help="metres; nearer concealers do not count (default 10)"),
+    arg("--out", required=True, help="output PNG: visible cells tinted over the terrain"),
+    arg("--npz", default=None, help="also write visible and gamma (H x W x G) to this .npz"),
+)
+def _visibility(ns: argparse.Namespace) -> None:
+    from backend.sight import save_visibility, save_visibility_png, visibility
+    from backend.world.formats import load_world
+
+    world = load_world(ns.world, legend=ns.legend)
+    vis = visibility(
+        world,
+        ns.adversary,
+        eye_height=ns.eye_height,
+        target_height=ns.target_height,
+        exclusion_radius=ns.exclusion_radius,
+    )
+    print(f"visible fraction {vis.visible_fraction:.4f} from [{vis.adversary[0]:g}, {vis.adversary[1]:g}]")
+    concealed = vis.gamma.reshape(-1, world.n_groups).mean(axis=0)
+    for name, share in zip(world.group_names, concealed, strict=True):
+        print(f"  concealed by {name:<30} {100 * share:6.2f}%")
+    print(f"wrote {save_visibility_png(world, vis, ns.out)}")
+    if ns.npz:
+        save_visibility(vis, ns.npz)
+        print(f"wrote {ns.npz}")
+
+
 # ---------------------------------------------------------------------- learning
 @command(
     "simulate",
