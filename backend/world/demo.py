@@ -687,6 +687,7 @@ class _Builder:
 
     def _block_houses(self, rect: tuple[int, int, int, int]) -> None:
         r0, r1, c0, c1 = rect
+        lots: list[tuple[tuple[int, int, int, int], tuple[str, ...]]]
         if min(r1 - r0, c1 - c0) >= 22:
             rm, cm = (r0 + r1) // 2, (c0 + c1) // 2
             lots = [

@@ -123,19 +123,19 @@ def npz_bytes(world: World) -> bytes:
     """The native ``.npz`` file of ``world`` as bytes."""
     buf = io.BytesIO()
     # Attribution is owed for imported data (OSM...): kept, as one extra key, when there is any.
-    extra = {"attribution": np.array(world.attribution)} if world.attribution else {}
-    np.savez_compressed(
-        buf,
-        **extra,
-        labels=world.labels,
-        classes=np.array(world.classes, dtype=str),
-        elevation=world.elevation,
-        object_height=world.object_height,
-        resolution=np.float64(world.resolution),
-        origin=np.array(world.origin, np.float64),
-        groups=np.array(json.dumps({k: list(v) for k, v in world.groups.items()})),
-        lethal=np.array(world.lethal, dtype=str).reshape(-1),
-    )
+    arrays: dict[str, Any] = {
+        "labels": world.labels,
+        "classes": np.array(world.classes, dtype=str),
+        "elevation": world.elevation,
+        "object_height": world.object_height,
+        "resolution": np.float64(world.resolution),
+        "origin": np.array(world.origin, np.float64),
+        "groups": np.array(json.dumps({k: list(v) for k, v in world.groups.items()})),
+        "lethal": np.array(world.lethal, dtype=str).reshape(-1),
+    }
+    if world.attribution:
+        arrays["attribution"] = np.array(world.attribution)
+    np.savez_compressed(buf, **arrays)
     return buf.getvalue()
 
 
@@ -282,9 +282,9 @@ def parse_pgm(data: bytes, where: str = "PGM image") -> NDArray[np.uint8] | NDAr
         raise WorldFormatError(
             f"{where} is truncated: {width} x {height} pixels need {need} bytes, found {len(body)}."
         )
-    dtype = np.uint8 if itemsize == 1 else np.dtype(">u2")
-    arr = np.frombuffer(body, dtype=dtype).reshape(height, width)
-    return arr.astype(np.uint8 if itemsize == 1 else np.uint16)
+    if itemsize == 1:
+        return np.frombuffer(body, dtype=np.uint8).reshape(height, width).copy()
+    return np.frombuffer(body, dtype=">u2").reshape(height, width).astype(np.uint16)
 
 
 # --------------------------------------------------------------------- ROS bundle
@@ -718,13 +718,14 @@ def load_semantic_image(
         raise WorldFormatError(f"{where} is not a readable image ({exc}).") from None
     codes = (rgb[..., 0].astype(np.int32) << 16) | (rgb[..., 1].astype(np.int32) << 8) | rgb[..., 2]
     uniq, inverse = np.unique(codes.ravel(), return_inverse=True)
-    legend_codes = np.array(list(table), np.int64)
+    legend_codes: NDArray[np.int64] = np.array(list(table), np.int64)
     to_class = np.full(uniq.size, -1, np.int64)
-    exact = np.searchsorted(np.sort(legend_codes), uniq)
     order = np.argsort(legend_codes)
-    exact = np.clip(exact, 0, legend_codes.size - 1)
-    hit = np.sort(legend_codes)[exact] == uniq
-    to_class[hit] = order[exact[hit]]
+    sorted_codes = legend_codes[order]
+    pos: NDArray[np.intp] = np.asarray(np.searchsorted(sorted_codes, uniq))
+    pos = np.clip(pos, 0, legend_codes.size - 1)
+    hit = sorted_codes[pos] == uniq
+    to_class[hit] = order[pos[hit]]
     if tolerance > 0 and not hit.all():
         miss = np.flatnonzero(~hit)
         if miss.size > 65536:

@@ -37,9 +37,9 @@ class World:
     """Ordered class names; ``labels`` holds indices into this."""
     labels: NDArray[np.uint8]
     """(H, W) uint8 class index per cell, row 0 = top (largest y)."""
-    elevation: NDArray[np.float32] = field(default=None)  # type: ignore[assignment]
+    elevation: NDArray[np.float32] = None  # type: ignore[assignment]
     """(H, W) float32 ground height in metres; zeros when not given."""
-    object_height: NDArray[np.float32] = field(default=None)  # type: ignore[assignment]
+    object_height: NDArray[np.float32] = None  # type: ignore[assignment]
     """(H, W) float32 height in metres of what stands on the cell (trees, walls...); >= 0."""
     groups: Mapping[str, tuple[str, ...]] = field(default_factory=dict)
     """Ordered learnable features: group name -> its classes. A class is in one group at most."""
@@ -59,7 +59,9 @@ class World:
         if not classes:
             raise ValueError("A world needs at least one terrain class.")
         if len(classes) > 256:
-            raise ValueError(f"A world can have at most 256 classes (uint8 labels); got {len(classes)}.")
+            raise ValueError(
+                f"A world can have at most 256 classes (uint8 labels); got {len(classes)}."
+            )
         dupes = sorted({c for c in classes if classes.count(c) > 1})
         if dupes:
             raise ValueError(f"Class names must be unique; repeated: {', '.join(dupes)}.")
@@ -67,7 +69,9 @@ class World:
 
         labels = np.asarray(self.labels)
         if labels.ndim != 2 or labels.size == 0:
-            raise ValueError(f"labels must be a non-empty 2-D array (H x W); got shape {labels.shape}.")
+            raise ValueError(
+                f"labels must be a non-empty 2-D array (H x W); got shape {labels.shape}."
+            )
         if not np.issubdtype(labels.dtype, np.integer):
             raise ValueError(f"labels must hold integer class indices; got dtype {labels.dtype}.")
         if labels.size and (labels.min() < 0 or labels.max() >= len(classes)):
@@ -84,7 +88,9 @@ class World:
             arr = getattr(self, key)
             arr = np.zeros(shape, np.float32) if arr is None else np.asarray(arr)
             if arr.shape != shape:
-                raise ValueError(f"{key} has shape {arr.shape} but labels have shape {shape}; they must agree.")
+                raise ValueError(
+                    f"{key} has shape {arr.shape} but labels have shape {shape}; they must agree."
+                )
             if not np.issubdtype(arr.dtype, np.number):
                 raise ValueError(f"{key} must be numeric; got dtype {arr.dtype}.")
             arr = np.ascontiguousarray(arr, dtype=np.float32)
@@ -112,7 +118,9 @@ class World:
                 members = (members,)
             members = tuple(str(m) for m in members)
             if not members:
-                raise ValueError(f"Group '{gname}' is empty; a feature group needs at least one class.")
+                raise ValueError(
+                    f"Group '{gname}' is empty; a feature group needs at least one class."
+                )
             for m in members:
                 if m not in known:
                     raise ValueError(
@@ -141,12 +149,12 @@ class World:
     # ------------------------------------------------------------------ geometry
     @property
     def grid(self) -> Grid:
-        return self._grid  # type: ignore[attr-defined,no-any-return]
+        return self._grid  # type: ignore[attr-defined]
 
     @property
     def shape(self) -> tuple[int, int]:
         """(H, W)."""
-        return self.labels.shape  # type: ignore[return-value]
+        return self.labels.shape
 
     @property
     def height(self) -> int:
@@ -254,7 +262,7 @@ class World:
 
     def replace(self, **changes: Any) -> World:
         """A copy with some fields changed (validated again)."""
-        fields = {
+        fields: dict[str, Any] = {
             "classes": self.classes,
             "labels": self.labels,
             "elevation": self.elevation,
@@ -281,4 +289,3 @@ class World:
             object_height=self.object_height[sl],
             origin=new_origin,
         )
-
