@@ -120,10 +120,14 @@ def _parse_positions(
     for i, item in enumerate(items, start=1):
         try:
             point, weight = item
+            is_pair = np.ndim(point) == 1
         except (TypeError, ValueError):
+            is_pair = False
+        if not is_pair:
             raise ValueError(
-                f"Adversary #{i} must be a pair ([x, y], weight); got {item!r}."
-            ) from None
+                f"Adversary #{i} must be a pair ([x, y], weight); got {item!r} "
+                "(for equal weights pass ([x, y], 1.0))."
+            )
         try:
             wf = float(weight)
         except (TypeError, ValueError):
