@@ -1,0 +1,687 @@
+"""The thesis's experiments (its chapter 5), run with simulated experts whose true weights are known.
+
+For each seed a simulated expert with hidden traversability and concealment
+weights trains both learners the way the thesis's human did:
+
+* **PbIRL** answers pair queries (mutual information over candidate
+  trajectories, a softmax user; ``backend.learning``), ``queries`` per
+  affordance (the thesis: 60 interactions in all);
+* **IOC** drives ``demonstrations`` paths of about ``demo_seconds`` per
+  affordance (the thesis: 5 of 30 s each), through
+  :class:`~backend.ioc.demonstrations.SimulatedDriver` on the true-weight
+  costmap, and MaxEnt IRL (:func:`~backend.ioc.fit_ioc`) fits them.
+
+Then both, and the true weights, plan the same missions (start, goal,
+adversary) in the three mission contexts of the thesis's Table 4.2, and every
+path is scored with :func:`~backend.planning.path_metrics` on the *true*
+costmap: distance and failures (Tables 5.1 / 5.2), unconcealed fraction
+(Table 5.3), both for the balanced context (Table 5.4), and the regret against
+the true-weight plan, which the thesis could not measure. Two ablations: the
+length feature in PbIRL, and the inflation layer (how many missions planned
+without it touch an inscribed or lethal cell: the thesis's stuck robot).
+
+Everything is deterministic from the configuration's seeds. Each mission is
+solved on the bounding box of its start, goal and adversary plus a margin
+(``World.crop``, which keeps the map frame), so that a 1280 x 1280 world
+evaluates in minutes; the adversary's line of sight to any cell of the box
+stays inside it.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from backend.ioc import fit_ioc
+from backend.ioc.demonstrations import SimulatedDriver
+from backend.learning import SamplingBelief, SimulatedExpert, alignment, select_query
+from backend.learning.candidates import make_candidates
+from backend.learning.features import trajectory_features
+from backend.planning import (
+    INSCRIBED,
+    WARTHOG_CIRCUMSCRIBED_RADIUS_M,
+    InflationParams,
+    PlanningError,
+    build_costmap,
+    modified_hausdorff,
+    normalize_weights,
+    path_metrics,
+    plan_path,
+)
+from backend.sight import visibility
+from backend.world import World
+
+Progress = Callable[[str, int, int], None]
+"""``progress(stage, done, total)``: called as the work advances."""
+
+MODELS: tuple[str, ...] = ("true", "pbirl", "ioc")
+CONTEXTS: dict[str, tuple[float, float]] = {
+    "traverse": (1.0, 0.0),
+    "conceal": (0.0, 1.0),
+    "balance": (0.5, 0.5),
+}
+"""The thesis's mission contexts (Table 4.2)."""
+
+# What a careful expert of the flooded-grounds world values, before each seed's
+# own variation: roads and sidewalks are fast, water and rock are slow; buildings,
+# walls and trees hide best, open ground hides nothing. Groups not listed get 0.
+BASE_TRAVERSABILITY: dict[str, float] = {
+    "tree_bush": -0.5,
+    "building_sidewalk_wall_fence": 0.4,
+    "water": -1.0,
+    "sand": -0.2,
+    "rock": -0.6,
+    "grass": 0.3,
+    "road": 1.0,
+}
+BASE_CONCEALMENT: dict[str, float] = {
+    "tree_bush": 0.8,
+    "building_sidewalk_wall_fence": 1.0,
+    "water": 0.0,
+    "sand": 0.0,
+    "rock": 0.5,
+    "grass": 0.05,
+    "road": 0.0,
+}
+
+THESIS_REFERENCE: dict[str, Any] = {
+    "table_5_1_distance_m": {
+        "goal (-30.06, -3.18)": {"ioc": 43.6, "pbirl": 44.5},
+        "goal (-50, -20.18)": {"ioc": 68.8, "pbirl": 107.6},
+    },
+    "table_5_2_collisions": {
+        "goal (-30.06, -3.18)": {"ioc": 0.0, "pbirl": 0.0},
+        "goal (-50, -20.18)": {"ioc": 0.667, "pbirl": 0.6677},
+    },
+    "table_5_3_unconcealed": {
+        "goal (-30.06, -3.18)": {"ioc": 0.993, "pbirl": 0.4997},
+        "goal (-50, -20.18)": {"ioc": 0.889, "pbirl": 0.517},
+    },
+    "table_5_4_balanced_mean": {
+        "ioc": {"distance_m": 55.16, "unconcealed": 0.3026},
+        "pbirl": {"distance_m": 97.56, "unconcealed": 0.2118},
+    },
+    "effort": {"pbirl_interactions": 60, "ioc_demonstrations": 10, "ioc_demo_seconds": 30},
+}
+"""The thesis's own figures (its Tables 5.1-5.4 and section 6), quoted for reference."""
+
+
+@dataclass(frozen=True)
+class EvaluationConfig:
+    """What to run. The defaults are the full run on the 1280 m demo world."""
+
+    seeds: int = 3
+    missions: int = 12
+    """(start, goal, adversary) triples per seed."""
+    queries: int = 30
+    """PbIRL answers per affordance (the thesis: 60 interactions for both)."""
+    candidates: int = 15
+    """Trajectories per candidate pool (the thesis: 15)."""
+    pools: int = 4
+    """Candidate pools (start/goal pairs, and adversaries for concealment) per affordance."""
+    pool_min_m: float = 60.0
+    pool_max_m: float = 150.0
+    demonstrations: int = 5
+    """IOC demonstrations per affordance (the thesis: 5)."""
+    demo_seconds: float = 30.0
+    driver_speed: float = 1.5
+    driver_noise: float = 0.3
+    expert_beta: float = 30.0
+    belief_samples: int = 400
+    weight_spread: float = 0.15
+    """Per-seed Gaussian variation of the true weights around the base values."""
+    mission_min_m: float = 60.0
+    mission_max_m: float = 200.0
+    adversary_min_m: float = 20.0
+    adversary_max_m: float = 40.0
+    """The adversary stands this far from the start (the thesis: 20 m, in sight)."""
+    start_in_sight: bool = True
+    """Only missions whose start the adversary sees (the thesis's setup)."""
+    margin_m: float = 40.0
+    ioc_curve: tuple[int, ...] = (1, 3, 5)
+    """Numbers of demonstrations at which the IOC alignment is measured."""
+    length_feature: bool = True
+    """Also train PbIRL with the path-length feature and compare."""
+    inflation_ablation: bool = True
+    path_plots: int = 3
+    """Missions of the first seed whose paths are drawn."""
+
+    @classmethod
+    def quick(cls) -> EvaluationConfig:
+        """A small run for a laptop: minutes, not tens of minutes."""
+        return cls(
+            seeds=2,
+            missions=5,
+            queries=10,
+            candidates=10,
+            pools=2,
+            pool_min_m=40.0,
+            pool_max_m=90.0,
+            demonstrations=3,
+            demo_seconds=20.0,
+            belief_samples=200,
+            mission_min_m=40.0,
+            mission_max_m=110.0,
+            margin_m=25.0,
+            ioc_curve=(1, 3),
+            path_plots=2,
+        )
+
+    def with_seeds(self, seeds: int) -> EvaluationConfig:
+        return replace(self, seeds=int(seeds))
+
+
+# ---------------------------------------------------------------------- geometry
+@dataclass(frozen=True)
+class Mission:
+    """A start, goal and adversary in map metres, and the box it is solved in (cells of the world)."""
+
+    start: tuple[float, float]
+    goal: tuple[float, float]
+    adversary: tuple[float, float]
+    box: tuple[int, int, int, int]
+    """(row0, row1, col0, col1) of the world."""
+
+
+def _free_cells(world: World) -> NDArray[np.bool_]:
+    """Where the robot may stand: the obstacle-only costmap's graded cells."""
+    return np.asarray(build_costmap(world).values < INSCRIBED)
+
+
+def _box(world: World, cells: NDArray[np.int64], margin_m: float) -> tuple[int, int, int, int]:
+    pad = int(np.ceil(margin_m / world.resolution))
+    lo = cells.min(axis=0) - pad
+    hi = cells.max(axis=0) + pad + 1
+    return (
+        max(0, int(lo[0])),
+        min(world.height, int(hi[0])),
+        max(0, int(lo[1])),
+        min(world.width, int(hi[1])),
+    )
+
+
+def _pick_near(
+    rng: np.random.Generator,
+    free_idx: NDArray[np.int64],
+    centre: NDArray[np.int64],
+    lo_m: float,
+    hi_m: float,
+    resolution: float,
+) -> NDArray[np.int64] | None:
+    d = np.hypot(*(free_idx - centre).T) * resolution
+    ring = np.nonzero((d >= lo_m) & (d <= hi_m))[0]
+    if ring.size == 0:
+        return None
+    return free_idx[ring[rng.integers(ring.size)]]
+
+
+def sample_missions(
+    world: World,
+    n: int,
+    rng: np.random.Generator,
+    config: EvaluationConfig,
+    free: NDArray[np.bool_] | None = None,
+) -> list[Mission]:
+    """``n`` missions: start and goal ``mission_min..max`` m apart, adversary near the start, all on free ground."""
+    free = _free_cells(world) if free is None else free
+    free_idx = np.argwhere(free)
+    if len(free_idx) < 3:
+        raise ValueError("The world has too little free ground for missions.")
+    out: list[Mission] = []
+    for _ in range(200 * n):
+        if len(out) == n:
+            break
+        s = free_idx[rng.integers(len(free_idx))]
+        g = _pick_near(
+            rng, free_idx, s, config.mission_min_m, config.mission_max_m, world.resolution
+        )
+        a = _pick_near(
+            rng, free_idx, s, config.adversary_min_m, config.adversary_max_m, world.resolution
+        )
+        if g is None or a is None:
+            continue
+        cells = np.stack([s, g, a])
+        pts = world.grid.cells_to_points(cells)
+        box = _box(world, cells, config.margin_m)
+        if config.start_in_sight:
+            # As in the thesis: the robot starts in the adversary's direct line of sight.
+            vis = visibility(world.crop(*box), pts[2])
+            if not vis.visible[s[0] - box[0], s[1] - box[2]]:
+                continue
+        out.append(
+            Mission(
+                start=(float(pts[0, 0]), float(pts[0, 1])),
+                goal=(float(pts[1, 0]), float(pts[1, 1])),
+                adversary=(float(pts[2, 0]), float(pts[2, 1])),
+                box=box,
+            )
+        )
+    if len(out) < n:
+        raise ValueError(
+            f"Could place only {len(out)} of {n} missions {config.mission_min_m:g}.."
+            f"{config.mission_max_m:g} m long; the world may be too small for these distances."
+        )
+    return out
+
+
+# ---------------------------------------------------------------------- experts
+def true_weights(
+    world: World, rng: np.random.Generator, spread: float
+) -> dict[str, NDArray[np.float64]]:
+    """The seed's hidden weights: the base values (or N(0, 1) for unknown groups) plus noise, unit norm."""
+    out = {}
+    for mode, base in (("traversability", BASE_TRAVERSABILITY), ("concealment", BASE_CONCEALMENT)):
+        known = all(g in base for g in world.group_names)
+        w = (
+            np.array([base[g] for g in world.group_names])
+            if known
+            else rng.standard_normal(world.n_groups)
+        )
+        w = w + spread * rng.standard_normal(world.n_groups)
+        if mode == "concealment":
+            w = np.abs(w)  # hiding behind something is never worse than in the open
+        out[mode] = w / np.linalg.norm(w)
+    return out
+
+
+def _features(
+    world: World, cells: NDArray[np.int64], mode: str, gamma: Any, length: bool
+) -> NDArray[np.float64]:
+    return np.asarray(
+        trajectory_features(world, cells, mode, gamma=gamma, length_feature=length), np.float64
+    )
+
+
+def expert_weights(weights: NDArray[np.float64], mode: str) -> NDArray[np.float64]:
+    """The simulated expert's (G + 1,) weights: the true group weights, then the length ratio's.
+
+    The expert judges a whole path, as the true costmap does. For traversability
+    the planner's cost of a path is ``L * (3 - 2 w_n . phi)`` (``NEUTRAL_COST + COST_SCALE
+    * (1 - w_n . phi)`` per metre, ``w_n`` the min-max normalised weights); to first
+    order around a typical path (length ratio 1.1, ``w_n . phi`` 0.7) one unit of
+    length ratio is worth ``1.6 / 2.2 * (max w - min w)`` of reward. Concealment
+    is judged by what hides the path, not its length.
+    """
+    w = np.asarray(weights, np.float64)
+    w_len = -1.6 / 2.2 * float(w.max() - w.min()) if mode == "traversability" else 0.0
+    return np.append(w, w_len)
+
+
+@dataclass
+class _Pool:
+    features: NDArray[np.float64]
+    """(K, F) what the learner sees (groups, and the length ratio if it uses it)."""
+    offset: int
+    expert_features: NDArray[np.float64]
+    """(K, G + 1) what the expert judges by: groups and the length ratio."""
+    asked: set[frozenset[int]] = field(default_factory=set)
+
+
+def train_pbirl(
+    world: World,
+    free: NDArray[np.bool_],
+    weights: NDArray[np.float64],
+    mode: str,
+    config: EvaluationConfig,
+    seed: int,
+    *,
+    length_feature: bool = False,
+    progress: Progress | None = None,
+) -> dict[str, Any]:
+    """Ask a simulated expert ``config.queries`` pair queries over candidate pools; the belief after each.
+
+    Pools are candidate sets between random start/goal pairs (and, for
+    concealment, with their own adversary near the start), each made on its
+    own crop of the world. Queries cycle through the pools; a query compares
+    two candidates of the same pool, as a human would be shown.
+    """
+    # The same pools and expert with and without the length feature: a clean ablation.
+    rng = np.random.default_rng([seed, 101, mode == "concealment"])
+    free_idx = np.argwhere(free)
+    pools: list[_Pool] = []
+    blocks: list[NDArray[np.float64]] = []
+    offset = 0
+    tries = 0
+    while len(pools) < config.pools and tries < 20 * config.pools:
+        tries += 1
+        s = free_idx[rng.integers(len(free_idx))]
+        g = _pick_near(rng, free_idx, s, config.pool_min_m, config.pool_max_m, world.resolution)
+        if g is None:
+            continue
+        cells = [s, g]
+        a = None
+        if mode == "concealment":
+            a = _pick_near(
+                rng, free_idx, s, config.adversary_min_m, config.adversary_max_m, world.resolution
+            )
+            if a is None:
+                continue
+            cells.append(a)
+        box = _box(world, np.stack(cells), config.margin_m)
+        sub = world.crop(*box)
+        pts = world.grid.cells_to_points(np.stack(cells))
+        gamma = None
+        if a is not None:
+            gamma = visibility(sub, pts[2]).gamma
+        try:
+            cand = make_candidates(
+                sub,
+                pts[0],
+                pts[1],
+                k=config.candidates,
+                seed=int(rng.integers(2**31)),
+                mode=mode,
+                gamma=gamma,
+            )
+        except ValueError:
+            continue
+        if len(cand.trajectories) < 2:
+            continue
+        full = np.stack([_features(sub, t.cells, mode, gamma, True) for t in cand.trajectories])
+        phi = full if length_feature else full[:, :-1]
+        pools.append(_Pool(features=phi, offset=offset, expert_features=full))
+        blocks.append(phi)
+        offset += len(phi)
+    if not pools:
+        raise ValueError("Could not make any candidate trajectories on this world.")
+    all_phi = np.concatenate(blocks)
+    n_feat = all_phi.shape[1]
+    expert = SimulatedExpert(
+        expert_weights(weights, mode), beta=config.expert_beta, mode=mode, seed=seed
+    )
+    belief = SamplingBelief(n_feat, seed=seed, n_samples=config.belief_samples).update(all_phi, [])
+    answers: list[tuple[int, int, str]] = []
+    curve: list[float] = []
+    q_rng = np.random.default_rng([seed, 202])
+    for q in range(config.queries):
+        pool = pools[q % len(pools)]
+        try:
+            i, j = select_query(pool.features, belief, asked=pool.asked, rng=q_rng)
+        except ValueError:
+            continue  # this pool is exhausted
+        pool.asked.add(frozenset((i, j)))
+        choice = expert.answer(pool.expert_features[i], pool.expert_features[j])
+        answers.append((pool.offset + i, pool.offset + j, choice))
+        belief = belief.update(all_phi, answers)
+        curve.append(alignment(belief.mean[: world.n_groups], weights, mode))
+        if progress is not None:
+            progress(f"PbIRL {mode}{' +length' if length_feature else ''}", q + 1, config.queries)
+    learned = np.asarray(belief.mean[: world.n_groups], np.float64)
+    return {
+        "weights": learned,
+        "alignment_curve": curve,
+        "answers": len(answers),
+        "length_weight": float(belief.mean[-1]) if length_feature else None,
+        "candidates": int(len(all_phi)),
+    }
+
+
+def train_ioc(
+    world: World,
+    free: NDArray[np.bool_],
+    weights: NDArray[np.float64],
+    mode: str,
+    config: EvaluationConfig,
+    seed: int,
+    progress: Progress | None = None,
+) -> dict[str, Any]:
+    """Drive ``config.demonstrations`` noisy optimal paths with the true weights and fit IOC to them.
+
+    Traversability demonstrations go anywhere on the map; concealment ones are
+    driven in sight of one adversary (as the thesis's were, in one session),
+    on a crop of the world around it.
+    """
+    rng = np.random.default_rng([seed, 303, mode == "concealment"])
+    metres = config.demo_seconds * config.driver_speed
+    driver = SimulatedDriver(
+        weights, noise=config.driver_noise, mode=mode, seed=seed, speed=config.driver_speed
+    )
+    sub, gamma = world, None
+    if mode == "concealment":
+        free_idx = np.argwhere(free)
+        a = free_idx[rng.integers(len(free_idx))]
+        box = _box(world, a[None, :], 2.0 * metres)
+        sub = world.crop(*box)
+        gamma = visibility(sub, world.grid.cells_to_points(a[None, :])[0]).gamma
+    demos = driver.random_demonstrations(
+        sub, config.demonstrations, gamma, min_metres=0.8 * metres, max_metres=1.0 * metres
+    )
+    curve: dict[int, float] = {}
+    fit = None
+    counts = sorted({n for n in config.ioc_curve if n < config.demonstrations})
+    counts.append(config.demonstrations)
+    for done, n in enumerate(counts, start=1):
+        fit = fit_ioc(sub, [d.cells for d in demos[:n]], mode, gamma=gamma, frame="cells")
+        curve[n] = alignment(fit.weights, weights, mode)
+        if progress is not None:
+            progress(f"IOC {mode}", done, len(counts))
+    assert fit is not None
+    return {
+        "weights": np.asarray(fit.weights, np.float64),
+        "alignment_curve": curve,
+        "demonstrations": len(demos),
+        "demo_seconds": float(sum(d.seconds for d in demos)),
+        "demo_metres": float(sum(d.metres for d in demos)),
+        "fit": fit.to_dict(),
+    }
+
+
+# ---------------------------------------------------------------------- missions
+def _costmap(
+    world: World,
+    weights: Mapping[str, NDArray[np.float64]],
+    context: str,
+    gamma: Any,
+    inflation: InflationParams | None = None,
+):
+    a_t, a_c = CONTEXTS[context]
+    return build_costmap(
+        world,
+        traversability=weights["traversability"] if a_t > 0 else None,
+        concealment=weights["concealment"] if a_c > 0 else None,
+        gamma=gamma if a_c > 0 else None,
+        context=(a_t, a_c),
+        inflation=inflation,
+    )
+
+
+def run_mission(
+    world: World,
+    mission: Mission,
+    models: Mapping[str, Mapping[str, NDArray[np.float64]]],
+    config: EvaluationConfig,
+) -> dict[str, Any]:
+    """Plan the mission with every model in every context; score each path on the true costmap."""
+    sub = world.crop(*mission.box)
+    vis = visibility(sub, mission.adversary)
+    out: dict[str, Any] = {
+        "start": list(mission.start),
+        "goal": list(mission.goal),
+        "adversary": list(mission.adversary),
+        "box": list(mission.box),
+        "contexts": {},
+        "paths": {},
+    }
+    for context in CONTEXTS:
+        truth = _costmap(sub, models["true"], context, vis.gamma)
+        rows: dict[str, Any] = {}
+        true_cells = None
+        for name, weights in models.items():
+            costmap = truth if name == "true" else _costmap(sub, weights, context, vis.gamma)
+            try:
+                planned = plan_path(costmap, mission.start, mission.goal)
+                cells = planned.cells
+            except PlanningError as exc:
+                rows[name] = {**path_metrics(sub, None), "error": str(exc)}
+                continue
+            m = path_metrics(sub, cells, costmap=truth, visible=vis.visible)
+            if name == "true":
+                true_cells = cells
+            rows[name] = {
+                k: m[k]
+                for k in ("length_m", "unconcealed_fraction", "cost", "failure", "min_clearance_m")
+            }
+            out["paths"][f"{context}/{name}"] = sub.grid.cells_to_points(cells).round(2).tolist()
+        best = rows.get("true", {}).get("cost")
+        for name, row in rows.items():
+            cost = row.get("cost")
+            row["regret"] = (
+                None if cost is None or best is None or best <= 0 else float(cost / best - 1.0)
+            )
+            key = f"{context}/{name}"
+            if true_cells is not None and key in out["paths"]:
+                row["mhd_to_true_m"] = modified_hausdorff(
+                    sub.grid.points_to_cells(np.asarray(out["paths"][key])),
+                    true_cells,
+                    resolution=sub.resolution,
+                )
+        out["contexts"][context] = rows
+    if config.inflation_ablation:
+        out["inflation"] = _inflation_ablation(sub, mission, models, out["contexts"]["traverse"])
+    return out
+
+
+NO_INFLATION = InflationParams(inscribed_radius=0.0, inflation_radius=0.0)
+
+
+def _inflation_ablation(
+    sub: World,
+    mission: Mission,
+    models: Mapping[str, Mapping[str, NDArray[np.float64]]],
+    with_inflation: Mapping[str, Any],
+) -> dict[str, Any]:
+    """Plan the traverse context with and without the inflation layer; how close does the path pass?
+
+    A path cell closer to an obstacle than the robot's circumscribed radius
+    (1.03 m for the Warthog) collides for some heading: that is a "touch", the
+    thesis's stuck robot. (At 1 m cells the inscribed radius, 0.69 m, only
+    forbids the obstacle cells themselves.)
+    """
+    rows: dict[str, Any] = {}
+    for name, weights in models.items():
+        costmap = _costmap(sub, weights, "traverse", None, inflation=NO_INFLATION)
+        row: dict[str, Any] = {}
+        try:
+            cells = plan_path(costmap, mission.start, mission.goal).cells
+            m = path_metrics(sub, cells)
+            row["without"] = _clearance_row(m["min_clearance_m"], m["length_m"])
+        except PlanningError as exc:
+            row["without"] = {"touches": None, "error": str(exc)}
+        w = with_inflation.get(name, {})
+        row["with"] = _clearance_row(w.get("min_clearance_m"), w.get("length_m"))
+        rows[name] = row
+    return rows
+
+
+def _clearance_row(clearance: float | None, length: float | None) -> dict[str, Any]:
+    touches = (
+        None
+        if length is None
+        else clearance is not None and clearance < WARTHOG_CIRCUMSCRIBED_RADIUS_M
+    )
+    return {"touches": touches, "min_clearance_m": clearance, "length_m": length}
+
+
+# ---------------------------------------------------------------------- the run
+def run_evaluation(
+    world: World,
+    config: EvaluationConfig | None = None,
+    *,
+    progress: Progress | None = None,
+) -> dict[str, Any]:
+    """Run every experiment on ``world``; the results as plain JSON-ready data.
+
+    See :func:`backend.evaluation.report.write_report` for the tables and plots.
+    """
+    config = config or EvaluationConfig()
+    t0 = time.perf_counter()
+    free = _free_cells(world)
+    seeds: list[dict[str, Any]] = []
+    for seed in range(config.seeds):
+        t_seed = time.perf_counter()
+        rng = np.random.default_rng([seed, 7])
+        truth = true_weights(world, rng, config.weight_spread)
+
+        def tick(stage: str, done: int, total: int, _seed: int = seed) -> None:
+            if progress is not None:
+                progress(f"seed {_seed + 1}/{config.seeds}: {stage}", done, total)
+
+        pbirl = {
+            m: train_pbirl(world, free, truth[m], m, config, seed, progress=tick) for m in truth
+        }
+        ioc = {m: train_ioc(world, free, truth[m], m, config, seed, progress=tick) for m in truth}
+        pbirl_len = None
+        if config.length_feature:
+            pbirl_len = train_pbirl(
+                world, free, truth["traversability"], "traversability", config, seed,
+                length_feature=True, progress=tick,
+            )  # fmt: skip
+        models: dict[str, dict[str, NDArray[np.float64]]] = {
+            "true": truth,
+            "pbirl": {m: pbirl[m]["weights"] for m in truth},
+            "ioc": {m: ioc[m]["weights"] for m in truth},
+        }
+        if pbirl_len is not None:
+            models["pbirl_length"] = {
+                "traversability": pbirl_len["weights"],
+                "concealment": pbirl["concealment"]["weights"],
+            }
+        missions = sample_missions(
+            world, config.missions, np.random.default_rng([seed, 404]), config, free
+        )
+        results = []
+        for k, mission in enumerate(missions):
+            results.append(run_mission(world, mission, models, config))
+            tick("missions", k + 1, len(missions))
+        seeds.append(
+            {
+                "seed": seed,
+                "true_weights": {m: truth[m].tolist() for m in truth},
+                "pbirl": {m: _jsonable(pbirl[m]) for m in truth},
+                "ioc": {m: _jsonable(ioc[m]) for m in truth},
+                "pbirl_length": _jsonable(pbirl_len) if pbirl_len is not None else None,
+                "alignment": {
+                    name: {
+                        m: alignment(models[name][m], truth[m], m)
+                        for m in ("traversability", "concealment")
+                    }
+                    for name in models
+                },
+                "normalised_alignment": {
+                    name: {
+                        m: alignment(
+                            normalize_weights(models[name][m]), normalize_weights(truth[m]), m
+                        )
+                        for m in ("traversability", "concealment")
+                    }
+                    for name in models
+                },
+                "missions": results,
+                "seconds": time.perf_counter() - t_seed,
+            }
+        )
+    return {
+        "world": {**world.summary(), "fingerprint": world.fingerprint},
+        "config": _jsonable(asdict(config)),
+        "models": list(models) if seeds else list(MODELS),
+        "seeds": seeds,
+        "thesis": THESIS_REFERENCE,
+        "seconds": time.perf_counter() - t0,
+    }
+
+
+def _jsonable(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return x.tolist()
+    if isinstance(x, np.generic):
+        return x.item()
+    return x
