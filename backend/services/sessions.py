@@ -378,6 +378,7 @@ def create_session(
         status="open",
     )
     db.add(row)
+    db.flush()  # the session row first: candidates and queries refer to it
     features = np.array([np.asarray(t.features, np.float64) for t in trajectories])
     for k, traj in enumerate(trajectories):
         db.add(
