@@ -260,19 +260,43 @@ def _best_rule(
     return best
 
 
-def read_osm(path: str | Path, rules: Sequence[TagRule] = DEFAULT_RULES) -> OsmExtract:
-    """Read every object of an ``.osm.pbf`` / ``.osm`` file that one of ``rules`` matches."""
+def osm_format(filename: str) -> str | None:
+    """'pbf' or 'osm' (XML) from a file name, None when it names neither."""
+    name = filename.lower()
+    if name.endswith(".pbf"):
+        return "pbf"
+    if name.endswith((".osm", ".osm.xml")):
+        return "osm"
+    return None
+
+
+def read_osm(
+    path: str | Path,
+    rules: Sequence[TagRule] = DEFAULT_RULES,
+    *,
+    fmt: str | None = None,
+    label: str | None = None,
+) -> OsmExtract:
+    """Read every object of an ``.osm.pbf`` / ``.osm`` file that one of ``rules`` matches.
+
+    ``fmt`` ("pbf" or "osm") overrides the format the file name implies (for uploads
+    kept under a temporary name); ``label`` is the file's name in messages.
+    """
     import osmium
 
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"No OpenStreetMap file at {path}.")
+    fmt = fmt or osm_format(path.name) or "pbf"
+    label = label or path.name
     extract = OsmExtract()
     lon_min = lat_min = math.inf
     lon_max = lat_max = -math.inf
     order = 0
     try:
-        processor = osmium.FileProcessor(str(path)).with_areas().with_locations()
+        processor = (
+            osmium.FileProcessor(osmium.io.File(str(path), fmt)).with_areas().with_locations()
+        )
         for obj in processor:
             tags = {t.k: t.v for t in obj.tags}
             if obj.is_node():
@@ -338,9 +362,9 @@ def read_osm(path: str | Path, rules: Sequence[TagRule] = DEFAULT_RULES) -> OsmE
                     )
             order += 1
     except RuntimeError as exc:  # osmium reports unreadable files as RuntimeError
-        raise ValueError(f"{path.name} is not a readable OpenStreetMap file: {exc}") from exc
+        raise ValueError(f"{label} is not a readable OpenStreetMap file ({fmt}): {exc}") from exc
     if lon_min == math.inf:
-        raise ValueError(f"{path.name} holds no located nodes: is it an OpenStreetMap extract?")
+        raise ValueError(f"{label} holds no located nodes: is it an OpenStreetMap extract?")
     extract.bounds = (lon_min, lat_min, lon_max, lat_max)
     return extract
 
@@ -572,6 +596,8 @@ def import_osm(
     rules: Sequence[TagRule] | str | Path = DEFAULT_RULES,
     background: str = "grass",
     name: str | None = None,
+    fmt: str | None = None,
+    label: str | None = None,
 ) -> World:
     """A world from an OpenStreetMap extract, optionally with a DEM for the ground.
 
@@ -583,7 +609,7 @@ def import_osm(
     """
     if not isinstance(rules, Sequence) or isinstance(rules, str):
         rules = load_rules(rules)
-    extract = read_osm(path, rules)
+    extract = read_osm(path, rules, fmt=fmt, label=label)
     labels, heights, proj, grid = rasterise(
         extract, bbox=bbox, resolution=resolution, background=background
     )
