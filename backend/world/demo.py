@@ -894,25 +894,25 @@ class _Builder:
                     cv.rect(r + 1, r + 3, c, c + 4, "vehicle", 1.8)
 
     def _boats(self) -> None:
-        """Boats moored on open water, away from bridges."""
+        """Boats moored on the water a few cells off the shore, away from bridges."""
         n, cv, rng = self.n, self.cv, self.rng
-        inner = ndimage.distance_transform_edt(self.water[::1, ::1]) if n <= 512 else None
         want = max(2, n * n // 120_000)
         water_cells = np.flatnonzero(self.water.ravel())
         if water_cells.size == 0:
             return
         placed = 0
-        for _ in range(40 * want):
+        for _ in range(60 * want):
             if placed >= want:
                 break
-            k = int(water_cells[int(rng.integers(water_cells.size))])
-            r, c = divmod(k, n)
-            if inner is not None and not 1.5 <= inner[r, c] <= 8:
-                continue
+            r, c = divmod(int(water_cells[int(rng.integers(water_cells.size))]), n)
             if self.road_dist[r, c] < self.hw_main + 6:
                 continue
             h, w = (2, 5) if rng.uniform() < 0.5 else (5, 2)
-            if cv.free(r, r + h, c, c + w, (WATER,)):
+            # Open water one cell around the hull, and land within a few cells (moored).
+            near = self.water[max(r - 6, 0) : r + h + 6, max(c - 6, 0) : c + w + 6]
+            if near.all() and placed < want - 1:
+                continue
+            if cv.free(r - 1, r + h + 1, c - 1, c + w + 1, (WATER,)):
                 cv.rect(r, r + h, c, c + w, "boat", 1.5)
                 placed += 1
 
