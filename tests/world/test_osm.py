@@ -295,3 +295,37 @@ def test_npy_and_ascii_dems(tmp_path):
         load_dem(tmp_path / "bad.npy")
     with pytest.raises(ValueError, match="Unknown DEM format"):
         load_dem(asc.with_suffix(".txt").write_text("x") and asc.with_suffix(".txt"))
+
+
+@needs_dem
+def test_line_of_sight_over_real_relief():
+    """The Rocky Mountain DEM, rescaled from ~230 m to 10 m cells with its relief in proportion."""
+    from backend.sight import exact_cells, visibility
+    from backend.world.classes import DEFAULT_CLASSES, DEFAULT_GROUPS, DEFAULT_LETHAL
+    from backend.world.grid import Grid
+    from backend.world.model import World
+
+    dem = load_dem(RMNP_DEM)
+    grid = Grid(*dem.values.shape, 10.0)
+    elevation = dem_to_grid(dem, grid, stretch=True, vertical_scale=10.0 / 230.0)
+    labels = np.full(grid.shape, DEFAULT_CLASSES.index("grass"), np.uint8)
+    world = World(
+        classes=DEFAULT_CLASSES,
+        labels=labels,
+        elevation=elevation,
+        groups=DEFAULT_GROUPS,
+        lethal=DEFAULT_LETHAL,
+        resolution=10.0,
+    )
+    peak = np.unravel_index(np.argmax(elevation), elevation.shape)
+    valley = np.unravel_index(np.argmin(elevation), elevation.shape)
+    from_peak = visibility(world, world.grid.cell_to_world(*peak), cache=None)
+    from_valley = visibility(world, world.grid.cell_to_world(*valley), cache=None)
+    # Relief hides much of the land from the valley floor, less from the summit.
+    assert 0.02 < from_valley.visible.mean() < from_peak.visible.mean() < 1.0
+    rng = np.random.default_rng(0)
+    cells = np.stack([rng.integers(0, grid.height, 3000), rng.integers(0, grid.width, 3000)], 1)
+    for vis, at in ((from_peak, peak), (from_valley, valley)):
+        exact, _ = exact_cells(world, world.grid.cell_to_world(*at), cells)
+        agree = np.mean(exact == vis.visible[cells[:, 0], cells[:, 1]])
+        assert agree >= 0.985, f"the sweep agrees with the exact caster on only {agree:.1%}"
