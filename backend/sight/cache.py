@@ -154,7 +154,7 @@ DEFAULT_CACHE = VisibilityCache()
 def save_visibility(vis: Visibility, file: str | PathLike[str] | IO[bytes]) -> None:
     """Write ``vis`` to a compressed ``.npz`` (a path or a binary file object)."""
     np.savez_compressed(
-        file,  # type: ignore[arg-type]
+        file,
         format=np.array(_FORMAT),
         visible=vis.visible,
         gamma=vis.gamma,

@@ -66,7 +66,7 @@ class _Segments:
 
     def z_at(self, f: NDArray[np.float64]) -> NDArray[np.float64]:
         """Height in metres of the sight line at offset ``f``."""
-        return (self.eye + self.tz) / 2.0 + f * (self.tz - self.eye)  # type: ignore[no-any-return]
+        return (self.eye + self.tz) / 2.0 + f * (self.tz - self.eye)
 
     def crossings(self, lines_along_rows: bool) -> NDArray[np.float64]:
         """(B, n) offsets where the segments cross the grid lines between rows (or columns).

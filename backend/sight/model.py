@@ -126,7 +126,7 @@ class Visibility:
     @property
     def shape(self) -> tuple[int, int]:
         """(H, W)."""
-        return self.visible.shape  # type: ignore[return-value]
+        return self.visible.shape
 
     @property
     def is_expected(self) -> bool:

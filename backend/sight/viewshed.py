@@ -33,7 +33,8 @@ processed together, in numpy batches of rays x steps.
 
 from __future__ import annotations
 
-from typing import Literal
+from dataclasses import dataclass
+from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -47,8 +48,96 @@ _RAYS_PER_BATCH = 256
 # A crossing closer than this (in cells) to a column edge is a corner touch, not a chord.
 _CORNER = 1e-9
 
-# The four cones: (major axis is the column?, sign of the major step).
-_CONES = ((True, 1), (True, -1), (False, 1), (False, -1))
+
+@dataclass(frozen=True)
+class _Terrain:
+    """What every ray of one sweep reads (flat per-cell arrays)."""
+
+    surface: NDArray[np.float64]
+    concealer: NDArray[np.int16]
+    """Group of each cell as a concealer, -1 inside the exclusion radius or in no group."""
+    target_angle: NDArray[np.float32]
+    """(target_z - eye_z) / horizontal distance; -inf at the adversary."""
+    eye_z: float
+    resolution: float
+    present: tuple[int, ...]
+    """Groups that have at least one concealer cell."""
+
+
+@dataclass(frozen=True)
+class _Cone:
+    """The rays whose major step is ``sign`` along the column (``col_major``) or row axis.
+
+    In the cone's frame a cell is (minor offset e, major step k >= |e|) from the adversary.
+    """
+
+    h: int
+    w: int
+    ar: int
+    ac: int
+    col_major: bool
+    sign: int
+
+    @property
+    def extent(self) -> tuple[int, int, int]:
+        """(steps to the far border, cells on the negative minor side, on the positive one)."""
+        if self.col_major:
+            n = (self.w - 1 - self.ac) if self.sign > 0 else self.ac
+            return n, self.ar, self.h - 1 - self.ar
+        n = (self.h - 1 - self.ar) if self.sign > 0 else self.ar
+        return n, self.ac, self.w - 1 - self.ac
+
+    def flat(self, minor: NDArray[Any], k: NDArray[Any]) -> NDArray[np.int64]:
+        """Flat cell index of (minor offset, major step); -1 off the map."""
+        m = minor.astype(np.int64)
+        s = (self.sign * k).astype(np.int64)
+        r, c = (self.ar + m, self.ac + s) if self.col_major else (self.ar + s, self.ac + m)
+        on = (r >= 0) & (r < self.h) & (c >= 0) & (c < self.w)
+        return np.where(on, r * self.w + c, -1)
+
+    def rays(self) -> NDArray[np.int64]:
+        """(R, 2) [minor offset, major length] of the rays to the cone's border cells, by slope.
+
+        In slope order the lengths change monotonically, so consecutive batches pad little.
+        """
+        n, lo, hi = self.extent
+        if n <= 0:
+            return np.zeros((0, 2), np.int64)
+        far = np.arange(-min(lo, n), min(hi, n) + 1)
+        ends = [np.stack([far, np.full_like(far, n)], axis=1)]
+        # Rays to the two side borders that are reached before the far border.
+        for minor in (-lo, hi):
+            if minor == 0:
+                continue  # the side border is the adversary's own line: the far ray covers it
+            major = np.arange(max(abs(minor), 1), n)
+            ends.append(np.stack([np.full_like(major, minor), major], axis=1))
+        rays = np.concatenate(ends).astype(np.int64)
+        return rays[np.argsort(rays[:, 0] / rays[:, 1], kind="stable")]
+
+    def nearest_rays(
+        self, rays: NDArray[np.int64]
+    ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
+        """For every cell of the cone: its flat index, the ray passing nearest its centre, the step.
+
+        The rays reaching step k are exactly those with slopes between the cone's extreme
+        slopes at k, and every cell of the map at step k lies between them, so the two rays
+        bracketing the cell's own slope both reach it; the nearer of the two is taken.
+        """
+        n, lo, hi = self.extent
+        k = np.arange(1, n + 1)[None, :]
+        e = np.arange(-min(lo, n), min(hi, n) + 1)[:, None]
+        inside = np.abs(e) <= k
+        ee = np.broadcast_to(e, inside.shape)[inside]
+        kk = np.broadcast_to(k, inside.shape)[inside]
+        slopes = rays[:, 0] / rays[:, 1]
+        want = ee / kk
+        if len(rays) > 1:
+            upper = np.clip(np.searchsorted(slopes, want), 1, len(rays) - 1)
+        else:
+            upper = np.zeros_like(ee)
+        lower = np.maximum(upper - 1, 0)
+        ray = np.where(np.abs(slopes[upper] - want) < np.abs(slopes[lower] - want), upper, lower)
+        return self.flat(ee, kk), ray, kk - 1
 
 
 def sweep(
@@ -73,22 +162,28 @@ def sweep(
     """
     h, w = world.shape
     n_groups = world.n_groups
-    surface = world.surface.astype(np.float64).ravel()
-    concealer = obs.concealer_group(world).ravel()
     ar, ac = obs.cell
-    # The target angle of every cell, seen from the eye (the adversary's own cell: -inf, always seen).
+    concealer = obs.concealer_group(world).ravel()
     rows = np.arange(h, dtype=np.float64)[:, None] - ar
     cols = np.arange(w, dtype=np.float64)[None, :] - ac
     dist = np.hypot(rows, cols) * world.resolution
     dist[ar, ac] = np.inf
     target_angle = ((obs.target_z(world) - obs.eye_z) / dist).ravel().astype(np.float32)
     target_angle[ar * w + ac] = -np.inf
-    present = [g for g in range(n_groups) if (concealer == g).any()]
+    terrain = _Terrain(
+        surface=world.surface.astype(np.float64).ravel(),
+        concealer=concealer,
+        target_angle=target_angle,
+        eye_z=obs.eye_z,
+        resolution=world.resolution,
+        present=tuple(g for g in range(n_groups) if (concealer == g).any()),
+    )
 
     hidden = np.zeros(h * w, bool)
     gamma = np.zeros((n_groups, h * w), np.uint8)
-    for col_major, sign in _CONES:
-        rays = _cone_rays(h, w, ar, ac, col_major, sign)
+    for col_major, sign in ((True, 1), (True, -1), (False, 1), (False, -1)):
+        cone = _Cone(h, w, ar, ac, col_major, sign)
+        rays = cone.rays()
         if len(rays) == 0:
             continue
         n = int(rays[:, 1].max())
@@ -97,102 +192,35 @@ def sweep(
         under = np.full((len(rays), n), -1, np.int64)
         for i in range(0, len(rays), _RAYS_PER_BATCH):
             batch = rays[i : i + _RAYS_PER_BATCH]
+            rows_of = slice(i, i + len(batch))
             m = int(batch[:, 1].max())
-            b_under, b_blocked, b_concealed = _cast_rays(
-                batch, h, w, ar, ac, col_major, sign, world.resolution, obs.eye_z,
-                surface, concealer, target_angle, present,
-            )  # fmt: skip
-            blocked[i : i + len(batch), :m] = b_blocked
-            under[i : i + len(batch), :m] = b_under
-            for g, hit in b_concealed.items():
-                concealed[g, i : i + len(batch), :m] = hit
+            under[rows_of, :m], blocked[rows_of, :m], hits = _cast_rays(cone, batch, terrain)
+            for g, hit in hits.items():
+                concealed[g, rows_of, :m] = hit
         if rule == "nearest":
             # Every cell of the cone takes the verdict of the ray passing nearest its centre.
-            flat, ray, step = _nearest_rays(rays, h, w, ar, ac, col_major, sign)
+            flat, ray, step = cone.nearest_rays(rays)
             hidden[flat] = blocked[ray, step]
             gamma[:, flat] = concealed[:, ray, step]
         else:
             hidden[under[blocked]] = True
-            for g in present:
+            for g in terrain.present:
                 gamma[g, under[concealed[g]]] = 1
     visible = ~hidden.reshape(h, w)
     return visible, np.ascontiguousarray(np.moveaxis(gamma.reshape(n_groups, h, w), 0, -1))
 
 
-def _cone_extent(
-    h: int, w: int, ar: int, ac: int, col_major: bool, sign: int
-) -> tuple[int, int, int]:
-    """(steps to the far border, cells on the negative minor side, cells on the positive one)."""
-    if col_major:
-        return ((w - 1 - ac) if sign > 0 else ac), ar, h - 1 - ar
-    return ((h - 1 - ar) if sign > 0 else ar), ac, w - 1 - ac
-
-
-def _cone_rays(h: int, w: int, ar: int, ac: int, col_major: bool, sign: int) -> NDArray[np.int64]:
-    """The rays of one cone as (R, 2) [minor offset, major length] endpoints, by increasing slope.
-
-    The cone holds the rays whose major step is ``sign`` along the column (``col_major``)
-    or row axis, i.e. to the border cells whose major offset is at least their minor offset.
-    In slope order the lengths change monotonically, so consecutive batches pad little.
-    """
-    n, lo, hi = _cone_extent(h, w, ar, ac, col_major, sign)
-    if n <= 0:
-        return np.zeros((0, 2), np.int64)
-    far = np.arange(-min(lo, n), min(hi, n) + 1)
-    ends = [np.stack([far, np.full_like(far, n)], axis=1)]
-    # Rays to the two side borders that are reached before the far border.
-    for minor in (-lo, hi):
-        if minor == 0:
-            continue  # the side border is the adversary's own line: the far ray covers it
-        major = np.arange(max(abs(minor), 1), n)
-        ends.append(np.stack([np.full_like(major, minor), major], axis=1))
-    rays = np.concatenate(ends).astype(np.int64)
-    return rays[np.argsort(rays[:, 0] / rays[:, 1], kind="stable")]
-
-
-def _nearest_rays(
-    rays: NDArray[np.int64], h: int, w: int, ar: int, ac: int, col_major: bool, sign: int
-) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
-    """For every cell of a cone: its flat index, the ray passing nearest its centre, the step.
-
-    The rays reaching step k are exactly those with slopes between the cone's extreme
-    slopes at k, and every cell of the map at step k lies between them, so the two rays
-    bracketing the cell's own slope both reach it; the nearer of the two is taken.
-    """
-    n, lo, hi = _cone_extent(h, w, ar, ac, col_major, sign)
-    k = np.arange(1, n + 1)[None, :]
-    e = np.arange(-min(lo, n), min(hi, n) + 1)[:, None]
-    inside = np.abs(e) <= k
-    ee, kk = np.broadcast_to(e, inside.shape)[inside], np.broadcast_to(k, inside.shape)[inside]
-    slopes = rays[:, 0] / rays[:, 1]
-    want = ee / kk
-    upper = (
-        np.clip(np.searchsorted(slopes, want), 1, len(rays) - 1)
-        if len(rays) > 1
-        else np.zeros_like(ee)
-    )
-    lower = np.maximum(upper - 1, 0)
-    ray = np.where(np.abs(slopes[upper] - want) < np.abs(slopes[lower] - want), upper, lower)
-    flat = _flat(ee, kk, h, w, ar, ac, col_major, sign)
-    return flat, ray, kk - 1
-
-
 def _cast_rays(
-    rays: NDArray[np.int64],
-    h: int,
-    w: int,
-    ar: int,
-    ac: int,
-    col_major: bool,
-    sign: int,
-    resolution: float,
-    eye_z: float,
-    surface: NDArray[np.float64],
-    concealer: NDArray[np.int16],
-    target_angle: NDArray[np.float64],
-    present: list[int],
+    cone: _Cone, rays: NDArray[np.int64], terrain: _Terrain
 ) -> tuple[NDArray[np.int64], NDArray[np.bool_], dict[int, NDArray[np.bool_]]]:
     """Walk a batch of rays of one cone.
+
+    Parameters
+    ----------
+    cone : _Cone
+    rays : (R, 2) int64
+        [minor offset, major length] of each ray's end.
+    terrain : _Terrain
 
     Returns
     -------
@@ -204,112 +232,81 @@ def _cast_rays(
     concealed : {group: (R, n) bool}
         The same for "this group conceals that cell" (groups with no concealer left out).
     """
-    n = int(rays[:, 1].max())
+    n_rays, n = len(rays), int(rays[:, 1].max())
     slope = (rays[:, 0] / rays[:, 1]).astype(np.float64)[:, None]  # (R, 1), in [-1, 1]
     k = np.arange(1, n + 1, dtype=np.float64)[None, :]  # (1, n) major steps
     in_ray = k <= rays[:, 1][:, None]
 
     # Minor offsets (cells) where the ray enters, crosses the centre line of, and leaves column k.
-    row_in = np.floor((k - 0.5) * slope + 0.5)
-    row_out = np.floor((k + 0.5) * slope + 0.5)
-    row_mid = np.floor(k * slope + 0.5)
-    crosses = row_in != row_out
+    minor_in = np.floor((k - 0.5) * slope + 0.5)
+    minor_out = np.floor((k + 0.5) * slope + 0.5)
+    minor_mid = np.floor(k * slope + 0.5)
+    crosses = minor_in != minor_out
     # Major position of the crossing between the two cells of the column (|slope| <= 1: at most two).
     safe = np.where(slope == 0.0, 1.0, slope)
-    u_cross = np.where(crosses, (row_in + 0.5 * np.sign(slope)) / safe, k + 0.5)
+    u_cross = np.where(crosses, (minor_in + 0.5 * np.sign(slope)) / safe, k + 0.5)
     valid_a = in_ray & (u_cross > k - 0.5 + _CORNER)
     valid_b = in_ray & crosses & (u_cross < k + 0.5 - _CORNER)
 
-    metres = np.sqrt(1.0 + slope * slope) * resolution  # horizontal metres per major step
-    ang_a, flat_a, grp_a = _blocking_angle(
-        row_in, k, valid_a, (k - 0.5) * metres, u_cross * metres,
-        h, w, ar, ac, col_major, sign, eye_z, surface, concealer,
-    )  # fmt: skip
-    ang_b, flat_b, grp_b = _blocking_angle(
-        row_out, k, valid_b, u_cross * metres, (k + 0.5) * metres,
-        h, w, ar, ac, col_major, sign, eye_z, surface, concealer,
-    )  # fmt: skip
+    metres = np.sqrt(1.0 + slope * slope) * terrain.resolution  # horizontal metres per step
+    ang_a, grp_a = _blocking_angle(
+        cone, terrain, minor_in, k, valid_a, (k - 0.5) * metres, u_cross * metres
+    )
+    ang_b, grp_b = _blocking_angle(
+        cone, terrain, minor_out, k, valid_b, u_cross * metres, (k + 0.5) * metres
+    )
     # Cells in ray order: column 1 part a, column 1 part b, column 2 part a, ...
-    n_rays = len(rays)
     angle = np.stack([ang_a, ang_b], axis=2).reshape(n_rays, 2 * n)
     group = np.stack([grp_a, grp_b], axis=2).reshape(n_rays, 2 * n)
 
-    # The step's centre-line cell is part a or part b of its column; what blocks it is everything
-    # before that entry: index (2 (k - 1) + part) - 1 in ray order, +1 for the -inf column in front.
-    part = (row_mid != row_in).astype(np.int64)
-    before = (2 * np.arange(n)[None, :] + part).astype(np.int64)
-    flat_t = _flat(row_mid, k, h, w, ar, ac, col_major, sign)
-    flat_t = np.where(in_ray, flat_t, 0)
-    target = target_angle[flat_t]
-
-    # One flat index into the (R, 2n + 1) running maxima, shared by the overall and group passes.
-    prior_at = (np.arange(n_rays)[:, None] * (2 * n + 1) + before).ravel()
+    # The step's centre-line cell is part a or part b of its column; what may block it is
+    # everything before that entry in ray order. With a -inf column in front of the running
+    # maxima, that is column 2 (k - 1) + part of them.
+    part = (minor_mid != minor_in).astype(np.int64)
+    prior_at = (np.arange(n_rays)[:, None] * (2 * n + 1) + 2 * np.arange(n)[None, :] + part).ravel()
+    under = np.where(in_ray, cone.flat(minor_mid, k), -1)
+    target = terrain.target_angle[np.maximum(under, 0)]
     running = np.empty((n_rays, 2 * n + 1), np.float32)
     running[:, 0] = -np.inf
 
     def blocked_before(angles: NDArray[np.float32]) -> NDArray[np.bool_]:
         np.maximum.accumulate(angles, axis=1, out=running[:, 1:])
         prior = running.ravel()[prior_at].reshape(n_rays, n)
-        return (prior > target) & in_ray  # type: ignore[no-any-return]
+        return np.asarray((prior > target) & in_ray)
 
     blocked = blocked_before(angle)
     concealed: dict[int, NDArray[np.bool_]] = {}
     if blocked.any():
         masked = np.empty_like(angle)
-        for g in present:
+        for g in terrain.present:
             np.copyto(masked, angle)
             masked[group != g] = -np.inf
-            concealed[g] = blocked_before(masked) & blocked
-    return np.where(in_ray, flat_t, -1), blocked, concealed
-
-
-def _flat(
-    minor: NDArray[np.float64],
-    k: NDArray[np.float64],
-    h: int,
-    w: int,
-    ar: int,
-    ac: int,
-    col_major: bool,
-    sign: int,
-) -> NDArray[np.int64]:
-    """Flat cell index of (minor offset, major step) in a cone; -1 off the map."""
-    m = minor.astype(np.int64)
-    s = (sign * k).astype(np.int64)
-    r, c = (ar + m, ac + s) if col_major else (ar + s, ac + m)
-    on = (r >= 0) & (r < h) & (c >= 0) & (c < w)
-    return np.where(on, r * w + c, -1)
+            concealed[g] = blocked_before(masked)
+    return under, blocked, concealed
 
 
 def _blocking_angle(
+    cone: _Cone,
+    terrain: _Terrain,
     minor: NDArray[np.float64],
     k: NDArray[np.float64],
     valid: NDArray[np.bool_],
     d_near: NDArray[np.float64],
     d_far: NDArray[np.float64],
-    h: int,
-    w: int,
-    ar: int,
-    ac: int,
-    col_major: bool,
-    sign: int,
-    eye_z: float,
-    surface: NDArray[np.float64],
-    concealer: NDArray[np.int16],
-) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.int16]]:
-    """Largest elevation angle (rise / metres) of a crossed cell's top over its chord.
+) -> tuple[NDArray[np.float32], NDArray[np.int16]]:
+    """Largest elevation angle (rise / metres) of crossed cells' tops over their chords, and groups.
 
     ``(z - eye) / d`` is largest at the near edge of the chord when the top is above the
-    eye and at the far edge when it is below; invalid or off-map entries get -inf.
+    eye and at the far edge when it is below; invalid or off-map entries get -inf (group -1).
     """
-    flat = _flat(minor, k, h, w, ar, ac, col_major, sign)
+    flat = cone.flat(minor, k)
     valid = valid & (flat >= 0)
     flat = np.where(valid, flat, 0)
-    rise = surface[flat] - eye_z
+    rise = terrain.surface[flat] - terrain.eye_z
     d = np.where(rise > 0, d_near, d_far)
     angle = np.where(valid, rise / d, -np.inf).astype(np.float32)
-    group = np.where(valid, concealer[flat], -1).astype(np.int16)
-    return angle, flat, group
+    group = np.where(valid, terrain.concealer[flat], -1).astype(np.int16)
+    return angle, group
 
 
 def visibility(

@@ -58,7 +58,8 @@ def test_expected_visibility_tints_by_probability_and_marks_every_position(world
     west_gain = (rgb[2:10, 10:20, 0] - base[2:10, 10:20, 0]).mean()
     east_gain = (rgb[2:10, 30:38, 0] - base[2:10, 30:38, 0]).mean()
     assert west_gain > 2 * east_gain > 0
-    assert tuple(rgb[20, 7]) == tuple(rgb[20, 43]) == (255, 230, 40)  # smaller for the lighter
+    assert tuple(rgb[20, 7]) == tuple(rgb[20, 43]) == (255, 230, 40)
+    assert tuple(rgb[20, 44]) == (0, 0, 0)  # the lighter position's disc is smaller
 
 
 def test_rendering_on_another_world_is_refused(
