@@ -148,8 +148,8 @@ def configure_look(server: viser.ViserServer, world: World, frame: SceneFrame) -
     camera.far = 20.0 * span
     camera.near = max(0.05, span / 2000.0)
     camera.fov = np.deg2rad(45.0)
-    camera.look_at = (0.0, -0.05 * span, relief * 0.3)
-    camera.position = (0.0, -0.95 * span, 0.75 * span + relief)
+    camera.look_at = (0.0, -0.1 * span, relief * 0.3)
+    camera.position = (0.0, -0.92 * span, 0.7 * span + relief)
 
 
 def _lift(world: World) -> float:
@@ -294,7 +294,7 @@ def build_query_scene(
     for key, point, color in named:
         markers[key], labels[key] = add_marker(server, key, world, frame, point, color)
 
-    robot_size = max(1.5, map_span(world) / 45.0)
+    robot_size = max(1.5, map_span(world) / 32.0)
     robots: dict[str, viser.BoxHandle] = {}
     for key, color in (("a", A_COLOR), ("b", B_COLOR)):
         robots[key] = server.scene.add_box(
