@@ -342,7 +342,7 @@ def _render_query(ns: argparse.Namespace) -> None:
     arg("--legend", default=None, help="legend JSON for a semantic colour image"),
     arg("--out", required=True, help="output directory for report.md, results.json and plots"),
     arg("--quick", action="store_true", help="a small run (256 m demo world, 2 seeds): a few minutes"),
-    arg("--seeds", type=int, default=None, help="simulated experts (default 3, or 2 with --quick)"),
+    arg("--seeds", type=int, default=None, help="simulated experts (default 8, or 2 with --quick)"),
     arg("--missions", type=int, default=None, help="missions per seed"),
     arg("--demo-size", type=int, default=None, help="demo world cells a side (default 1280, 256 with --quick)"),
     arg("--demo-seed", type=int, default=0),

@@ -115,14 +115,14 @@ THESIS_REFERENCE: dict[str, Any] = {
 class EvaluationConfig:
     """What to run. The defaults are the full run on the 1280 m demo world."""
 
-    seeds: int = 3
-    missions: int = 12
+    seeds: int = 8
+    missions: int = 40
     """(start, goal, adversary) triples per seed."""
     queries: int = 30
     """PbIRL answers per affordance (the thesis: 60 interactions for both)."""
     candidates: int = 15
     """Trajectories per candidate pool (the thesis: 15)."""
-    pools: int = 4
+    pools: int = 6
     """Candidate pools (start/goal pairs, and adversaries for concealment) per affordance."""
     pool_min_m: float = 60.0
     pool_max_m: float = 150.0
@@ -143,7 +143,7 @@ class EvaluationConfig:
     start_in_sight: bool = True
     """Only missions whose start the adversary sees (the thesis's setup)."""
     margin_m: float = 40.0
-    ioc_curve: tuple[int, ...] = (1, 3, 5)
+    ioc_curve: tuple[int, ...] = (1, 2, 3, 4, 5)
     """Numbers of demonstrations at which the IOC alignment is measured."""
     length_feature: bool = True
     """Also train PbIRL with the path-length feature and compare."""
@@ -156,8 +156,8 @@ class EvaluationConfig:
         """A small run for a laptop: minutes, not tens of minutes."""
         return cls(
             seeds=2,
-            missions=5,
-            queries=10,
+            missions=8,
+            queries=15,
             candidates=10,
             pools=2,
             pool_min_m=40.0,
@@ -636,7 +636,10 @@ def run_evaluation(
         )
         results = []
         for k, mission in enumerate(missions):
-            results.append(run_mission(world, mission, models, config))
+            row = run_mission(world, mission, models, config)
+            if seed > 0 or k >= config.path_plots:
+                del row["paths"]  # only the plotted missions keep theirs: results.json stays small
+            results.append(row)
             tick("missions", k + 1, len(missions))
         seeds.append(
             {
