@@ -54,7 +54,8 @@ export function readExport(ex) {
     const q = queries.get(String(a.query_id)) || {};
     const shown = toMillis(a.shown_at ?? q.shown_at ?? q.created_at);
     const answered = toMillis(a.answered_at ?? a.created_at);
-    const seconds = a.response_s ?? a.seconds ?? (shown !== null && answered !== null ? (answered - shown) / 1000 : null);
+    const seconds = a.response_ms !== undefined && a.response_ms !== null ? a.response_ms / 1000
+      : shown !== null && answered !== null ? (answered - shown) / 1000 : null;
     return {
       index: i + 1,
       query_id: a.query_id,
@@ -65,13 +66,15 @@ export function readExport(ex) {
       answered,
     };
   });
-  const history = (ex.weights_history || ex.weights_after || ex.weights || ex.snapshots || []).map((w, i) => ({
-    n: w.n_answers ?? i + 1,
-    mean: w.mean || w.weights || {},
-    std: w.std || {},
-    convergence: w.convergence ?? null,
+  // The weights right after each answer ride on the answers.
+  const history = (ex.answers || []).filter((a) => a.weights).map((a, i) => ({
+    n: a.weights.n_answers ?? i + 1,
+    mean: a.weights.mean || {},
+    centred: a.weights.centred || null,
+    std: a.weights.std || {},
+    convergence: a.weights.convergence ?? null,
   }));
-  return { session, candidates, answers, history };
+  return { session, candidates, answers, history, weights: ex.weights || history[history.length - 1] || null };
 }
 
 function features(session, history) {
@@ -148,18 +151,26 @@ async function listView() {
     compare.disabled = listState.selected.size < 2;
     compare.textContent = `Compare selected (${listState.selected.size})`;
   };
-  const draw = () => {
+  const visible = () => {
     const q = listState.filter.toLowerCase();
-    const shown = rows
+    return rows
       .filter((r) => (!listState.mode || r.mode === listState.mode) && (!q || `${r.annotator} ${r.scene}`.toLowerCase().includes(q)))
       .sort((a, b) => compareRows(a, b, listState.sort) * listState.dir);
-    replace(thead, h("tr", {}, h("th", {}, h("span", { class: "sr-only" }, "Select")), COLUMNS.map((c) =>
-      h("th", { class: c.num ? "num" : "", "aria-sort": listState.sort === c.key ? (listState.dir > 0 ? "ascending" : "descending") : "none" },
+  };
+  const draw = () => {
+    drawHead();
+    drawBody();
+  };
+  const drawHead = () => replace(thead, h("tr", {}, h("th", {}, h("span", { class: "sr-only" }, "Select")), COLUMNS.map((c) =>
+      h("th", { class: c.num ? "num" : "", dataset: { col: c.key }, "aria-sort": listState.sort === c.key ? (listState.dir > 0 ? "ascending" : "descending") : "none" },
         h("button", { class: "sort", type: "button", onclick: () => {
           if (listState.sort === c.key) listState.dir = -listState.dir;
           else { listState.sort = c.key; listState.dir = c.key === "annotator" || c.key === "scene" || c.key === "mode" ? 1 : -1; }
           draw();
+          thead.querySelector(`[data-col="${c.key}"] button`).focus();
         } }, c.label)))));
+  const drawBody = () => {
+    const shown = visible();
     replace(tbody, shown.length ? shown.map((r) => {
       const box = h("input", { type: "checkbox", "aria-label": `Select ${r.annotator}'s session for comparison`, checked: listState.selected.has(String(r.id)),
         onclick: (e) => e.stopPropagation(),
@@ -186,6 +197,37 @@ async function listView() {
     h("div", { class: "table-wrap" }, table));
   syncCompare();
   draw();
+  enrich(sessions, rows, drawBody);
+}
+
+/**
+ * Convergence, last activity and median response time of the sessions whose summary does not
+ * carry them, from each session's export (a few at a time; the table fills in as they come).
+ */
+async function enrich(sessions, rows, redraw) {
+  const todo = rows.filter((r, i) => sessions[i].convergence === undefined && sessions[i].n_answers > 0);
+  let next = 0;
+  let frame = 0;
+  const schedule = () => {
+    if (!frame) frame = requestAnimationFrame(() => { frame = 0; redraw(); });
+  };
+  const worker = async () => {
+    while (next < todo.length) {
+      const row = todo[next++];
+      try {
+        const rec = readExport(await api.get(`/api/sessions/${encodeURIComponent(row.id)}/export`, { admin: true }));
+        row.convergence = rec.weights ? rec.weights.convergence ?? null : null;
+        const last = rec.answers.length ? rec.answers[rec.answers.length - 1].answered : null;
+        if (last) row.last = last;
+        row.median = median(rec.answers.map((a) => a.seconds));
+      } catch {
+        // A session deleted meanwhile, say: its row keeps its dashes.
+      }
+      schedule();
+    }
+  };
+  await Promise.all([worker(), worker(), worker()]);
+  document.body.dataset.enriched = "true";
 }
 
 function compareRows(a, b, key) {

@@ -8,7 +8,7 @@ import { Notices } from "./notices.js";
 import { PointPicker, attributionLine, loadScenes, sceneOptions } from "./picker.js";
 
 /** The belief counts as converged from this convergence on (the API reports 0..1). */
-export const CONVERGED = 0.9;
+export const CONVERGED = 0.95;
 /** A second press of the same answer key within this time is the same press. */
 export const DOUBLE_PRESS_MS = 500;
 
@@ -183,9 +183,10 @@ async function openSession(session) {
   $("#question").textContent = q;
   $("#question-hint").textContent = hint;
   $("#n-target").textContent = ` / ${session.target}`;
+  const weightsHint = "Higher = preferred terrain, relative to the average group. Whiskers show the spread.";
   $("#weights-hint").textContent = session.mode === "concealment"
     ? "Higher = a better concealer. Bars show the mean, whiskers the spread."
-    : "Higher = preferred terrain. Bars show the mean, whiskers the spread.";
+    : weightsHint;
   replace($("#pair-legend"), mapLegend(session.mode === "concealment" ? ["a", "b", "start", "goal", "adversary"] : ["a", "b", "start", "goal"]));
   const compact = window.matchMedia("(max-width: 900px)").matches;
   if (compact) $("#view3d").open = false;
@@ -194,7 +195,7 @@ async function openSession(session) {
   state.map = new MapView($("#pair-map"), { label: "Map of the two trajectories", maxHeight: () => Math.max(240, window.innerHeight - (compact ? 260 : 240)) });
   const sid = encodeURIComponent(session.id);
   const scenePromise = api.get(`/api/scenes/${encodeURIComponent(session.scene_id)}`);
-  const queryPromise = sendPendingThen(() => api.get(`/api/sessions/${sid}/query`));
+  const queryPromise = sendPendingThen(fetchQuery);
   const weightsPromise = api.get(`/api/sessions/${sid}/weights`).catch(() => null);
   try {
     state.scene = await scenePromise;
@@ -233,12 +234,27 @@ async function sendPendingThen(next) {
 }
 
 function handleQueryError(err) {
-  if (err instanceof ApiError && [404, 409, 410].includes(err.status) && state.session) {
-    // No more pairs to ask: the session is complete.
+  if (err instanceof ApiError && err.status === 409 && state.session) {
+    // Every pair has been asked: the session is complete.
     finish(err.message);
     return;
   }
   notices.error(err.message);
+}
+
+/** The pair to show now; a session busy with another request is asked again shortly. */
+async function fetchQuery() {
+  const sid = encodeURIComponent(state.session.id);
+  for (let attempt = 1; ; attempt += 1) {
+    try {
+      return await api.get(`/api/sessions/${sid}/query`);
+    } catch (err) {
+      if (!(err instanceof ApiError && err.status === 409) || attempt >= 4) throw err;
+      const summary = await api.get(`/api/sessions/${sid}`);
+      if (summary.status === "complete") throw err;
+      await new Promise((r) => setTimeout(r, 300 * attempt));
+    }
+  }
 }
 
 function showQuery(query) {
@@ -297,12 +313,21 @@ function showProgress(weights) {
   const meter = $("#convergence-meter");
   meter.setAttribute("aria-valuenow", String(Math.round(100 * c)));
   meter.firstElementChild.style.width = `${Math.round(100 * c)}%`;
+  weightsChart($("#weights-chart"), weights, `Learned weights after ${n} answers`);
+}
+
+/**
+ * The learned weights as bars with their spread. Groups no answer can inform (every candidate
+ * has the same share of them) are marked, so nobody reads meaning into their bars.
+ */
+function weightsChart(el, weights, label) {
   const features = weights.features || Object.keys(weights.mean || {});
-  barChart($("#weights-chart"), {
-    categories: features.map(groupLabel),
+  const uninformed = new Set(weights.uninformed || []);
+  barChart(el, {
+    categories: features.map((f) => (uninformed.has(f) ? `${groupLabel(f)} (n/a)` : groupLabel(f))),
     series: [{ name: "mean", values: features.map((f) => weights.mean[f]), errors: features.map((f) => (weights.std || {})[f] || 0), colour: "#1d3b53" }],
     domain: [-1, 1],
-    label: `Learned weights after ${n} answers`,
+    label,
   });
 }
 
@@ -337,10 +362,10 @@ async function answer(choice, source) {
   if (button) button.classList.add("chosen");
   setBusy(true);
   try {
-    await postAnswer(pending);
+    const stored = await postAnswer(pending);
     localStorage.removeItem(store.pendingKey(state.session.id));
     state.pending = null;
-    await refresh();
+    await refresh(stored.weights);
   } catch (err) {
     localStorage.removeItem(store.pendingKey(state.session.id));
     state.pending = null;
@@ -353,16 +378,14 @@ async function answer(choice, source) {
 }
 
 /** After an answer or an undo: the new progress, then the next pair (or the done state). */
-async function refresh() {
-  const sid = encodeURIComponent(state.session.id);
-  const weights = await api.get(`/api/sessions/${sid}/weights`);
+async function refresh(weights) {
   showProgress(weights);
   if (isFinished(weights) && !state.keepGoing) {
     finish();
     return;
   }
   try {
-    showQuery(await api.get(`/api/sessions/${sid}/query`));
+    showQuery(await fetchQuery());
   } catch (err) {
     handleQueryError(err);
   }
@@ -373,15 +396,16 @@ async function undo() {
   state.busy = true;
   setBusy(true);
   try {
-    await api.del(`/api/sessions/${encodeURIComponent(state.session.id)}/answers/last`, {
+    const undone = await api.del(`/api/sessions/${encodeURIComponent(state.session.id)}/answers/last`, {
       headers: { "X-Session-Token": state.session.token },
     });
     state.lastPress = { choice: null, at: 0 };
     if (state.finished) {
       state.finished = false;
+      state.keepGoing = true;
       show("labelling");
     }
-    await refresh();
+    await refresh(undone.weights);
     notices.show("undo", "info", "Your last answer was taken back; this is that pair again.", { timeoutMs: 3000 });
   } catch (err) {
     notices.error(err.message);
@@ -407,17 +431,8 @@ async function finish(reason) {
   else parts.push(reason ? `. ${reason}` : `; the target of ${s.target} is reached (convergence ${fmtPct(w.convergence)}).`);
   $("#done-text").textContent = parts.join("");
   $("#done-plan").href = `/plan?scene=${encodeURIComponent(s.scene_id)}&${s.mode}=${encodeURIComponent(s.id)}`;
-  if (w.mean) {
-    const features = w.features || Object.keys(w.mean);
-    barChart($("#done-weights"), {
-      categories: features.map(groupLabel),
-      series: [{ name: "mean", values: features.map((f) => w.mean[f]), errors: features.map((f) => (w.std || {})[f] || 0), colour: "#1d3b53" }],
-      domain: [-1, 1],
-      label: "Learned weights",
-    });
-  }
+  if (w.mean) weightsChart($("#done-weights"), w, "Learned weights");
   $("#done-more").hidden = Boolean(reason);
-  $("#done-title").focus?.();
   const layer = { session_id: s.id };
   const body = {
     scene_id: s.scene_id,
@@ -488,7 +503,7 @@ function wire() {
     state.finished = false;
     show("labelling");
     try {
-      showQuery(await api.get(`/api/sessions/${encodeURIComponent(state.session.id)}/query`));
+      showQuery(await fetchQuery());
     } catch (err) {
       handleQueryError(err);
     }

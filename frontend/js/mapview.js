@@ -96,10 +96,10 @@ export class MapView {
     this.markers = {};
     this.view = null; // [u0, v0, u1, v1] in image pixels, null = whole map
     this.cssWidth = 0;
-    if (onPick) {
-      container.classList.add("picking");
-      this.canvas.addEventListener("click", (e) => this.onPick(this.eventToWorld(e)));
-    }
+    if (onPick) container.classList.add("picking");
+    this.canvas.addEventListener("click", (e) => {
+      if (this.onPick && this.frame) this.onPick(this.eventToWorld(e));
+    });
     if (this.readout) {
       this.canvas.addEventListener("mousemove", (e) => {
         if (!this.frame) return;
@@ -372,6 +372,16 @@ export function mapLegend(items = ["a", "b", "start", "goal", "adversary"], name
   };
   const defaults = { a: "Trajectory A", b: "Trajectory B", start: "Start", goal: "Goal", adversary: "Adversary" };
   return h("ul", { class: "legend" }, items.map((k) => h("li", {}, icon(k), names[k] || defaults[k])));
+}
+
+/** The key of the costmap previews: the Nav2 cost ramp, inscribed and lethal cells. */
+export function costmapLegend() {
+  // viridis from cheap to costly, as the server renders costmaps
+  const ramp = "linear-gradient(90deg, #440154, #3b528b, #21918c, #5ec962, #fde725)";
+  return h("ul", { class: "legend costmap-legend" },
+    h("li", {}, h("span", { class: "ramp", style: { background: ramp } }), "cheap → costly"),
+    h("li", {}, h("span", { class: "swatch", style: { background: "rgb(236, 72, 153)" } }), "robot footprint (inscribed)"),
+    h("li", {}, h("span", { class: "swatch", style: { background: "#000" } }), "impassable"));
 }
 
 function clamp(v, lo, hi) {

@@ -37,8 +37,9 @@ export class PointPicker {
    * @param {() => number} [options.maxHeight] CSS pixels the map may take vertically
    * @param {string} [options.idPrefix] prefix of the inputs' ids (several pickers on a page)
    */
-  constructor(container, { points = ["start", "goal", "adversary"], onChange = () => {}, maxHeight, idPrefix = "pick" } = {}) {
+  constructor(container, { points = ["start", "goal", "adversary"], onChange = () => {}, maxHeight, idPrefix = "pick", withMap = true } = {}) {
     this.points = points;
+    this.maps = [];
     this.onChange = onChange;
     this.values = {};
     this.enabled = new Set(points);
@@ -65,24 +66,39 @@ export class PointPicker {
       this.inputs[name] = { x, y, row: h("div", { class: "coord-row", dataset: { point: name } }, h("span", { class: "coord-name" }, NAMES[name]), h("span", { class: "muted small" }, "x"), x, h("span", { class: "muted small" }, "y"), y) };
       coords.append(this.inputs[name].row);
     }
-    this.mapEl = h("div", { class: "picker-map" });
     this.legend = mapLegend(points);
     this.hint = h("p", { class: "muted small picker-hint" }, "Click the map to place the selected point; it then moves on to the next. Or type x / y in metres.");
-    container.replaceChildren(h("div", { class: "picker-toolbar row" }, h("span", { class: "small muted" }, "Place:"), toolbar), this.mapEl, this.legend, this.hint, coords);
-    this.map = new MapView(this.mapEl, { label: "Scene map: click to place points", onPick: (p) => this.pick(p), maxHeight });
+    const bar = h("div", { class: "picker-toolbar row" }, h("span", { class: "small muted" }, "Place:"), toolbar);
+    if (withMap) {
+      this.mapEl = h("div", { class: "picker-map" });
+      container.replaceChildren(bar, this.mapEl, this.legend, this.hint, coords);
+      this.map = new MapView(this.mapEl, { label: "Scene map: click to place points", onPick: (p) => this.pick(p), maxHeight });
+      this.maps.push(this.map);
+    } else {
+      this.map = null;
+      container.replaceChildren(bar, this.hint, coords);
+    }
+  }
+
+  /** Let a click on another map place points too, and show the points there. */
+  attach(mapView) {
+    mapView.onPick = (p) => this.pick(p);
+    mapView.container.classList.add("picking");
+    this.maps.push(mapView);
+    mapView.setMarkers(this.get());
   }
 
   /** Show a scene: its terrain and default points spread over it. */
   async setScene(summary, { keep = false } = {}) {
     this.summary = summary;
     this.frame = new MapFrame(summary);
-    this.map.setScene(summary);
+    if (this.map) this.map.setScene(summary);
     const defaults = { start: this.frame.at(0.14, 0.16), goal: this.frame.at(0.84, 0.8), adversary: this.frame.at(0.55, 0.42) };
     for (const name of this.points) {
       if (!keep || !this.values[name] || !this.frame.contains(this.values[name])) this.values[name] = defaults[name];
     }
     this.render();
-    await this.map.setBase(`/api/scenes/${summary.id}/map.png`);
+    if (this.map) await this.map.setBase(`/api/scenes/${encodeURIComponent(summary.id)}/map.png`);
   }
 
   /** Offer only some of the points (the adversary only for concealment, say). */
@@ -131,6 +147,6 @@ export class PointPicker {
       this.inputs[name].x.value = v[0];
       this.inputs[name].y.value = v[1];
     }
-    this.map.setMarkers(this.get());
+    for (const m of this.maps) m.setMarkers(this.get());
   }
 }

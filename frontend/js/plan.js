@@ -1,0 +1,486 @@
+// The mission planner (/plan): start, goal and adversary on the map, a context, whose weights;
+// the path over the costmap with its metrics, and a second plan beside it for comparison.
+
+import { ApiError, adminToken, api } from "./api.js";
+import { $, fmtMetres, fmtNum, fmtPct, groupLabel, h, replace } from "./dom.js";
+import { MapView, costmapLegend, mapLegend } from "./mapview.js";
+import { Notices } from "./notices.js";
+import { PointPicker, attributionLine, loadScenes, sceneOptions } from "./picker.js";
+
+const notices = new Notices($("#notices"));
+notices.watch(api);
+
+/** Mission contexts: how much of each layer goes into the combined cost. */
+export const CONTEXTS = {
+  traverse: { name: "Traverse fast", concealment: 0 },
+  conceal: { name: "Conceal", concealment: 1 },
+  balance: { name: "Balance", concealment: 0.5 },
+  custom: { name: "Custom", concealment: null },
+};
+const LAYERS = ["traversability", "concealment"];
+
+const page = {
+  scene: null,
+  scenes: [],
+  sessions: null, // from the admin listing, when this tab holds the admin token
+  fits: [], // IOC fits made on this page: {id, mode, weights, label}
+  plans: [],
+  picker: null,
+  demo: null, // the demonstration being drawn: {mode, points}
+};
+
+// ------------------------------------------------------------------ one plan's settings
+class PlanSettings {
+  constructor(key, title, preset) {
+    this.key = key; // "a" | "b"
+    this.sources = {};
+    const ctxName = `${key}-context`;
+    this.contextRadios = Object.entries(CONTEXTS).map(([value, c]) =>
+      h("label", {}, h("input", { type: "radio", name: ctxName, value, checked: value === preset.context }), c.name));
+    this.slider = h("input", { type: "range", min: 0, max: 100, step: 5, value: 50, id: `${key}-slider`, "aria-label": "Concealment share of the cost" });
+    this.sliderText = h("output", { for: `${key}-slider`, class: "small mono" });
+    this.sliderRow = h("div", { class: "slider-row" }, h("span", { class: "small" }, "Traverse"), this.slider, h("span", { class: "small" }, "Conceal"), this.sliderText);
+    this.layerEls = {};
+    const layers = LAYERS.map((layer) => this.layerControl(layer, preset[layer]));
+    this.el = h("section", { class: `card plan-card plan-${key}`, "aria-label": title },
+      h("div", { class: "card-head" }, h("h2", {}, h("span", { class: `plan-swatch ${key}` }), title)),
+      h("fieldset", {}, h("legend", {}, "Context"), h("div", { class: "segmented context" }, this.contextRadios)),
+      this.sliderRow,
+      layers);
+    this.el.querySelectorAll(`input[name=${ctxName}]`).forEach((r) => r.addEventListener("change", () => this.sync()));
+    this.slider.addEventListener("input", () => this.sync());
+    this.sync();
+  }
+
+  layerControl(layer, preset = {}) {
+    const id = `${this.key}-${layer}`;
+    const source = h("select", { id: `${id}-source`, "aria-label": `${layer} weights from` },
+      h("option", { value: "session" }, "a labelling session"),
+      h("option", { value: "ioc" }, "an IOC fit"),
+      h("option", { value: "typed" }, "typed weights"));
+    source.value = preset.source || "typed";
+    const session = h("input", { id: `${id}-session`, list: `sessions-${layer}`, placeholder: "session id", value: preset.session || "", "aria-label": `${layer} session` });
+    const ioc = h("select", { id: `${id}-ioc`, "aria-label": `${layer} IOC fit` });
+    const demoButton = h("button", { type: "button", class: "small", onclick: () => startDemo(layer) }, "Draw a demonstration…");
+    const typed = h("div", { class: "typed-weights", id: `${id}-typed` });
+    const parts = {
+      session: h("div", { class: "source-part" }, session),
+      ioc: h("div", { class: "source-part row" }, ioc, demoButton),
+      typed: h("div", { class: "source-part" }, typed),
+    };
+    const box = h("div", { class: "layer", dataset: { layer } },
+      h("div", { class: "layer-head" }, h("label", { for: `${id}-source` }, `${layer[0].toUpperCase()}${layer.slice(1)} weights from`), source),
+      Object.values(parts));
+    const syncSource = () => { for (const [k, el] of Object.entries(parts)) el.hidden = k !== source.value; };
+    source.addEventListener("change", syncSource);
+    syncSource();
+    this.layerEls[layer] = { box, source, session, ioc, typed, preset };
+    return box;
+  }
+
+  /** Typed-weight inputs for the scene's groups (a sensible default per layer). */
+  setGroups(groups) {
+    for (const layer of LAYERS) {
+      const { typed, preset } = this.layerEls[layer];
+      const defaults = preset.typed || DEFAULT_TYPED[layer];
+      replace(typed, groups.map((g) => h("label", { class: "typed-row" }, h("span", { title: g }, groupLabel(g)),
+        h("input", { type: "number", step: 0.1, min: -1, max: 1, value: defaults[g] ?? 0, dataset: { group: g }, "aria-label": `${layer} weight of ${groupLabel(g)}` }))));
+    }
+  }
+
+  setFits() {
+    for (const layer of LAYERS) {
+      const { ioc } = this.layerEls[layer];
+      const fits = page.fits.filter((f) => f.mode === layer);
+      const keep = ioc.value;
+      replace(ioc, fits.length ? fits.map((f) => h("option", { value: f.id }, f.label)) : h("option", { value: "" }, "no fit yet — draw one"));
+      if (fits.some((f) => f.id === keep)) ioc.value = keep;
+      else if (fits.length) ioc.value = fits[fits.length - 1].id;
+    }
+  }
+
+  concealmentShare() {
+    const ctx = this.el.querySelector(`input[name=${this.key}-context]:checked`).value;
+    return CONTEXTS[ctx].concealment ?? Number(this.slider.value) / 100;
+  }
+
+  sync() {
+    const ctx = this.el.querySelector(`input[name=${this.key}-context]:checked`).value;
+    this.sliderRow.hidden = ctx !== "custom";
+    const c = this.concealmentShare();
+    this.sliderText.textContent = `${Math.round(100 * (1 - c))} / ${Math.round(100 * c)}`;
+    this.layerEls.traversability.box.hidden = c >= 1;
+    this.layerEls.concealment.box.hidden = c <= 0;
+  }
+
+  contextLabel() {
+    const ctx = this.el.querySelector(`input[name=${this.key}-context]:checked`).value;
+    const c = this.concealmentShare();
+    return ctx === "custom" ? `custom ${Math.round(100 * (1 - c))}/${Math.round(100 * c)}` : CONTEXTS[ctx].name.toLowerCase();
+  }
+
+  /** The body of POST /api/costmaps for this plan, or a sentence saying what is missing. */
+  costmapBody(sceneId, points, inflation) {
+    const c = this.concealmentShare();
+    const body = { scene_id: sceneId, context: { traversability: round(1 - c), concealment: round(c) }, inflation };
+    if (points.adversary) body.adversary = points.adversary;
+    for (const layer of LAYERS) {
+      if (body.context[layer] <= 0) continue;
+      const { source, session, ioc, typed } = this.layerEls[layer];
+      if (source.value === "session") {
+        const id = session.value.trim();
+        if (!id) throw new Error(`Plan ${this.key.toUpperCase()}: type or pick the labelling session whose ${layer} weights to use.`);
+        body[layer] = { session_id: id };
+      } else if (source.value === "ioc") {
+        if (!ioc.value) throw new Error(`Plan ${this.key.toUpperCase()}: draw a demonstration and fit IOC ${layer} weights first.`);
+        body[layer] = { ioc_id: ioc.value };
+      } else {
+        const weights = {};
+        typed.querySelectorAll("input").forEach((i) => { weights[i.dataset.group] = Number(i.value) || 0; });
+        body[layer] = { weights };
+      }
+    }
+    if (body.context.concealment > 0 && !points.adversary) {
+      throw new Error("Place the adversary on the map: concealment needs to know who is looking.");
+    }
+    return body;
+  }
+}
+
+const round = (v) => Math.round(v * 1000) / 1000;
+
+// Typed weights a planner would start from: roads and grass good, water bad; trees and
+// buildings conceal.
+const DEFAULT_TYPED = {
+  traversability: { road: 1, grass: 0.6, sand: 0.2, tree_bush: -0.4, rock: -0.5, water: -1, building_sidewalk_wall_fence: 0.3 },
+  concealment: { tree_bush: 1, building_sidewalk_wall_fence: 0.9, rock: 0.4, water: -0.5, sand: -0.2, grass: -0.3, road: -0.6 },
+};
+
+// ------------------------------------------------------------------ result maps
+class PlanResult {
+  constructor(key, title) {
+    this.key = key;
+    this.mapEl = h("div", { class: "result-map" });
+    this.caption = h("p", { class: "muted small result-caption" }, "Place the points and press Plan mission.");
+    this.downloads = h("div", { class: "downloads row", hidden: true });
+    this.figures = h("p", { class: "figures", hidden: true });
+    this.showCostmap = true;
+    this.toggle = h("button", { type: "button", class: "ghost small", hidden: true, onclick: () => this.flip() }, "Show terrain");
+    this.el = h("section", { class: `card result result-${key}`, "aria-label": title },
+      h("div", { class: "card-head" }, h("h2", {}, h("span", { class: `plan-swatch ${key}` }), title), this.toggle),
+      this.mapEl, this.figures, this.caption, this.downloads);
+    this.map = new MapView(this.mapEl, { label: `${title}: costmap and path`, maxHeight: () => Math.max(260, window.innerHeight - 300) });
+    this.costmap = null;
+  }
+
+  async setScene(scene) {
+    this.scene = scene;
+    this.costmap = null;
+    this.map.setScene(scene);
+    this.downloads.hidden = true;
+    this.figures.hidden = true;
+    this.toggle.hidden = true;
+    this.showCostmap = true;
+    this.toggle.textContent = "Show terrain";
+    this.caption.textContent = "Place the points and press Plan mission.";
+    await this.map.setBase(`/api/scenes/${encodeURIComponent(scene.id)}/map.png`);
+  }
+
+  /** The headline figures right under the map. */
+  showMetrics(r) {
+    const seen = r.unconcealed_fraction === null || r.unconcealed_fraction === undefined ? null : fmtPct(r.unconcealed_fraction, 1);
+    replace(this.figures,
+      h("span", { class: "figure" }, h("b", {}, fmtMetres(r.length_m)), " long"),
+      seen ? h("span", { class: "figure" }, h("b", {}, seen), " seen") : null,
+      h("span", { class: "figure" }, "cost ", h("b", {}, fmtNum(r.cost, 1))));
+    this.figures.hidden = false;
+  }
+
+  async flip() {
+    this.showCostmap = !this.showCostmap;
+    this.toggle.textContent = this.showCostmap ? "Show terrain" : "Show costmap";
+    await this.drawBase();
+  }
+
+  async drawBase() {
+    const url = this.costmap && this.showCostmap
+      ? `/api/costmaps/${encodeURIComponent(this.costmap.id)}.png`
+      : `/api/scenes/${encodeURIComponent(this.scene.id)}/map.png`;
+    await this.map.setBase(url);
+  }
+
+  async show(costmap, caption) {
+    this.costmap = costmap;
+    const base = `/api/costmaps/${encodeURIComponent(costmap.id)}`;
+    await this.drawBase();
+    this.toggle.hidden = false;
+    this.caption.textContent = caption;
+    replace(this.downloads,
+      h("span", { class: "small muted" }, "Costmap:"),
+      h("a", { class: "button small", href: `${base}.png`, download: `costmap-${costmap.id}.png` }, "PNG"),
+      h("a", { class: "button small", href: `${base}.npy`, download: `costmap-${costmap.id}.npy` }, "NPY"),
+      h("a", { class: "button small", href: `${base}/ros.zip`, download: `costmap-${costmap.id}-ros.zip` }, "ROS zip"));
+    this.downloads.hidden = false;
+  }
+}
+
+// ------------------------------------------------------------------ demonstrations (IOC)
+function startDemo(mode) {
+  const pts = page.picker.get();
+  if (!pts.start || !pts.goal) {
+    notices.error("Place the start and goal first; a demonstration drives from one to the other.");
+    return;
+  }
+  page.demo = { mode, points: [pts.start] };
+  const bar = $("#demo-bar");
+  bar.hidden = false;
+  $("#demo-text").textContent = `Demonstration for ${mode}: click waypoints on map A from the start towards the goal, then Fit. The goal is added at the end.`;
+  drawPaths();
+  page.plans[0].result.map.onPick = (p) => {
+    page.demo.points.push(p);
+    drawPaths();
+  };
+  page.plans[0].result.el.scrollIntoView({ block: "nearest" });
+}
+
+function endDemo() {
+  page.demo = null;
+  $("#demo-bar").hidden = true;
+  page.picker.attach(page.plans[0].result.map);
+  drawPaths();
+}
+
+/** Waypoints -> a path with a point about every cell, as a driven demonstration would be. */
+export function densify(points, step) {
+  const out = [points[0]];
+  for (let i = 1; i < points.length; i += 1) {
+    const [x0, y0] = points[i - 1];
+    const [x1, y1] = points[i];
+    const n = Math.max(1, Math.ceil(Math.hypot(x1 - x0, y1 - y0) / step));
+    for (let k = 1; k <= n; k += 1) out.push([round(x0 + ((x1 - x0) * k) / n), round(y0 + ((y1 - y0) * k) / n)]);
+  }
+  return out;
+}
+
+async function fitDemo() {
+  const demo = page.demo;
+  const pts = page.picker.get();
+  const path = densify([...demo.points, pts.goal], page.scene.resolution);
+  const body = { scene_id: page.scene.id, mode: demo.mode, demonstrations: [path] };
+  if (pts.adversary) body.adversary = pts.adversary;
+  $("#demo-fit").disabled = true;
+  try {
+    const fit = await api.post("/api/ioc", body);
+    const label = `IOC ${demo.mode} fit ${page.fits.filter((f) => f.mode === demo.mode).length + 1} (${demo.points.length - 1} waypoints)`;
+    page.fits.push({ id: fit.id, mode: demo.mode, weights: fit.weights, label });
+    for (const p of page.plans) {
+      p.settings.setFits();
+      p.settings.layerEls[demo.mode].source.value = "ioc";
+      p.settings.layerEls[demo.mode].source.dispatchEvent(new Event("change"));
+    }
+    notices.show("ioc", "ok", `${label}: fitted in ${fit.iterations} iterations.`, { timeoutMs: 5000 });
+    endDemo();
+  } catch (err) {
+    notices.error(err.message);
+  } finally {
+    $("#demo-fit").disabled = false;
+  }
+}
+
+// ------------------------------------------------------------------ planning
+function inflation() {
+  return {
+    inscribed_radius: Number($("#inscribed").value),
+    inflation_radius: Number($("#inflation").value),
+    cost_scaling_factor: Number($("#scaling").value),
+  };
+}
+
+function drawPaths() {
+  const trajectories = page.plans.filter((p) => p.path).map((p) => ({ points: p.path.path, kind: p.key, label: p.key.toUpperCase() }));
+  if (page.demo) trajectories.push({ points: page.demo.points, kind: "a", label: "demo" });
+  for (const p of page.plans) {
+    if (!p.active) continue;
+    p.result.map.setTrajectories(trajectories);
+  }
+}
+
+async function planOne(p, points) {
+  const body = p.settings.costmapBody(page.scene.id, points, inflation());
+  const costmap = await api.post("/api/costmaps", body);
+  const result = await api.post("/api/plan", { scene_id: page.scene.id, start: points.start, goal: points.goal, costmap_id: costmap.id });
+  p.path = result;
+  p.body = body;
+  await p.result.show(costmap, `${p.settings.contextLabel()} · ${describeSources(body)}`);
+  p.result.showMetrics(result);
+  return result;
+}
+
+function describeSources(body) {
+  return LAYERS.filter((l) => body[l]).map((l) => {
+    const src = body[l];
+    const what = src.session_id ? `session ${src.session_id}` : src.ioc_id ? "IOC fit" : "typed weights";
+    return `${l}: ${what}`;
+  }).join(" · ");
+}
+
+async function planAll(event) {
+  event?.preventDefault();
+  notices.clear("error");
+  const points = page.picker.get();
+  if (!points.start || !points.goal) {
+    notices.error("Place both the start and the goal on the map.");
+    return;
+  }
+  const button = $("#plan-button");
+  button.disabled = true;
+  replace($("#plan-status"), h("span", { class: "spinner" }), " Planning…");
+  const active = page.plans.filter((p) => p.active);
+  for (const p of active) p.path = null;
+  const outcomes = await Promise.allSettled(active.map((p) => planOne(p, points)));
+  outcomes.forEach((o, i) => {
+    if (o.status === "rejected") {
+      const p = active[i];
+      p.result.caption.textContent = `No path: ${o.reason.message}`;
+      p.result.figures.hidden = true;
+      notices.error(`Plan ${p.key.toUpperCase()}: ${o.reason.message}`, `error-${p.key}`);
+    } else notices.clear(`error-${active[i].key}`);
+  });
+  drawPaths();
+  showMetrics();
+  button.disabled = false;
+  $("#plan-status").textContent = "";
+  document.body.dataset.planned = String(Date.now());
+}
+
+function showMetrics() {
+  const planned = page.plans.filter((p) => p.active && p.path);
+  $("#metrics-card").hidden = !planned.length;
+  if (!planned.length) return;
+  const rows = [
+    ["Length", (r) => fmtMetres(r.length_m), (r) => r.length_m],
+    ["Unconcealed", (r) => (r.unconcealed_fraction === null || r.unconcealed_fraction === undefined ? "no adversary" : fmtPct(r.unconcealed_fraction, 1)), (r) => r.unconcealed_fraction],
+    ["Cost", (r) => fmtNum(r.cost, 1), (r) => r.cost],
+    ["Failure", (r) => r.failure || "none", null],
+    ["Planning time", (r) => `${fmtNum(r.planning_ms, 0)} ms`, null],
+  ];
+  const two = planned.length === 2;
+  replace($("#metrics"),
+    h("thead", {}, h("tr", {}, h("th", {}, ""), planned.map((p) => h("th", { class: "num" }, h("span", { class: `plan-swatch ${p.key}` }), `Plan ${p.key.toUpperCase()}`)), two ? h("th", { class: "num" }, "B − A") : null)),
+    h("tbody", {}, rows.map(([name, fmt, num]) => {
+      let diff = null;
+      if (two && num) {
+        const [va, vb] = planned.map((p) => num(p.path));
+        if (va !== null && va !== undefined && vb !== null && vb !== undefined) {
+          const d = vb - va;
+          const sign = d >= 0 ? "+" : "−";
+          const size = Math.abs(d);
+          diff = name === "Unconcealed" ? `${sign}${(100 * size).toFixed(1)} pts` : name === "Length" ? `${sign}${fmtMetres(size)}` : `${sign}${size.toFixed(1)}`;
+        }
+      }
+      return h("tr", { dataset: { metric: name.toLowerCase().replace(/ /g, "-") } }, h("th", { scope: "row" }, name), planned.map((p) => h("td", { class: "num" }, fmt(p.path))), two ? h("td", { class: "num muted" }, diff ?? "") : null);
+    })));
+}
+
+// ------------------------------------------------------------------ scene and sessions
+async function loadSessions() {
+  if (!adminToken.get()) return;
+  try {
+    page.sessions = await api.get("/api/sessions", { admin: true });
+  } catch (err) {
+    if (!(err instanceof ApiError && err.status === 401)) notices.show("sessions", "warn", `Sessions could not be listed: ${err.message}`, { timeoutMs: 6000 });
+  }
+}
+
+function sessionLists() {
+  for (const layer of LAYERS) {
+    const list = $(`#sessions-${layer}`);
+    const own = (page.sessions || []).filter((s) => s.mode === layer && String(s.scene_id) === String(page.scene.id));
+    replace(list, own.map((s) => h("option", { value: s.id }, `${s.annotator} · ${s.n_answers ?? 0} answers`)));
+  }
+}
+
+async function setScene(summary) {
+  page.scene = summary;
+  replace($("#attribution"), attributionLine(summary));
+  for (const p of page.plans) {
+    p.path = null;
+    p.settings.setGroups(Object.keys(summary.groups || {}));
+  }
+  sessionLists();
+  await Promise.all([page.picker.setScene(summary, { keep: true }), ...page.plans.filter((p) => p.active).map((p) => p.result.setScene(summary))]);
+  page.picker.render();
+  $("#metrics-card").hidden = true;
+  drawPaths();
+}
+
+function setCompare(on) {
+  const b = page.plans[1];
+  b.active = on;
+  b.settings.el.hidden = !on;
+  b.result.el.hidden = !on;
+  $("#compare-toggle").setAttribute("aria-pressed", String(on));
+  $("#compare-toggle").textContent = on ? "Remove the second plan" : "Add a second plan";
+  $("#result-maps").classList.toggle("two", on);
+  if (on && page.scene) {
+    b.result.setScene(page.scene).then(() => { b.result.map.setMarkers(page.picker.get()); drawPaths(); });
+  }
+  if (!on) b.path = null;
+  showMetrics();
+  drawPaths();
+}
+
+async function init() {
+  const params = new URLSearchParams(location.search);
+  const presetA = { context: params.get("concealment") && !params.get("traversability") ? "conceal" : "traverse" };
+  const presetB = { context: "conceal" };
+  for (const layer of LAYERS) {
+    const sid = params.get(layer);
+    presetA[layer] = sid ? { source: "session", session: sid } : { source: "typed" };
+    presetB[layer] = { source: sid ? "session" : "typed", session: sid || "" };
+  }
+  if (params.get("traversability") && params.get("concealment")) presetA.context = "balance";
+
+  $("#plan-form").prepend(...LAYERS.map((l) => h("datalist", { id: `sessions-${l}` })));
+  const plansEl = $("#plans");
+  page.plans = [["a", "Plan A", presetA], ["b", "Plan B", presetB]].map(([key, title, preset]) => {
+    const settings = new PlanSettings(key, title, preset);
+    const result = new PlanResult(key, title);
+    plansEl.append(settings.el);
+    $("#result-maps").append(result.el);
+    return { key, settings, result, active: key === "a", path: null };
+  });
+  page.picker = new PointPicker($("#points"), { withMap: false, idPrefix: "plan" });
+  for (const p of page.plans) page.picker.attach(p.result.map);
+  const legend = h("div", { class: "result-legends" },
+    mapLegend(["a", "b", "start", "goal", "adversary"], { a: "Plan A path", b: "Plan B path" }), costmapLegend());
+  $("#result-maps").after(legend);
+  const demoBar = h("div", { class: "notice info", id: "demo-bar", hidden: true },
+    h("div", { class: "notice-text", id: "demo-text" }),
+    h("button", { type: "button", id: "demo-undo", onclick: () => { if (page.demo.points.length > 1) page.demo.points.pop(); drawPaths(); } }, "Remove last"),
+    h("button", { type: "button", class: "primary", id: "demo-fit", onclick: fitDemo }, "Fit"),
+    h("button", { type: "button", onclick: endDemo }, "Cancel"));
+  $("#result-maps").before(demoBar);
+  setCompare(false);
+
+  $("#plan-form").addEventListener("submit", planAll);
+  $("#compare-toggle").addEventListener("click", () => setCompare(!page.plans[1].active));
+
+  try {
+    [page.scenes] = await Promise.all([loadScenes(), loadSessions()]);
+  } catch (err) {
+    notices.error(err.message);
+    return;
+  }
+  if (!page.scenes.length) {
+    notices.error("The server has no scene yet; add one first.");
+    return;
+  }
+  const sel = $("#scene");
+  sceneOptions(sel, page.scenes, params.get("scene") || page.scenes[0].id);
+  sel.addEventListener("change", () => setScene(page.scenes.find((s) => String(s.id) === sel.value)));
+  await setScene(page.scenes.find((s) => String(s.id) === sel.value) || page.scenes[0]);
+  document.body.dataset.ready = "true";
+}
+
+init();

@@ -1,0 +1,131 @@
+"""A real ``stealthnav serve`` in a subprocess, and Chromium's flags: what browser tests drive.
+
+Used by the browser tests (``tests/e2e``) and the page benchmark (``benchmarks/bench_pages.py``):
+each starts its own server on free ports with its own data dir, so runs never share state.
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+from types import TracebackType
+
+import httpx
+
+ROOT = Path(__file__).resolve().parents[2]
+
+CHROMIUM = Path("/usr/bin/chromium")
+"""Debian's Chromium; the tests never download a browser."""
+
+CHROMIUM_ARGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+
+
+def free_port() -> int:
+    """A TCP port on 127.0.0.1 that nothing listens on right now."""
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+class LiveServer:
+    """``stealthnav serve`` on free ports over ``data_dir``, with a known admin token.
+
+    Use as a context manager; ``url`` is its base URL once started.
+    """
+
+    def __init__(
+        self, data_dir: Path, *, admin_token: str | None = None, start_timeout: float = 180.0
+    ) -> None:
+        self.data_dir = Path(data_dir)
+        self.admin_token = admin_token or secrets.token_urlsafe(16)
+        self.start_timeout = start_timeout
+        self.port = free_port()
+        self.viewer_port = free_port()
+        self.url = f"http://127.0.0.1:{self.port}"
+        self.log_path = self.data_dir / "server.log"
+        self.process: subprocess.Popen[bytes] | None = None
+
+    def start(self) -> LiveServer:
+        self.data_dir.mkdir(parents=True, exist_ok=True)
+        env = {
+            **os.environ,
+            "STEALTHNAV_ADMIN_TOKEN": self.admin_token,
+            "PYTHONUNBUFFERED": "1",
+        }
+        env.pop("DATABASE_URL", None)
+        cmd = [
+            sys.executable, "-m", "backend.cli", "serve",
+            "--host", "127.0.0.1", "--port", str(self.port),
+            "--data-dir", str(self.data_dir), "--viewer-port", str(self.viewer_port),
+        ]  # fmt: skip
+        self._log = self.log_path.open("wb")
+        self.process = subprocess.Popen(
+            cmd, cwd=ROOT, env=env, stdout=self._log, stderr=subprocess.STDOUT
+        )
+        deadline = time.monotonic() + self.start_timeout
+        while time.monotonic() < deadline:
+            if self.process.poll() is not None:
+                raise RuntimeError(
+                    f"stealthnav serve exited with {self.process.returncode}:\n{self.log_tail()}"
+                )
+            try:
+                if httpx.get(f"{self.url}/api/health", timeout=2.0).status_code == 200:
+                    return self
+            except httpx.HTTPError:
+                pass
+            time.sleep(0.25)
+        self.stop()
+        raise RuntimeError(
+            f"stealthnav serve did not answer within {self.start_timeout:.0f} s:\n{self.log_tail()}"
+        )
+
+    def log_tail(self, n: int = 40) -> str:
+        try:
+            return "\n".join(self.log_path.read_text(errors="replace").splitlines()[-n:])
+        except OSError:
+            return "(no log)"
+
+    def stop(self) -> None:
+        if self.process is not None and self.process.poll() is None:
+            self.process.terminate()
+            try:
+                self.process.wait(timeout=15)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait(timeout=5)
+        self.process = None
+        if getattr(self, "_log", None) is not None:
+            self._log.close()
+            self._log = None
+
+    def client(self) -> httpx.Client:
+        """An HTTP client of the server's API with the admin token."""
+        return httpx.Client(
+            base_url=self.url,
+            timeout=120.0,
+            headers={"Authorization": f"Bearer {self.admin_token}"},
+        )
+
+    def __enter__(self) -> LiveServer:
+        return self.start()
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        self.stop()

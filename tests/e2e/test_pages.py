@@ -1,0 +1,267 @@
+"""The pages in a real browser on a real server: labelling by keyboard, the dashboard, the planner.
+
+Each test drives Debian's Chromium (headless) against ``stealthnav serve`` and checks what a
+person relies on through the API: the answers stored are exactly the ones given.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from typing import Any
+from urllib.parse import parse_qs, urlparse
+
+import httpx
+import pytest
+
+from tests.e2e.live_server import LiveServer
+
+pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.xdist_group("browser")]
+
+
+def expect(locator: Any) -> Any:
+    from playwright.sync_api import expect as pw_expect
+
+    return pw_expect(locator)
+
+
+def make_session(
+    api: httpx.Client, scene: dict[str, Any], annotator: str, choices: list[str]
+) -> dict[str, Any]:
+    """A traversability session on the demo scene answered with ``choices`` through the API."""
+    w, hgt, res = scene["width"], scene["height"], scene["resolution"]
+    ox, oy = scene["origin"]
+    body = {
+        "scene_id": scene["id"],
+        "annotator": annotator,
+        "mode": "traversability",
+        "start": [round(ox + 0.14 * w * res, 2), round(oy + 0.16 * hgt * res, 2)],
+        "goal": [round(ox + 0.84 * w * res, 2), round(oy + 0.8 * hgt * res, 2)],
+        "n_candidates": 8,
+        "seed": 3,
+    }
+    made = api.post("/api/sessions", json=body).raise_for_status().json()
+    for choice in choices:
+        q = api.get(f"/api/sessions/{made['id']}/query").raise_for_status().json()
+        api.post(
+            f"/api/sessions/{made['id']}/answers",
+            json={"query_id": q["query_id"], "choice": choice},
+            headers={"X-Session-Token": made["token"]},
+        ).raise_for_status()
+    return made  # type: ignore[no-any-return]
+
+
+# ---------------------------------------------------------------------- /label
+def test_a_labelling_session_of_ten_answers_by_keyboard_only(
+    page: Any, api_client: httpx.Client, page_errors: list[str]
+) -> None:
+    page.goto("/label")
+    expect(page.locator("#annotator")).to_be_focused()
+    page.wait_for_function("document.querySelector('#scene').options.length > 0")
+    page.keyboard.type("Ada Keys")
+    page.keyboard.press("Enter")
+    page.wait_for_selector("body[data-first-pair='drawn']", timeout=120_000)
+    session_id = parse_qs(urlparse(page.url).query)["session"][0]
+    assert "token" not in page.url, "the session token must not stay in the address bar"
+
+    # The help overlay opens on "?" and closes on Escape.
+    page.keyboard.press("?")
+    expect(page.locator("#help")).to_be_visible()
+    expect(page.locator("#help")).to_contain_text("Undo the last answer")
+    page.keyboard.press("Escape")
+    expect(page.locator("#help")).to_be_hidden()
+
+    shown: list[str] = []
+
+    def query_id() -> str:
+        return page.get_attribute("body", "data-query-id")  # type: ignore[no-any-return]
+
+    def press(*keys: str, n: int) -> None:
+        before = query_id()
+        shown.append(before)
+        for key in keys:
+            page.keyboard.press(key)
+        expect(page.locator("#n-answers")).to_have_text(str(n))
+        page.wait_for_function("q => document.body.dataset.queryId !== q", arg=before)
+
+    press("1", n=1)
+    press("2", n=2)
+    press("ArrowLeft", n=3)
+    press("3", n=4)
+    press("s", n=5)
+    # Undo the skip: the same pair comes back and is answered again.
+    skipped = shown.pop()
+    page.keyboard.press("z")
+    expect(page.locator("#n-answers")).to_have_text("4")
+    page.wait_for_function("q => document.body.dataset.queryId === q", arg=skipped)
+    press("ArrowRight", n=5)
+    # A double press counts once.
+    press("1", "1", n=6)
+    page.wait_for_timeout(700)
+    expect(page.locator("#n-answers")).to_have_text("6")
+    assert api_client.get(f"/api/sessions/{session_id}").json()["n_answers"] == 6
+
+    # The connection drops while answering: the page says so, keeps the answer, sends it later.
+    page.context.set_offline(True)
+    before = query_id()
+    shown.append(before)
+    page.keyboard.press("2")
+    notice = page.locator(".notice[data-key='connection']")
+    expect(notice).to_contain_text("Connection lost")
+    expect(notice).to_contain_text("Your answer is kept")
+    page.wait_for_timeout(1200)
+    page.context.set_offline(False)
+    expect(page.locator("#n-answers")).to_have_text("7", timeout=30_000)
+    expect(notice).to_contain_text("restored")
+    page.wait_for_function("q => document.body.dataset.queryId !== q", arg=before)
+
+    press("ArrowRight", n=8)
+    press("3", n=9)
+    press("1", n=10)
+
+    export = api_client.get(f"/api/sessions/{session_id}/export").raise_for_status().json()
+    assert export["session"]["annotator"] == "Ada Keys"
+    assert [a["choice"] for a in export["answers"]] == [
+        "a",
+        "b",
+        "a",
+        "equal",
+        "b",
+        "a",
+        "b",
+        "b",
+        "equal",
+        "a",
+    ]
+    assert [a["query_id"] for a in export["answers"]] == shown
+    assert shown[4] == skipped
+    assert export["weights"]["n_answers"] == 10
+    # The progress shows the learned weights: one bar per terrain group.
+    expect(page.locator("#weights-chart rect")).to_have_count(len(export["session"]["features"]))
+    assert page_errors == []
+
+
+# ---------------------------------------------------------------------- /admin
+def test_the_dashboard_lists_a_session_and_draws_its_convergence(
+    page: Any,
+    live_server: LiveServer,
+    api_client: httpx.Client,
+    demo_scene: dict[str, Any],
+    page_errors: list[str],
+) -> None:
+    made = make_session(api_client, demo_scene, "Grace Admin", ["a", "b", "equal", "a", "skip"])
+    page.goto("/admin")
+    expect(page.locator("#gate")).to_be_visible()
+    page.fill("#token", "not the token")
+    page.keyboard.press("Enter")
+    expect(page.locator(".notice.error")).to_contain_text("admin token is wrong")
+    page.fill("#token", live_server.admin_token)
+    page.keyboard.press("Enter")
+
+    row = page.locator(f"#sessions-table tr[data-id='{made['id']}']")
+    expect(row).to_contain_text("Grace Admin")
+    expect(row.locator("td").nth(4)).to_have_text("5")
+    # Filled in from the session's record: convergence and median response time.
+    expect(row.locator(".conv")).to_contain_text("%")
+    page.fill("#filter", "grace")
+    expect(page.locator("#sessions-table tbody tr")).to_have_count(1)
+    page.locator("th[data-col='answers'] button").click()
+    expect(page.locator("th[data-col='answers']")).to_have_attribute("aria-sort", "descending")
+
+    row.click()
+    page.wait_for_selector("body[data-view='session']")
+    n_features = len(made["features"])
+    expect(page.locator("#convergence-chart path.series")).to_have_count(n_features)
+    expect(page.locator("#convergence-line path.series")).to_have_count(1)
+    expect(page.locator("#final-weights rect")).to_have_count(n_features)
+    expect(page.locator("#answers-table tbody tr")).to_have_count(5)
+    expect(page.locator("#answers-table tbody tr").nth(2)).to_contain_text("about equal")
+    page.wait_for_function(
+        "() => { const i = document.querySelector('#previews img'); return i && i.complete && i.naturalWidth > 0; }",
+        timeout=60_000,
+    )
+    with page.expect_download() as download:
+        page.click("#export-csv")
+    csv = download.value.path().read_text().splitlines()
+    assert csv[0].startswith("index,query_id,choice")
+    assert [line.split(",")[2] for line in csv[1:]] == ["a", "b", "equal", "a", "skip"]
+
+    # The token is kept for the tab: a reload does not ask again.
+    page.reload()
+    page.wait_for_selector("body[data-view='session']")
+    expect(page.locator("#gate")).to_be_hidden()
+    assert page_errors == []
+
+
+# ---------------------------------------------------------------------- /plan
+def test_the_planner_draws_a_path_with_its_metrics(
+    page: Any, demo_scene: dict[str, Any], page_errors: list[str]
+) -> None:
+    page.goto("/plan")
+    page.wait_for_selector("body[data-ready='true']")
+    # A click on the map places the start there.
+    canvas = page.locator(".result-a canvas")
+    box = canvas.bounding_box()
+    fx, fy = 0.16, 0.82  # from the top-left corner of the map
+    page.mouse.click(box["x"] + fx * box["width"], box["y"] + fy * box["height"])
+    w, hgt, res = demo_scene["width"], demo_scene["height"], demo_scene["resolution"]
+    ox, oy = demo_scene["origin"]
+    assert abs(float(page.input_value("#plan-start-x")) - (ox + fx * w * res)) <= 2 * res
+    assert abs(float(page.input_value("#plan-start-y")) - (oy + (1 - fy) * hgt * res)) <= 2 * res
+
+    page.click("#plan-button")
+    page.wait_for_selector("body[data-planned]", timeout=60_000)
+    metrics = page.locator("#metrics")
+    expect(metrics.locator("tr[data-metric='length'] td").first).to_have_text(
+        re.compile(r"^\d+ m$|km$")
+    )
+    expect(metrics.locator("tr[data-metric='unconcealed'] td").first).to_have_text(
+        re.compile(r"%$")
+    )
+    expect(metrics.locator("tr[data-metric='cost'] td").first).to_have_text(re.compile(r"^\d"))
+    npy = page.locator(".result-a .downloads a", has_text="NPY").get_attribute("href")
+    assert page.request.get(npy).body()[:6] == b"\x93NUMPY"
+
+    # A second plan (conceal) beside the first.
+    page.click("#compare-toggle")
+    page.click("#plan-button")
+    expect(metrics.locator("thead th")).to_have_count(4)
+    expect(metrics.locator("tr[data-metric='length'] td").nth(1)).to_have_text(
+        re.compile(r"\d+ m$|km$")
+    )
+    expect(page.locator(".result-b .downloads a", has_text="ROS zip")).to_be_visible()
+    assert page_errors == []
+
+
+# ---------------------------------------------------------------------- layout
+def test_pages_fit_a_phone_and_show_keyboard_focus(
+    browser: Any, live_server: LiveServer, api_client: httpx.Client, demo_scene: dict[str, Any]
+) -> None:
+    made = make_session(api_client, demo_scene, "Phone", [])
+    context = browser.new_context(viewport={"width": 390, "height": 844}, base_url=live_server.url)
+    context.add_init_script(
+        f"sessionStorage.setItem('stealthnav.adminToken', {json.dumps(live_server.admin_token)})"
+    )
+    page = context.new_page()
+    errors: list[str] = []
+    page.on("pageerror", lambda exc: errors.append(str(exc)))
+    try:
+        for path, ready in [
+            ("/label", "#scene option"),
+            (f"/label?session={made['id']}&token={made['token']}", "body[data-first-pair='drawn']"),
+            ("/admin", "#sessions-table tbody tr"),
+            (f"/admin#/session/{made['id']}", "body[data-view='session']"),
+            ("/plan", "body[data-ready='true']"),
+        ]:
+            page.goto(path)
+            page.wait_for_selector(ready, state="attached", timeout=60_000)
+            overflow = page.evaluate("document.documentElement.scrollWidth - window.innerWidth")
+            assert overflow <= 0, f"{path} is {overflow} px wider than a 390 px phone"
+        # Keyboard focus is visible: the focused control gets a ring.
+        page.keyboard.press("Tab")
+        page.keyboard.press("Tab")
+        ring = page.evaluate("getComputedStyle(document.activeElement).boxShadow")
+        assert ring and ring != "none"
+    finally:
+        context.close()
+    assert errors == []
