@@ -162,6 +162,7 @@ def load_npz(src: Source, *, name: str | None = None) -> World:
             raise WorldFormatError(f"{where} lacks the key(s) {', '.join(missing)}.")
 
         def get(key: str) -> NDArray[Any]:
+            _check_npy_size(npz, key, where)
             try:
                 return np.asarray(npz[key])
             except (ValueError, OSError, EOFError, zipfile.BadZipFile, zlib.error) as exc:
@@ -222,6 +223,31 @@ def load_npz(src: Source, *, name: str | None = None) -> World:
         name=name if name is not None else (stored_name or _stem(src)),
         attribution=attribution,
     )
+
+
+def _check_npy_size(npz: Any, key: str, where: str) -> None:
+    """Refuse an array whose header promises more than a map of MAX_SIDE a side, before reading it.
+
+    An upload could otherwise make the server decompress gigabytes.
+    """
+    member = f"{key}.npy"
+    try:
+        with npz.zip.open(member) as fh:
+            version = np.lib.format.read_magic(fh)
+            if version == (1, 0):
+                shape, _, dtype = np.lib.format.read_array_header_1_0(fh)
+            else:
+                shape, _, dtype = np.lib.format.read_array_header_2_0(fh)
+    except (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as exc:
+        raise WorldFormatError(
+            f"{where} is damaged or truncated: key '{key}' cannot be read ({exc})."
+        ) from None
+    limit = MAX_SIDE * MAX_SIDE * 8
+    if any(int(d) > MAX_SIDE for d in shape) or int(np.prod(shape)) * dtype.itemsize > limit:
+        raise WorldFormatError(
+            f"{where}: '{key}' has shape {tuple(shape)}; at most {MAX_SIDE} a side is accepted "
+            "(crop or downsample the map)."
+        )
 
 
 def _check_groups(groups: Any, where: str) -> dict[str, tuple[str, ...]]:

@@ -135,6 +135,25 @@ def test_malformed_npz_is_refused_with_a_reason(change: dict, message: str) -> N
         load_npz(_npz(**arrays))
 
 
+def test_a_huge_array_header_is_refused_before_anything_is_decompressed() -> None:
+    header = io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        header, {"descr": "|u1", "fortran_order": False, "shape": (100_000, 100_000)}
+    )
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w") as zf:
+        zf.writestr("labels.npy", header.getvalue())
+        for key, value in _valid_arrays().items():
+            if key != "labels":
+                one = io.BytesIO()
+                np.save(one, value)
+                zf.writestr(f"{key}.npy", one.getvalue())
+    with pytest.raises(
+        WorldFormatError, match=r"'labels' has shape \(100000, 100000\); at most 8192"
+    ):
+        load_npz(buf.getvalue())
+
+
 def test_object_arrays_are_never_unpickled() -> None:
     arrays = _valid_arrays()
     arrays["classes"] = np.array(["grass", "tree", "water"], dtype=object)
