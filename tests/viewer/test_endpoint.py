@@ -91,11 +91,14 @@ def test_the_scene_of_a_query_is_its_recording_built_once(
     assert cached[0].stat().st_mtime_ns == mtime  # served from disk, not rebuilt
 
 
-def test_an_unknown_query_has_no_scene(client: httpx.Client) -> None:
-    for query_id in ("no-such-query", "..%2F..%2Fetc"):
+def test_an_unknown_query_has_no_scene(client: httpx.Client, server: tuple[str, Path]) -> None:
+    for query_id in ("no-such-query", ".hidden", "bad id!"):
         r = client.get(f"/api/queries/{query_id}/scene.viser")
         assert r.status_code == 404
         assert "no query" in r.json()["detail"]
+    # A path that tries to climb out of the cache never reaches it.
+    assert client.get("/api/queries/..%2F..%2Fetc/scene.viser").status_code == 404
+    assert not list((server[1] / "viewer").rglob("*.part"))
 
 
 def test_the_viewer_is_visers_own_client_from_the_same_origin(client: httpx.Client) -> None:
