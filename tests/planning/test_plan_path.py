@@ -123,3 +123,28 @@ def test_demo_world_paths_avoid_obstacles(demo_world_256) -> None:
         assert m["cost"] == pytest.approx(path.cost, rel=1e-9)
         planned += 1
     assert planned >= 3
+
+
+def test_concealing_missions_stay_out_of_sight_on_the_demo_world(demo_world_64) -> None:
+    from backend.sight import visibility
+
+    world = demo_world_64
+    trav = {"tree_bush": 0.2, "building_sidewalk_wall_fence": -0.4, "water": -1.0, "sand": 0.1,
+            "rock": -0.3, "grass": 0.5, "road": 1.0}  # fmt: skip
+    conc = {"tree_bush": 1.0, "building_sidewalk_wall_fence": 0.8, "water": -1.0, "sand": -0.5,
+            "rock": 0.3, "grass": -0.6, "road": -0.8}  # fmt: skip
+    vis = visibility(world, [32.0, 32.0])
+    maps = {
+        ctx: build_costmap(
+            world, traversability=trav, concealment=conc, gamma=vis.gamma, context=ctx
+        )
+        for ctx in ("traverse", "conceal")
+    }
+    for start, goal in [([2, 2], [62, 62]), ([2, 62], [62, 2]), ([2, 32], [62, 32])]:
+        seen = {}
+        for ctx, cm in maps.items():
+            path = plan_path(cm, start, goal)
+            m = path_metrics(world, path.cells, costmap=cm, visible=vis.visible)
+            assert m["failure"] is None
+            seen[ctx] = m["unconcealed_fraction"]
+        assert 0.0 <= seen["conceal"] <= seen["traverse"] <= 1.0

@@ -6,6 +6,9 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
@@ -204,3 +207,28 @@ def test_cost_equals_scipy_dijkstra_on_random_costmaps(
         assert_valid_path(cost, cells, start, goal, corner_cutting)
         checked += 1
     assert checked >= 3
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    arrays(
+        np.float64,
+        st.tuples(st.integers(2, 9), st.integers(2, 9)),
+        elements=st.one_of(st.floats(0.05, 20.0), st.just(np.inf)),
+    ),
+    st.data(),
+)
+def test_any_small_grid_matches_dijkstra(cost: np.ndarray, data) -> None:
+    free = np.argwhere(np.isfinite(cost))
+    assume(len(free) >= 2)
+    i, j = data.draw(st.lists(st.integers(0, len(free) - 1), min_size=2, max_size=2, unique=True))
+    start, goal = tuple(int(v) for v in free[i]), tuple(int(v) for v in free[j])
+    corner_cutting = data.draw(st.booleans())
+    expected = reference_cost(cost, start, goal, 1.0, corner_cutting)
+    if not np.isfinite(expected):
+        with pytest.raises(PlanningError, match="unreachable"):
+            plan_cells(cost, start, goal, corner_cutting=corner_cutting)
+        return
+    cells, got = plan_cells(cost, start, goal, corner_cutting=corner_cutting)
+    assert got == pytest.approx(expected, rel=1e-9)
+    assert_valid_path(cost, cells, start, goal, corner_cutting)
