@@ -8,7 +8,7 @@ from typing import Any
 import httpx
 import pytest
 
-from tests.e2e.live_server import CHROMIUM, CHROMIUM_ARGS, LiveServer
+from .live_server import CHROMIUM, CHROMIUM_ARGS, LiveServer
 
 
 def _need_chromium() -> None:
