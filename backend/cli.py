@@ -228,9 +228,10 @@ def _costmap(ns: argparse.Namespace) -> None:
     arg("--out-png", default=None, help="the costmap preview with the path drawn in white"),
 )
 def _plan(ns: argparse.Namespace) -> None:
-    from backend.planning import path_metrics, plan_path
+    from backend.planning import path_metrics, plan_path, warm_up
 
     world, costmap, vis = _mission_costmap(ns)
+    warm_up()  # load the compiled search first, so that the time printed is the search's
     path = plan_path(costmap, ns.start, ns.goal)
     metrics = path_metrics(
         world, path.cells, costmap=costmap, visible=None if vis is None else vis.visible
