@@ -111,7 +111,7 @@ def summarise(results: dict[str, Any]) -> dict[str, Any]:
 
 
 # ---------------------------------------------------------------------- plots
-def _plt():  # type: ignore[no-untyped-def]
+def _plt() -> Any:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -226,7 +226,7 @@ def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     return "\n".join(lines)
 
 
-def render_markdown(results: dict[str, Any], summary: dict[str, Any], plots: dict[str, str]) -> str:
+def render_markdown(results: dict[str, Any], summary: dict[str, Any], plots: dict[str, Any]) -> str:
     cfg = results["config"]
     world = results["world"]
     n_seeds = len(results["seeds"])
@@ -234,7 +234,7 @@ def render_markdown(results: dict[str, Any], summary: dict[str, Any], plots: dic
     models = [m for m in ("true", "pbirl", "ioc") if m in results["models"]]
     label = [MODEL_LABELS[m] for m in models]
     th = results["thesis"]
-    pct = {"scale": 100.0, "unit": "%"}
+    pct: dict[str, Any] = {"scale": 100.0, "unit": "%"}
     md: list[str] = []
     md.append(f"# Evaluation: PbIRL vs IOC on {world.get('name') or 'the world'}\n")
     md.append(

@@ -156,7 +156,11 @@ class SimulatedDriver:
     ) -> Demonstration:
         """Drive from the ``start`` cell to the ``goal`` cell (raises ``PlanningError`` if unreachable)."""
         cost = self._perceived(self.cost_field(world, gamma), world.resolution)
-        cells, _ = plan_cells(cost, tuple(start), tuple(goal), resolution=world.resolution)
+        s = np.asarray(start, np.int64).reshape(2)
+        g = np.asarray(goal, np.int64).reshape(2)
+        cells, _ = plan_cells(
+            cost, (int(s[0]), int(s[1])), (int(g[0]), int(g[1])), resolution=world.resolution
+        )
         metres = path_length(cells, world.resolution)
         return Demonstration(
             cells=cells,
