@@ -64,14 +64,14 @@ def test_the_viewer_plays_a_query_scene_with_terrain_and_both_trajectories(
         shot = np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"))
         counts = (colour_pixels(shot, A_COLOR), colour_pixels(shot, B_COLOR), ground_share(shot))
         if (
-            counts[0] >= 40 and counts[1] >= 40 and counts[2] >= 0.15
+            counts[0] >= 300 and counts[1] >= 300 and counts[2] >= 0.15
         ) or time.monotonic() > deadline:
             break
         time.sleep(1.0)
     a_pixels, b_pixels, ground = counts
     assert ground >= 0.15, f"the terrain covers only {ground:.1%} of the view"
-    assert a_pixels >= 40, f"trajectory A (blue) shows on {a_pixels} pixels"
-    assert b_pixels >= 40, f"trajectory B (pink) shows on {b_pixels} pixels"
-    # The page is not blank: many distinct colours (terrain, objects, lines, labels).
-    assert len(np.unique(shot.reshape(-1, 3), axis=0)) > 500
+    assert a_pixels >= 300, f"trajectory A (blue) shows on {a_pixels} pixels"
+    assert b_pixels >= 300, f"trajectory B (pink) shows on {b_pixels} pixels"
+    # Not an empty viewer (which has under a thousand colours): a shaded, lit scene.
+    assert len(np.unique(shot.reshape(-1, 3), axis=0)) > 5000
     assert page_errors == []
