@@ -5,8 +5,8 @@
 
 import { ApiError, adminToken, api } from "./api.js";
 import { SERIES_COLOURS, barChart, lineChart } from "./chart.js";
-import { $, fmtAgo, fmtPct, fmtSeconds, groupLabel, h, median, replace, saveBlob, toMillis } from "./dom.js";
-import { MapView, loadImage } from "./mapview.js";
+import { $, fmtAgo, fmtPct, fmtSeconds, groupLabel, h, lineSwatch, median, replace, saveBlob, toMillis } from "./dom.js";
+import { MapView, costmapLegend, loadImage } from "./mapview.js";
 import { Notices } from "./notices.js";
 import { PointPicker, attributionLine, sceneOptions } from "./picker.js";
 
@@ -277,16 +277,16 @@ async function sessionView(id) {
       stat("Last activity", fmtAgo(rec.answers.length ? rec.answers[rec.answers.length - 1].answered : toMillis(s.created_at))),
       stat("Status", s.status || "—")),
     h("div", { class: "session-grid" },
-      h("section", { class: "card wide", "aria-labelledby": "conv-title" },
+      h("section", { class: "card area-conv", "aria-labelledby": "conv-title" },
         h("div", { class: "card-head" }, h("h2", { id: "conv-title" }, "Weights after each answer"), h("span", { class: "muted small" }, "one line per terrain group")),
         convChart,
         h("h3", { class: "sub" }, "Convergence"), convLine),
-      h("section", { class: "card", "aria-labelledby": "final-title" },
+      h("section", { class: "card area-final", "aria-labelledby": "final-title" },
         h("div", { class: "card-head" }, h("h2", { id: "final-title" }, "Final weights"), h("span", { class: "muted small" }, "mean ± spread")),
         weightsChart),
-      h("section", { class: "card wide", "aria-labelledby": "prev-title" },
-        h("div", { class: "card-head" }, h("h2", { id: "prev-title" }, "Costmap previews")), previews, attributionLine(scene)),
-      h("section", { class: "card wide", "aria-labelledby": "ans-title" },
+      h("section", { class: "card area-previews", "aria-labelledby": "prev-title" },
+        h("div", { class: "card-head" }, h("h2", { id: "prev-title" }, "Costmap previews")), previews, costmapLegend(), attributionLine(scene)),
+      h("section", { class: "card area-answers", "aria-labelledby": "ans-title" },
         h("div", { class: "card-head" }, h("h2", { id: "ans-title" }, "Answers in order"), h("span", { class: "muted small" }, "A = blue solid, B = pink dashed")),
         h("div", { class: "table-wrap answers-wrap" }, h("table", { id: "answers-table" },
           h("thead", {}, h("tr", {}, h("th", { class: "num" }, "#"), h("th", {}, "Pair"), h("th", {}, "Choice"), h("th", { class: "num" }, "Time taken"))),
@@ -326,6 +326,11 @@ function stat(label, value) {
 
 const CHOICE_TEXT = { a: "A", b: "B", equal: "about equal", skip: "skipped" };
 
+function choicePill(choice) {
+  const swatch = choice === "a" || choice === "b" ? lineSwatch(`var(--traj-${choice})`, choice === "b", 18) : null;
+  return h("span", { class: `choice choice-${choice}` }, swatch, CHOICE_TEXT[choice] || choice);
+}
+
 function drawAnswers(tbody, rec, scene) {
   if (!rec.answers.length) {
     replace(tbody, h("tr", {}, h("td", { colspan: 4, class: "empty" }, "No answers yet.")));
@@ -336,7 +341,7 @@ function drawAnswers(tbody, rec, scene) {
     const row = h("tr", {},
       h("td", { class: "num" }, String(a.index)),
       h("td", {}, thumb),
-      h("td", {}, h("span", { class: `choice choice-${a.choice}` }, CHOICE_TEXT[a.choice] || a.choice)),
+      h("td", {}, choicePill(a.choice)),
       h("td", { class: "num" }, fmtSeconds(a.seconds)));
     return { row, thumb, a };
   });

@@ -71,7 +71,8 @@ function renderBars(width, { categories, series, domain, format = (v) => v.toFix
   const barH = nS > 1 ? 9 : 14;
   const rowH = nS * barH + (nS > 1 ? 10 : 9);
   const labelW = Math.min(150, Math.round(width * 0.36));
-  const right = 40;
+  // One series: its values are printed in a column of their own on the right.
+  const right = nS === 1 ? 46 : 12;
   const top = 4;
   const height = top + categories.length * rowH + 22;
   let lo = domain ? domain[0] : 0;
@@ -85,7 +86,7 @@ function renderBars(width, { categories, series, domain, format = (v) => v.toFix
     if (hi - lo < 1e-9) hi = lo + 1;
   }
   const x = (v) => labelW + ((Math.max(lo, Math.min(hi, v)) - lo) / (hi - lo)) * (width - labelW - right);
-  const svg = s("svg", { viewBox: `0 0 ${width} ${height}`, width, height, role: "img", "aria-label": label });
+  const svg = s("svg", { class: "plot", viewBox: `0 0 ${width} ${height}`, width, height, role: "img", "aria-label": label });
   const grid = s("g", { class: "grid" });
   const axis = s("g", { class: "axis" });
   for (const t of niceTicks(lo, hi, width < 320 ? 3 : 5)) {
@@ -117,8 +118,7 @@ function renderBars(width, { categories, series, domain, format = (v) => v.toFix
         }));
       }
       if (nS === 1) {
-        const tx = v >= 0 ? x(v + (err || 0)) + 4 : x(v - (err || 0)) - 4;
-        svg.append(s("text", { x: tx, y: y + barH / 2 + 2, "text-anchor": v >= 0 ? "start" : "end", class: "value" }, format(v)));
+        svg.append(s("text", { x: width - 2, y: y + barH / 2 + 2, "text-anchor": "end", class: "value" }, format(v)));
       }
     });
   });
@@ -149,7 +149,7 @@ function renderLines(width, { x: xs, series, domain, xLabel = "", yLabel = "", l
   const xMax = xs.length > 1 ? xs[xs.length - 1] : xMin + 1;
   const px = (v) => left + ((v - xMin) / (xMax - xMin || 1)) * (width - left - right);
   const py = (v) => top + (1 - (v - lo) / (hi - lo)) * (height - top - bottom);
-  const svg = s("svg", { viewBox: `0 0 ${width} ${height}`, width, height, role: "img", "aria-label": label });
+  const svg = s("svg", { class: "plot", viewBox: `0 0 ${width} ${height}`, width, height, role: "img", "aria-label": label });
   const grid = s("g", { class: "grid" });
   const axis = s("g", { class: "axis" });
   for (const t of niceTicks(lo, hi, 4)) {

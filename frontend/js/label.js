@@ -3,7 +3,7 @@
 import { ApiError, api } from "./api.js";
 import { barChart } from "./chart.js";
 import { $, fmtPct, groupLabel, h, replace } from "./dom.js";
-import { MapView, mapLegend } from "./mapview.js";
+import { MapView, costmapLegend, mapLegend } from "./mapview.js";
 import { Notices } from "./notices.js";
 import { PointPicker, attributionLine, loadScenes, sceneOptions } from "./picker.js";
 
@@ -187,7 +187,7 @@ async function openSession(session) {
   $("#weights-hint").textContent = session.mode === "concealment"
     ? "Higher = a better concealer. Bars show the mean, whiskers the spread."
     : weightsHint;
-  replace($("#pair-legend"), mapLegend(session.mode === "concealment" ? ["a", "b", "start", "goal", "adversary"] : ["a", "b", "start", "goal"]));
+  replace($("#pair-legend"), mapLegend(session.mode === "concealment" ? ["a", "b", "start", "goal", "adversary", "visible"] : ["a", "b", "start", "goal"]));
   const compact = window.matchMedia("(max-width: 900px)").matches;
   if (compact) $("#view3d").open = false;
   $("#view3d").addEventListener("toggle", () => loadViewer());
@@ -204,7 +204,7 @@ async function openSession(session) {
     const base = state.map.setBase(`/api/scenes/${encodeURIComponent(session.scene_id)}/map.png`);
     if (session.mode === "concealment" && session.adversary) {
       api.post(`/api/scenes/${encodeURIComponent(session.scene_id)}/visibility`, { adversary: session.adversary })
-        .then((vis) => state.map.setOverlay(vis.image, 0.5))
+        .then((vis) => state.map.setOverlay(vis.image, 0.85))
         .catch((err) => notices.show("visibility", "warn", `The visible region cannot be shown: ${err.message}`));
     }
     const [query, weights] = await Promise.all([queryPromise, weightsPromise, base]);
@@ -444,7 +444,7 @@ async function finish(reason) {
     const costmap = await api.post("/api/costmaps", body);
     const url = `/api/costmaps/${encodeURIComponent(costmap.id)}.png`;
     replace($("#done-costmap"), h("img", { src: url, alt: `The ${s.mode} costmap learned from your answers`, width: costmap.width, height: costmap.height }),
-      h("p", { class: "muted small" }, "Dark = costly, light = cheap; black cells are impassable."));
+      costmapLegend());
     const link = $("#done-costmap-link");
     link.href = url;
     link.hidden = false;

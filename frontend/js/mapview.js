@@ -356,6 +356,9 @@ export function mapLegend(items = ["a", "b", "start", "goal", "adversary"], name
       Object.entries({ x1: 2, y1: 7, x2: 26, y2: 7, "stroke-width": 3.2, stroke: `var(--traj-${key})`, "stroke-linecap": key === "a" ? "round" : "butt" })
         .forEach(([k, v]) => shape.setAttribute(k, v));
       if (key === "b") shape.setAttribute("stroke-dasharray", "7 5");
+    } else if (key === "visible") {
+      shape = document.createElementNS(ns, "rect");
+      Object.entries({ x: 0.5, y: 0.5, width: 13, height: 13, rx: 2, fill: "rgba(235, 120, 30, 0.55)", stroke: "rgba(200, 90, 10, 0.8)" }).forEach(([k, v]) => shape.setAttribute(k, v));
     } else if (key === "start") {
       shape = document.createElementNS(ns, "circle");
       Object.entries({ cx: 7, cy: 7, r: 6, fill: "var(--marker-start)" }).forEach(([k, v]) => shape.setAttribute(k, v));
@@ -370,7 +373,7 @@ export function mapLegend(items = ["a", "b", "start", "goal", "adversary"], name
     svg.append(shape);
     return svg;
   };
-  const defaults = { a: "Trajectory A", b: "Trajectory B", start: "Start", goal: "Goal", adversary: "Adversary" };
+  const defaults = { a: "Trajectory A", b: "Trajectory B", start: "Start", goal: "Goal", adversary: "Adversary", visible: "Seen by the adversary" };
   return h("ul", { class: "legend" }, items.map((k) => h("li", {}, icon(k), names[k] || defaults[k])));
 }
 
