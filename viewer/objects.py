@@ -99,7 +99,7 @@ def object_boxes(
     height = world.object_height[rows, cols].astype(np.float64)
 
     def mean(values: NDArray[np.float64]) -> NDArray[np.float64]:
-        return np.bincount(inverse, weights=values, minlength=n) / count  # type: ignore[no-any-return]
+        return np.bincount(inverse, weights=values, minlength=n) / count
 
     centres = frame.to_scene(np.column_stack([mean(x), mean(y)]), mean(ground))
 

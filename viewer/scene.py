@@ -361,7 +361,7 @@ def replay(
     then holds the goal for ``hold`` seconds; the player loops it.
     """
     n_frames = max(2, int(round(seconds * fps)))
-    lift = {k: float(r.dimensions[2]) / 2.0 for k, r in handles.robots.items()}  # type: ignore[index]
+    lift = {k: float(r.dimensions[2]) / 2.0 for k, r in handles.robots.items()}
     tracks = {k: resample_in_step(handles.paths_3d[k], n_frames) for k in handles.robots}
     serializer.insert_sleep(hold)
     for i in range(n_frames):

@@ -86,7 +86,7 @@ def decimation(length: int, max_side: int = MAX_SIDE) -> NDArray[np.int64]:
 
 
 def block_mean(
-    values: NDArray[np.floating], rows: NDArray[np.int64], cols: NDArray[np.int64]
+    values: ArrayLike, rows: NDArray[np.int64], cols: NDArray[np.int64]
 ) -> NDArray[np.float64]:
     """Mean of ``values`` over the block of cells nearest each sampled (row, col).
 
@@ -114,7 +114,7 @@ def block_mean(
     counts = np.outer(n_r, n_c)
     if v.ndim == 3:
         counts = counts[:, :, None]
-    return sums / counts  # type: ignore[no-any-return]
+    return sums / counts
 
 
 def ground_height(world: World, points: ArrayLike) -> NDArray[np.float64]:
