@@ -22,19 +22,28 @@ Identifiability
     in :attr:`SamplingBelief.uninformed_groups` and gets weight 0.
 
 Sampler
-    ``n_chains = ceil(n_samples / draws_per_chain)`` independent chains. The
-    proposal is ``normalise(w + sigma * noise)`` with isotropic Gaussian noise in
-    the identifiable subspace, which is symmetric on the sphere. After each
-    answer the chains continue from where they stopped (warm start), run
-    ``burn_in`` iterations in which ``sigma`` adapts towards an acceptance rate of
-    0.3, then record ``draws_per_chain`` states ``thin`` iterations apart with
-    ``sigma`` fixed (a valid Markov chain). The defaults (500 chains for 1,000
-    samples, 40 burn-in iterations, 2 draws 40 iterations apart) give an
-    effective sample size above 500 of 1,000 after 100 answers: one new answer
-    moves the posterior little, so a short burn-in from the previous posterior
-    suffices, while a random walk at 30 % acceptance in 5-7 dimensions needs
-    tens of iterations to forget where it was -- hence many chains with few,
-    widely thinned draws each rather than few long chains.
+    ``n_chains = ceil(n_samples / draws_per_chain)`` independent chains. Each
+    chain moves a point ``v`` of R^r (r = the identifiable subspace's dimension)
+    whose density is the likelihood of the direction ``v / |v|`` times a radial
+    density concentrated around ``|v| = 1``; any radial density leaves the
+    direction uniform a priori, so the directions are exact posterior samples
+    on the sphere. In R^r a Gaussian random walk is symmetric however it is
+    shaped, so the proposal ``v + sigma * L xi`` uses ``L L^T`` = the covariance
+    of all chains' points at the start of the update (shrunk a little towards
+    isotropy): the walk steps far along the posterior's long axes and little
+    along its short ones, as adaptive Metropolis does (Haario et al. 2001),
+    with the ensemble rather than the past supplying the covariance.
+    After each answer the chains continue from where they stopped (warm start),
+    run ``burn_in`` iterations in which ``sigma`` adapts towards an acceptance
+    rate of 0.3, then record ``draws_per_chain`` states ``thin`` iterations apart
+    with ``sigma`` fixed (a valid Markov chain). The defaults (500 chains for
+    1,000 samples, 20 burn-in iterations, 2 draws 25 iterations apart) give an
+    effective sample size near 700 of 1,000 after 100 answers on the demo
+    world's candidates: one new answer moves the posterior little, so a short
+    burn-in from the previous posterior suffices, while a random walk at 30 %
+    acceptance in 5-7 dimensions needs tens of iterations to forget where it
+    was -- hence many chains with few, widely thinned draws each rather than
+    few long chains.
 
 Determinism
     The chains' random numbers after ``n`` answers come from a generator seeded
@@ -61,7 +70,11 @@ from backend.learning.user_model import DEFAULT_BETA, DEFAULT_DELTA, SoftmaxUser
 
 TARGET_ACCEPTANCE = 0.3
 _ADAPT_EVERY = 10
-_SIGMA_RANGE = (1e-4, 2.0)
+_SIGMA_RANGE = (1e-3, 5.0)
+_RADIAL_SD = 0.1
+"""Spread of the chains' radius around 1 (any radial density leaves directions uniform)."""
+_SHRINKAGE = 0.1
+"""Weight of the isotropic part of the proposal covariance (robust with few chains)."""
 _LOG_BETA_PRIOR_SD = 1.0
 """Spread (in log units) of the log-normal prior on beta when beta is inferred."""
 
@@ -102,6 +115,15 @@ def uniform_on_sphere(
     norm = np.linalg.norm(x, axis=-1, keepdims=True)
     # A zero draw has probability 0; guard anyway so that no NaN can appear.
     return x / np.where(norm > 0, norm, 1.0)
+
+
+def _proposal_shape(z: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(r, r) Cholesky factor of the chains' covariance, shrunk towards isotropy."""
+    c, r = z.shape
+    cov = np.cov(z.T).reshape(r, r) if c > 1 else np.zeros((r, r))
+    iso = max(float(np.trace(cov)) / r, 1e-12)
+    cov = (1.0 - _SHRINKAGE) * cov + _SHRINKAGE * iso * np.eye(r)
+    return np.linalg.cholesky(cov + 1e-12 * np.eye(r))
 
 
 def effective_sample_size(draws: NDArray[np.float64]) -> float:
@@ -187,8 +209,8 @@ class SamplingBelief:
         identifiable: bool = True,
         infer_beta: bool = False,
         draws_per_chain: int = 2,
-        burn_in: int = 40,
-        thin: int = 40,
+        burn_in: int = 20,
+        thin: int = 25,
     ) -> None:
         if int(n_features) < 1:
             raise ValueError(f"A belief needs at least one feature; got n_features={n_features}.")
@@ -422,7 +444,7 @@ class SamplingBelief:
         return _ChainState(
             z=z,
             log_beta=log_beta,
-            sigma=0.5,
+            sigma=1.0,
             sigma_beta=0.5,
             draws=draws,
             draws_log_beta=draws_lb,
@@ -449,13 +471,22 @@ class SamplingBelief:
             ll -= 0.5 * ((log_beta - lb0) / _LOG_BETA_PRIOR_SD) ** 2
         return ll
 
+    def _log_target(
+        self, v: NDArray[np.float64], log_beta: NDArray[np.float64], ev: _Evidence
+    ) -> NDArray[np.float64]:
+        """(C,) log density of the chains' points ``v`` in R^r: radial part + likelihood of v/|v|."""
+        norm = np.linalg.norm(v, axis=1)
+        radial = -0.5 * ((norm - 1.0) / _RADIAL_SD) ** 2
+        return radial + self._loglik(v / norm[:, None], log_beta, ev)
+
     def _sample(self, prev: _ChainState, ev: _Evidence, n: int) -> _ChainState:
         rng = np.random.default_rng([self.seed, n])
         z = prev.z.copy()
         log_beta = prev.log_beta.copy()
         c, r = z.shape
         sigma, sigma_b = prev.sigma, prev.sigma_beta
-        ll = self._loglik(z, log_beta, ev)
+        shape = _proposal_shape(z)
+        ll = self._log_target(z, log_beta, ev)
         s = self.draws_per_chain
         draws = np.empty((s, c, r))
         draws_lb = np.empty((s, c))
@@ -463,9 +494,8 @@ class SamplingBelief:
         acc_w = acc_b = 0
         rec_acc = rec_total = 0
         for t in range(n_iter):
-            prop = z + sigma * rng.standard_normal((c, r))
-            prop /= np.linalg.norm(prop, axis=1, keepdims=True)
-            ll_prop = self._loglik(prop, log_beta, ev)
+            prop = z + sigma * (rng.standard_normal((c, r)) @ shape.T)
+            ll_prop = self._log_target(prop, log_beta, ev)
             accept = np.log(rng.random(c)) < ll_prop - ll
             z[accept] = prop[accept]
             ll[accept] = ll_prop[accept]
@@ -473,7 +503,7 @@ class SamplingBelief:
             acc_w += n_acc
             if self.infer_beta:
                 prop_b = log_beta + sigma_b * rng.standard_normal(c)
-                ll_b = self._loglik(z, prop_b, ev)
+                ll_b = self._log_target(z, prop_b, ev)
                 accept_b = np.log(rng.random(c)) < ll_b - ll
                 log_beta[accept_b] = prop_b[accept_b]
                 ll[accept_b] = ll_b[accept_b]
@@ -497,7 +527,7 @@ class SamplingBelief:
                 rec_total += c
                 k = t - self.burn_in + 1
                 if k % self.thin == 0:
-                    draws[k // self.thin - 1] = z
+                    draws[k // self.thin - 1] = z / np.linalg.norm(z, axis=1, keepdims=True)
                     draws_lb[k // self.thin - 1] = log_beta
         return _ChainState(
             z=z,
