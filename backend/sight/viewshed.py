@@ -27,8 +27,12 @@ visibility algorithms and experiments", 1994), adapted to a 2.5D block world
   both fields from one ray keeps them consistent: ``gamma[s, k] = 1`` implies
   "not visible", as in the exact answer.
 
-All rays of one of the four cones (major axis +col, -col, +row, -row) are
-processed together, in numpy batches of rays x steps.
+The rays fall in four cones (major axis +col, -col, +row, -row). Each cone's rays
+are walked by one loop compiled with numba (cached on disk; :func:`warm_up` loads
+it), keeping the G + 1 running maxima in registers: a whole-numpy version of the
+same walk needs a running-maximum pass over rays x steps per group and was about
+ten times slower (close to 0.5 s on the 1280 x 1280 demo world even on an idle
+machine). Choosing each cell's ray is vectorised numpy.
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any, Literal
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -43,25 +48,8 @@ from backend.sight.cache import DEFAULT_CACHE, VisibilityCache, cache_key
 from backend.sight.model import Observer, SightParams, Visibility
 from backend.world import World
 
-# Rays per numpy batch: keeps the (rays x 2 x steps) temporaries within a few MB.
-_RAYS_PER_BATCH = 256
 # A crossing closer than this (in cells) to a column edge is a corner touch, not a chord.
 _CORNER = 1e-9
-
-
-@dataclass(frozen=True)
-class _Terrain:
-    """What every ray of one sweep reads (flat per-cell arrays)."""
-
-    surface: NDArray[np.float64]
-    concealer: NDArray[np.int16]
-    """Group of each cell as a concealer, -1 inside the exclusion radius or in no group."""
-    target_angle: NDArray[np.float32]
-    """(target_z - eye_z) / horizontal distance; -inf at the adversary."""
-    eye_z: float
-    resolution: float
-    present: tuple[int, ...]
-    """Groups that have at least one concealer cell."""
 
 
 @dataclass(frozen=True)
@@ -87,18 +75,10 @@ class _Cone:
         n = (self.h - 1 - self.ar) if self.sign > 0 else self.ar
         return n, self.ac, self.w - 1 - self.ac
 
-    def flat(self, minor: NDArray[Any], k: NDArray[Any]) -> NDArray[np.int64]:
-        """Flat cell index of (minor offset, major step); -1 off the map."""
-        m = minor.astype(np.int64)
-        s = (self.sign * k).astype(np.int64)
-        r, c = (self.ar + m, self.ac + s) if self.col_major else (self.ar + s, self.ac + m)
-        on = (r >= 0) & (r < self.h) & (c >= 0) & (c < self.w)
-        return np.where(on, r * self.w + c, -1)
-
     def rays(self) -> NDArray[np.int64]:
-        """(R, 2) [minor offset, major length] of the rays to the cone's border cells, by slope.
+        """(R, 2) [minor offset, major length] of the rays to the cone's border cells.
 
-        In slope order the lengths change monotonically, so consecutive batches pad little.
+        Sorted by slope (minor / major), all slopes distinct.
         """
         n, lo, hi = self.extent
         if n <= 0:
@@ -112,32 +92,13 @@ class _Cone:
             major = np.arange(max(abs(minor), 1), n)
             ends.append(np.stack([np.full_like(major, minor), major], axis=1))
         rays = np.concatenate(ends).astype(np.int64)
-        return rays[np.argsort(rays[:, 0] / rays[:, 1], kind="stable")]
-
-    def nearest_rays(
-        self, rays: NDArray[np.int64]
-    ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
-        """For every cell of the cone: its flat index, the ray passing nearest its centre, the step.
-
-        The rays reaching step k are exactly those with slopes between the cone's extreme
-        slopes at k, and every cell of the map at step k lies between them, so the two rays
-        bracketing the cell's own slope both reach it; the nearer of the two is taken.
-        """
-        n, lo, hi = self.extent
-        k = np.arange(1, n + 1)[None, :]
-        e = np.arange(-min(lo, n), min(hi, n) + 1)[:, None]
-        inside = np.abs(e) <= k
-        ee = np.broadcast_to(e, inside.shape)[inside]
-        kk = np.broadcast_to(k, inside.shape)[inside]
+        # A side ray may point the same way as a longer far ray: keep only the longest of each
+        # direction, so that slopes are distinct (the nearest-ray choice relies on it).
+        rays = rays[np.lexsort((-rays[:, 1], rays[:, 0] / rays[:, 1]))]
         slopes = rays[:, 0] / rays[:, 1]
-        want = ee / kk
-        if len(rays) > 1:
-            upper = np.clip(np.searchsorted(slopes, want), 1, len(rays) - 1)
-        else:
-            upper = np.zeros_like(ee)
-        lower = np.maximum(upper - 1, 0)
-        ray = np.where(np.abs(slopes[upper] - want) < np.abs(slopes[lower] - want), upper, lower)
-        return self.flat(ee, kk), ray, kk - 1
+        first = np.ones(len(rays), bool)
+        first[1:] = slopes[1:] != slopes[:-1]
+        return rays[first]
 
 
 def sweep(
@@ -163,150 +124,166 @@ def sweep(
     h, w = world.shape
     n_groups = world.n_groups
     ar, ac = obs.cell
-    concealer = obs.concealer_group(world).ravel()
     rows = np.arange(h, dtype=np.float64)[:, None] - ar
     cols = np.arange(w, dtype=np.float64)[None, :] - ac
     dist = np.hypot(rows, cols) * world.resolution
     dist[ar, ac] = np.inf
-    target_angle = ((obs.target_z(world) - obs.eye_z) / dist).ravel().astype(np.float32)
+    target_angle = ((obs.target_z(world) - obs.eye_z) / dist).ravel()
     target_angle[ar * w + ac] = -np.inf
-    terrain = _Terrain(
-        surface=world.surface.astype(np.float64).ravel(),
-        concealer=concealer,
-        target_angle=target_angle,
-        eye_z=obs.eye_z,
-        resolution=world.resolution,
-        present=tuple(g for g in range(n_groups) if (concealer == g).any()),
-    )
+    surface = world.surface.astype(np.float64).ravel()
+    concealer = obs.concealer_group(world).ravel()
 
-    hidden = np.zeros(h * w, bool)
-    gamma = np.zeros((n_groups, h * w), np.uint8)
+    hidden = np.zeros(h * w, np.bool_)
+    gamma = np.zeros((h * w, n_groups), np.uint8)
     for col_major, sign in ((True, 1), (True, -1), (False, 1), (False, -1)):
-        cone = _Cone(h, w, ar, ac, col_major, sign)
-        rays = cone.rays()
-        if len(rays) == 0:
-            continue
-        n = int(rays[:, 1].max())
-        blocked = np.zeros((len(rays), n), bool)
-        concealed = np.zeros((n_groups, len(rays), n), bool)
-        under = np.full((len(rays), n), -1, np.int64)
-        for i in range(0, len(rays), _RAYS_PER_BATCH):
-            batch = rays[i : i + _RAYS_PER_BATCH]
-            rows_of = slice(i, i + len(batch))
-            m = int(batch[:, 1].max())
-            under[rows_of, :m], blocked[rows_of, :m], hits = _cast_rays(cone, batch, terrain)
-            for g, hit in hits.items():
-                concealed[g, rows_of, :m] = hit
-        if rule == "nearest":
-            # Every cell of the cone takes the verdict of the ray passing nearest its centre.
-            flat, ray, step = cone.nearest_rays(rays)
-            hidden[flat] = blocked[ray, step]
-            gamma[:, flat] = concealed[:, ray, step]
-        else:
-            hidden[under[blocked]] = True
-            for g in terrain.present:
-                gamma[g, under[concealed[g]]] = 1
-    visible = ~hidden.reshape(h, w)
-    return visible, np.ascontiguousarray(np.moveaxis(gamma.reshape(n_groups, h, w), 0, -1))
+        rays = _Cone(h, w, ar, ac, col_major, sign).rays()
+        if len(rays):
+            _walk_rays(
+                rays[:, 0], rays[:, 1], col_major, sign, h, w, ar, ac, world.resolution,
+                obs.eye_z, surface, concealer, target_angle, rule == "nearest", hidden, gamma,
+            )  # fmt: skip
+    return ~hidden.reshape(h, w), gamma.reshape(h, w, n_groups)
 
 
-def _cast_rays(
-    cone: _Cone, rays: NDArray[np.int64], terrain: _Terrain
-) -> tuple[NDArray[np.int64], NDArray[np.bool_], dict[int, NDArray[np.bool_]]]:
-    """Walk a batch of rays of one cone.
+@numba.njit(cache=True, nogil=True)
+def _flat_index(
+    minor: float, k: int, col_major: bool, sign: int, h: int, w: int, ar: int, ac: int
+) -> int:
+    """Flat index of the cell at (minor offset, major step) of a cone; -1 off the map."""
+    m = int(minor)
+    r, c = (ar + m, ac + sign * k) if col_major else (ar + sign * k, ac + m)
+    if r < 0 or r >= h or c < 0 or c >= w:
+        return -1
+    return r * w + c
 
-    Parameters
-    ----------
-    cone : _Cone
-    rays : (R, 2) int64
-        [minor offset, major length] of each ray's end.
-    terrain : _Terrain
 
-    Returns
-    -------
-    under : (R, n) int64
-        Flat index of the cell under the ray's centre line at each step; -1 beyond its end.
-    blocked : (R, n) bool
-        At step k, whether the ray says the cell under its centre line is hidden
-        (False beyond the ray's end).
-    concealed : {group: (R, n) bool}
-        The same for "this group conceals that cell" (groups with no concealer left out).
+@numba.njit(cache=True, nogil=True)
+def _blocking_angle(flat: int, near: float, far: float, eye_z: float, surface: Any) -> float:
+    """Largest elevation angle (rise / metres) of a crossed cell's top over its chord.
+
+    ``(z - eye) / d`` is largest at the chord's near end when the top is above the eye
+    and at its far end when it is below.
     """
-    n_rays, n = len(rays), int(rays[:, 1].max())
-    slope = (rays[:, 0] / rays[:, 1]).astype(np.float64)[:, None]  # (R, 1), in [-1, 1]
-    k = np.arange(1, n + 1, dtype=np.float64)[None, :]  # (1, n) major steps
-    in_ray = k <= rays[:, 1][:, None]
-
-    # Minor offsets (cells) where the ray enters, crosses the centre line of, and leaves column k.
-    minor_in = np.floor((k - 0.5) * slope + 0.5)
-    minor_out = np.floor((k + 0.5) * slope + 0.5)
-    minor_mid = np.floor(k * slope + 0.5)
-    crosses = minor_in != minor_out
-    # Major position of the crossing between the two cells of the column (|slope| <= 1: at most two).
-    safe = np.where(slope == 0.0, 1.0, slope)
-    u_cross = np.where(crosses, (minor_in + 0.5 * np.sign(slope)) / safe, k + 0.5)
-    valid_a = in_ray & (u_cross > k - 0.5 + _CORNER)
-    valid_b = in_ray & crosses & (u_cross < k + 0.5 - _CORNER)
-
-    metres = np.sqrt(1.0 + slope * slope) * terrain.resolution  # horizontal metres per step
-    ang_a, grp_a = _blocking_angle(
-        cone, terrain, minor_in, k, valid_a, (k - 0.5) * metres, u_cross * metres
-    )
-    ang_b, grp_b = _blocking_angle(
-        cone, terrain, minor_out, k, valid_b, u_cross * metres, (k + 0.5) * metres
-    )
-    # Cells in ray order: column 1 part a, column 1 part b, column 2 part a, ...
-    angle = np.stack([ang_a, ang_b], axis=2).reshape(n_rays, 2 * n)
-    group = np.stack([grp_a, grp_b], axis=2).reshape(n_rays, 2 * n)
-
-    # The step's centre-line cell is part a or part b of its column; what may block it is
-    # everything before that entry in ray order. With a -inf column in front of the running
-    # maxima, that is column 2 (k - 1) + part of them.
-    part = (minor_mid != minor_in).astype(np.int64)
-    prior_at = (np.arange(n_rays)[:, None] * (2 * n + 1) + 2 * np.arange(n)[None, :] + part).ravel()
-    under = np.where(in_ray, cone.flat(minor_mid, k), -1)
-    target = terrain.target_angle[np.maximum(under, 0)]
-    running = np.empty((n_rays, 2 * n + 1), np.float32)
-    running[:, 0] = -np.inf
-
-    def blocked_before(angles: NDArray[np.float32]) -> NDArray[np.bool_]:
-        np.maximum.accumulate(angles, axis=1, out=running[:, 1:])
-        prior = running.ravel()[prior_at].reshape(n_rays, n)
-        return np.asarray((prior > target) & in_ray)
-
-    blocked = blocked_before(angle)
-    concealed: dict[int, NDArray[np.bool_]] = {}
-    if blocked.any():
-        masked = np.empty_like(angle)
-        for g in terrain.present:
-            np.copyto(masked, angle)
-            masked[group != g] = -np.inf
-            concealed[g] = blocked_before(masked)
-    return under, blocked, concealed
+    rise = surface[flat] - eye_z
+    return float(rise / near if rise > 0.0 else rise / far)
 
 
-def _blocking_angle(
-    cone: _Cone,
-    terrain: _Terrain,
-    minor: NDArray[np.float64],
-    k: NDArray[np.float64],
-    valid: NDArray[np.bool_],
-    d_near: NDArray[np.float64],
-    d_far: NDArray[np.float64],
-) -> tuple[NDArray[np.float32], NDArray[np.int16]]:
-    """Largest elevation angle (rise / metres) of crossed cells' tops over their chords, and groups.
+@numba.njit(cache=True, nogil=True)
+def _walk_rays(
+    ends_minor: Any,
+    ends_major: Any,
+    col_major: bool,
+    sign: int,
+    h: int,
+    w: int,
+    ar: int,
+    ac: int,
+    resolution: float,
+    eye_z: float,
+    surface: Any,
+    concealer: Any,
+    target_angle: Any,
+    nearest: bool,
+    hidden: Any,
+    gamma: Any,
+) -> None:
+    """Walk every ray of one cone, keeping the running maximum angle overall and per group.
 
-    ``(z - eye) / d`` is largest at the near edge of the chord when the top is above the
-    eye and at the far edge when it is below; invalid or off-map entries get -inf (group -1).
+    At each step the ray judges the cell under its centre line: hidden if something before
+    it rises above the sight line to its target, concealed by group g if a concealer of
+    group g does. With ``nearest``, the judgement is written into ``hidden`` (H*W,) and
+    ``gamma`` (H*W, G) only by the ray passing nearest the cell's centre; otherwise every
+    ray's is OR-ed in ("visible only if every ray says so").
+
+    The rays are sorted by slope, all distinct. The rays reaching step k form a contiguous
+    run of slopes whose ends bracket every cell of the cone at step k, and their spacing
+    there is below one cell, so the nearest ray to a cell's centre passes within half a
+    cell of it (through the cell) and is found by comparing a ray with its two neighbours
+    (ties go to the lower slope).
     """
-    flat = cone.flat(minor, k)
-    valid = valid & (flat >= 0)
-    flat = np.where(valid, flat, 0)
-    rise = terrain.surface[flat] - terrain.eye_z
-    d = np.where(rise > 0, d_near, d_far)
-    angle = np.where(valid, rise / d, -np.inf).astype(np.float32)
-    group = np.where(valid, terrain.concealer[flat], -1).astype(np.int16)
-    return angle, group
+    n_rays = ends_minor.shape[0]
+    n_groups = gamma.shape[1]
+    group_max = np.empty(n_groups)
+    minus_inf = -np.inf
+    for i in range(ends_minor.shape[0]):
+        length = ends_major[i]
+        slope = ends_minor[i] / length  # in [-1, 1]
+        direction = 1.0 if slope > 0.0 else -1.0
+        metres = np.sqrt(1.0 + slope * slope) * resolution  # horizontal metres per step
+        running = minus_inf
+        group_max[:] = minus_inf
+        for k in range(1, length + 1):
+            # Minor offsets where the ray enters column k, crosses its centre line, leaves it;
+            # with |slope| <= 1 it crosses at most two cells of the column (parts a and b).
+            minor_in = np.floor((k - 0.5) * slope + 0.5)
+            minor_out = np.floor((k + 0.5) * slope + 0.5)
+            minor_mid = np.floor(k * slope + 0.5)
+            crosses = minor_in != minor_out
+            u_cross = (minor_in + 0.5 * direction) / slope if crosses else k + 0.5
+            angle_a, group_a = minus_inf, -1
+            if u_cross > k - 0.5 + _CORNER:
+                flat = _flat_index(minor_in, k, col_major, sign, h, w, ar, ac)
+                if flat >= 0:
+                    angle_a = _blocking_angle(
+                        flat, (k - 0.5) * metres, u_cross * metres, eye_z, surface
+                    )
+                    group_a = concealer[flat]
+            angle_b, group_b = minus_inf, -1
+            if crosses and u_cross < k + 0.5 - _CORNER:
+                flat = _flat_index(minor_out, k, col_major, sign, h, w, ar, ac)
+                if flat >= 0:
+                    angle_b = _blocking_angle(
+                        flat, u_cross * metres, (k + 0.5) * metres, eye_z, surface
+                    )
+                    group_b = concealer[flat]
+
+            # The cell under the centre line: what may block it is every cell of the columns
+            # before, and part a of this column when the cell is part b.
+            target = _flat_index(minor_mid, k, col_major, sign, h, w, ar, ac)
+            if nearest:
+                # Is this ray the nearest to the target's centre among the rays reaching step k?
+                centre = minor_mid / k
+                off = abs(slope - centre)
+                if i > 0 and ends_major[i - 1] >= k:
+                    if abs(ends_minor[i - 1] / ends_major[i - 1] - centre) <= off:
+                        judge = False
+                    else:
+                        judge = True
+                else:
+                    judge = True
+                if judge and i + 1 < n_rays and ends_major[i + 1] >= k:
+                    if abs(ends_minor[i + 1] / ends_major[i + 1] - centre) < off:
+                        judge = False
+            else:
+                judge = True
+            if judge:
+                in_b = minor_mid != minor_in
+                prior = max(running, angle_a) if in_b else running
+                limit = target_angle[target]
+                if prior > limit:
+                    hidden[target] = True
+                    for g in range(n_groups):
+                        group_prior = group_max[g]
+                        if in_b and group_a == g and angle_a > group_prior:
+                            group_prior = angle_a
+                        if group_prior > limit:
+                            gamma[target, g] = 1
+
+            running = max(running, angle_a, angle_b)
+            if group_a >= 0 and angle_a > group_max[group_a]:
+                group_max[group_a] = angle_a
+            if group_b >= 0 and angle_b > group_max[group_b]:
+                group_max[group_b] = angle_b
+
+
+def warm_up() -> None:
+    """Load (or, on the first run after an install, compile) the ray walk now.
+
+    numba caches the machine code on disk; a server calls this at start so that no
+    request pays for it.
+    """
+    world = World(classes=("ground",), labels=np.zeros((3, 3), np.uint8))
+    sweep(world, Observer.place(world, (1.5, 1.5), SightParams()))
 
 
 def visibility(

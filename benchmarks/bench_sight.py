@@ -1,0 +1,131 @@
+"""Line-of-sight benchmark: the whole-map sweep on the 1280 x 1280 demo world.
+
+Figures, all in one run, one adversary near the centre, all groups:
+
+* ``visibility`` (the sweep, cache bypassed), median of 5; target <= 0.5 s.
+* the brute-force exact caster on 20,000 random cells of the same map (full-length
+  segments, unlike a crop around the adversary), its per-cell time scaled to the whole
+  map; the ratio is that estimate over the sweep's time. On the same cells: how often the
+  sweep agrees with it (visible, and gamma per (cell, group)), and how often the rule
+  "visible only if every ray through the cell says so" would.
+* when ``gdal_viewshed`` (GDAL) is installed: its time on the surface raster (elevation
+  + object height) and its agreement with our sweep on the same question (targets above
+  that surface), over the whole map.
+"""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from benchmarks.common import median_seconds, verdict  # noqa: E402
+
+SIZE = 1280
+SWEEP_LIMIT_S = 0.5
+N_SAMPLED = 20_000
+SPEEDUP_TARGET = 100.0
+
+
+def _gdal_viewshed(world, vis_surface, point, eye: float, target: float) -> str:  # type: ignore[no-untyped-def]
+    """Run gdal_viewshed on the surface raster (no curvature correction); time and agreement."""
+    import rasterio
+    from rasterio.transform import from_origin
+
+    h, w = world.shape
+    ox, oy = world.origin
+    transform = from_origin(ox, oy + h * world.resolution, world.resolution, world.resolution)
+    with tempfile.TemporaryDirectory() as tmp:
+        src, dst = Path(tmp) / "surface.tif", Path(tmp) / "viewshed.tif"
+        with rasterio.open(
+            src, "w", driver="GTiff", height=h, width=w, count=1, dtype="float32",
+            crs="EPSG:3857", transform=transform,
+        ) as ds:  # fmt: skip
+            ds.write(world.surface, 1)
+        cmd = [
+            "gdal_viewshed", "-q", "-ox", f"{point[0]}", "-oy", f"{point[1]}",
+            "-oz", f"{eye}", "-tz", f"{target}", "-cc", "0", "-vv", "1", "-iv", "0", "-ov", "0",
+            str(src), str(dst),
+        ]  # fmt: skip
+        times = []
+        for _ in range(3):
+            t0 = time.perf_counter()
+            subprocess.run(cmd, check=True, capture_output=True)
+            times.append(time.perf_counter() - t0)
+        with rasterio.open(dst) as ds:
+            gdal_visible = ds.read(1) > 0
+    agree = float(np.mean(gdal_visible == vis_surface))
+    gdal_s = float(np.median(times))
+    return (
+        f"gdal_viewshed on the surface raster: {gdal_s:.3f} s median of 3 (incl. file I/O); "
+        f"agrees with our sweep on the same surface on {100 * agree:.2f}% of cells "
+        f"(visible share: GDAL {100 * gdal_visible.mean():.2f}%, ours {100 * vis_surface.mean():.2f}%)"
+    )
+
+
+def main() -> int:
+    from backend.sight import Observer, SightParams, exact_cells, visibility
+    from backend.sight.viewshed import sweep
+    from backend.world.demo import demo_world
+
+    world = demo_world(seed=0, size=SIZE)
+    h, w = world.shape
+    point = world.grid.cell_to_world(h // 2, w // 2)
+    params = SightParams()
+
+    sweep_s = median_seconds(lambda: visibility(world, point, cache=None), repeat=5)
+    vis = visibility(world, point, cache=None)
+    print(
+        f"visibility (sweep) {SIZE} x {SIZE}, {world.n_groups} groups, adversary at "
+        f"[{point[0]:g}, {point[1]:g}]: {sweep_s:.3f} s median of 5 (target <= {SWEEP_LIMIT_S} s) "
+        f"{verdict(sweep_s, SWEEP_LIMIT_S)}; visible {100 * vis.visible_fraction:.2f}% of cells"
+    )
+
+    rng = np.random.default_rng(0)
+    flat = rng.choice(h * w, N_SAMPLED, replace=False)
+    cells = np.stack([flat // w, flat % w], axis=1)
+    t0 = time.perf_counter()
+    ex_visible, ex_gamma = exact_cells(world, point, cells)
+    exact_s = time.perf_counter() - t0
+    full_s = exact_s / N_SAMPLED * h * w
+    ratio = full_s / sweep_s
+    print(
+        f"brute-force exact caster on {N_SAMPLED} random cells: {exact_s:.2f} s, "
+        f"{1e6 * exact_s / N_SAMPLED:.1f} us/cell -> {full_s:.0f} s for the whole map; "
+        f"the sweep is {ratio:.0f}x faster (target >= {SPEEDUP_TARGET:g}x) "
+        f"{'ok' if ratio >= SPEEDUP_TARGET else 'OVER'}"
+    )
+    at = (cells[:, 0], cells[:, 1])
+    agree_visible = float(np.mean(vis.visible[at] == ex_visible))
+    agree_gamma = float(np.mean(vis.gamma[at] == ex_gamma))
+    every, _ = sweep(world, Observer.place(world, point, params), rule="every")
+    agree_every = float(np.mean(every[at] == ex_visible))
+    print(
+        f"agreement with the exact caster on those cells: visible {100 * agree_visible:.2f}% "
+        f"(target >= 98.5%) {'ok' if agree_visible >= 0.985 else 'OVER'}, gamma "
+        f"{100 * agree_gamma:.2f}% of (cell, group) (target >= 98%) "
+        f"{'ok' if agree_gamma >= 0.98 else 'OVER'}; the every-ray rule's visible: "
+        f"{100 * agree_every:.2f}%"
+    )
+
+    if shutil.which("gdal_viewshed"):
+        on_surface = world.replace(
+            elevation=world.surface, object_height=np.zeros(world.shape, np.float32)
+        )
+        same = visibility(on_surface, point, cache=None)
+        print(_gdal_viewshed(world, same.visible, point, params.eye_height, params.target_height))
+    else:
+        print("gdal_viewshed: not installed (apt-get install gdal-bin), not compared")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
