@@ -68,17 +68,25 @@ def _smooth_noise(
 ) -> NDArray[np.float32]:
     """(H, W) float32 zero-mean, unit-std random field with features about ``wavelength`` cells.
 
-    White noise low-passed by a Gaussian in the Fourier domain: one FFT pair per
-    field whatever the wavelength (a spatial Gaussian filter would cost in
-    proportion to the wavelength).
+    Gaussian-filtered white noise, made directly in the Fourier domain: white
+    noise has independent complex Gaussian Fourier coefficients, and the filter
+    leaves only the low frequencies, so only those are drawn (a block of
+    about (H / wavelength) x (W / wavelength) numbers) before one inverse FFT.
+    The cost does not grow with the wavelength, as a spatial filter's would.
     """
     h, w = shape
-    white = rng.standard_normal(shape, dtype=np.float32)
-    spec = sfft.rfft2(white)
-    fy = sfft.fftfreq(h).astype(np.float32)[:, None]
-    fx = sfft.rfftfreq(w).astype(np.float32)[None, :]
-    sigma = np.float32(wavelength / 6.0)
-    spec *= np.exp(np.float32(-2.0 * math.pi**2) * sigma**2 * (fx * fx + fy * fy))
+    sigma = wavelength / 6.0
+    # Beyond this frequency the filter is below exp(-8): those coefficients are left at zero.
+    f_cut = 4.0 / (2.0 * math.pi * sigma)
+    fy = sfft.fftfreq(h)
+    fx = sfft.rfftfreq(w)
+    ky = np.flatnonzero(np.abs(fy) <= f_cut)
+    kx = np.flatnonzero(fx <= f_cut)
+    gain_y = np.exp(-2.0 * math.pi**2 * sigma**2 * fy[ky] ** 2)
+    gain_x = np.exp(-2.0 * math.pi**2 * sigma**2 * fx[kx] ** 2)
+    block = rng.standard_normal((ky.size, kx.size, 2)).view(np.complex128)[..., 0]
+    spec = np.zeros((h, fx.size), np.complex64)
+    spec[np.ix_(ky, kx)] = block * (gain_y[:, None] * gain_x[None, :])
     field = sfft.irfft2(spec, s=shape).astype(np.float32, copy=False)
     field -= field.mean()
     std = float(field.std())
@@ -267,10 +275,10 @@ class _Builder:
         """Relief, the river and flooded hollows, their shores."""
         n, rng = self.n, self.rng
         # A few metres of relief; gentler on small maps, whose hills are narrower.
-        amp = float(np.sqrt(np.clip(n / 1024, 0.35, 1.0)))
+        amp = float(np.clip(n / 1024, 0.25, 1.0) ** 0.6)
         relief = (2.2 * amp) * _smooth_noise(rng, self.shape, 0.7 * n)
         relief += (0.9 * amp) * _smooth_noise(rng, self.shape, 0.22 * n)
-        relief += (0.2 * amp) * _smooth_noise(rng, self.shape, 0.05 * n)
+        relief += (0.2 * amp) * _smooth_noise(rng, self.shape, max(0.05 * n, 16.0))
         # Flooded hollows: the lowest few per cent of the land is under water.
         level = float(np.quantile(relief[:: max(1, n // 256), :: max(1, n // 256)], 0.07))
         self.level = level
@@ -291,8 +299,8 @@ class _Builder:
         del along
         # The river bed, then banks that rise back to the relief over a wide flood plain,
         # so the shores stay gentle however high the land around.
-        bed = np.float32(level - 0.6)
-        rise = _smoothstep((d - 0.4 * hw) / (0.05 * n + 10.0)).astype(np.float32)
+        bed = np.float32(level - 0.3)
+        rise = _smoothstep((d - 0.4 * hw) / (0.06 * n + 16.0)).astype(np.float32)
         z = bed + (relief - bed) * rise
         self.river_vertical = transpose
         self.z = z.astype(np.float32)
@@ -347,7 +355,7 @@ class _Builder:
         dr = np.maximum(np.abs(rows - self.tr) - t, 0)
         dc = np.maximum(np.abs(cols - self.tc) - t, 0)
         blend = np.exp(-((np.hypot(dr, dc) / (0.06 * n + 8)) ** 2))
-        blend *= _smoothstep(self.d_water / 12.0)
+        blend *= _smoothstep(self.d_water / (0.05 * n + 12.0))
         z = self.z
         r0, r1 = max(self.tr - t, 0), min(self.tr + t, n)
         c0, c1 = max(self.tc - t, 0), min(self.tc + t, n)
