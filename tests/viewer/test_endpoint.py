@@ -14,6 +14,8 @@ import uvicorn
 
 from backend.api.main import create_app
 from backend.config import Settings
+from backend.services.errors import NotFoundError
+from viewer.live import session_pairs
 from viewer.recording import read_recording
 from viewer.scene import A_COLOR, B_COLOR
 
@@ -21,11 +23,16 @@ pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
-def server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[str, Path]]:
-    """The app under uvicorn on a free loopback port, on a 96 x 96 demo world; (url, data dir)."""
+def app(tmp_path_factory: pytest.TempPathFactory) -> Any:
     data = tmp_path_factory.mktemp("viewer-api")
     settings = Settings(data_dir=data, admin_token="admin", demo_size=96, log_requests=False)
-    app = create_app(settings)
+    return create_app(settings)
+
+
+@pytest.fixture(scope="module")
+def server(app: Any) -> Iterator[tuple[str, Path]]:
+    """The app under uvicorn on a free loopback port, on a 96 x 96 demo world; (url, data dir)."""
+    data = app.state.runtime.settings.data_dir
     srv = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=0, log_level="warning"))
     thread = threading.Thread(target=srv.run, daemon=True)
     thread.start()
@@ -114,3 +121,17 @@ def test_the_openapi_document_describes_the_scene_endpoint(client: httpx.Client)
     paths = client.get("/openapi.json").raise_for_status().json()["paths"]
     assert "/api/queries/{query_id}/scene.viser" in paths
     assert "404" in paths["/api/queries/{query_id}/scene.viser"]["get"]["responses"]
+
+
+def test_the_live_viewer_reads_a_sessions_pair_without_marking_it_shown(
+    app: Any, client: httpx.Client, query: dict[str, Any]
+) -> None:
+    before = client.get(f"/api/queries/{query['query_id']}").raise_for_status().json()
+    scene = session_pairs(app.state.runtime.session_factory)(query["session_id"])
+    assert scene.a.tolist() == query["a"]["points"]
+    assert scene.b.tolist() == query["b"]["points"]
+    assert scene.adversary is not None
+    after = client.get(f"/api/queries/{query['query_id']}").raise_for_status().json()
+    assert after["shown_at"] == before["shown_at"]
+    with pytest.raises(NotFoundError, match="no-such-session"):
+        session_pairs(app.state.runtime.session_factory)("no-such-session")
