@@ -4,8 +4,9 @@ Time is the median of 5 runs after a warm-up. Peak memory is measured in a fresh
 subprocess that only builds the world: its maximum resident set size (the whole
 process, interpreter and libraries included) and, separately, tracemalloc's peak
 of what the generation itself allocated. The baseline, measured in the same run,
-is one smooth random field of the same size (one FFT low-pass, the demo's basic
-building block), so the ratio says how many such fields the whole world costs.
+is one Euclidean distance transform of a 1280 x 1280 mask with nearest-point
+indices (scipy's, the costliest primitive the generator uses, four times), so
+the ratio says how many such passes the whole world costs on this machine.
 """
 
 from __future__ import annotations
@@ -21,9 +22,10 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 import numpy as np  # noqa: E402
 from common import median_seconds, verdict  # noqa: E402
+from scipy import ndimage  # noqa: E402
 
 from backend.world import THESIS_CLASSES  # noqa: E402
-from backend.world.demo import _smooth_noise, demo_world  # noqa: E402
+from backend.world.demo import demo_world  # noqa: E402
 
 SIZE = 1280
 TIME_LIMIT_S = 3.0
@@ -66,13 +68,15 @@ def _memory() -> dict[str, float]:
 
 def main() -> None:
     mem = _memory()  # first, while this process is still small
-    rng = np.random.default_rng(0)
-    base = median_seconds(lambda: _smooth_noise(rng, (SIZE, SIZE), 0.2 * SIZE), repeat=5)
+    mask = np.random.default_rng(0).uniform(size=(SIZE, SIZE)) > 0.001
+    base = median_seconds(
+        lambda: ndimage.distance_transform_edt(mask, return_indices=True), repeat=5
+    )
     took = median_seconds(lambda: demo_world(seed=3, size=SIZE), repeat=5)
     print(
         f"demo world {SIZE}x{SIZE} generation: median {took:.2f} s of 5 "
         f"target <= {TIME_LIMIT_S:g} s {verdict(took, TIME_LIMIT_S)}; "
-        f"{took / base:.1f}x one {SIZE}x{SIZE} smooth field ({base * 1000:.0f} ms)"
+        f"{took / base:.1f}x one {SIZE}x{SIZE} distance transform ({base * 1000:.0f} ms)"
     )
     rss_mb = mem["max_rss_kb"] / 1024
     traced_mb = mem["peak_traced"] / 2**20
