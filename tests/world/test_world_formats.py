@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import io
 import json
+import tempfile
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 from PIL import Image
 
 from backend.world import World
@@ -560,3 +564,42 @@ def test_load_world_dispatches_on_suffix(tmp_path: Path) -> None:
         load_world(png)
     with pytest.raises(WorldFormatError, match="unknown suffix '.tif'"):
         load_world(tmp_path / "a.tif")
+
+
+# --------------------------------------------------------------------- properties
+NAMES = ["grass", "tree", "flower box", "gray sand", "Wet/Sand ü", "road", "a.b", "rock"]
+
+
+@st.composite
+def worlds(draw: st.DrawFn) -> World:
+    classes = tuple(draw(st.lists(st.sampled_from(NAMES), min_size=1, max_size=5, unique=True)))
+    h, w = draw(st.integers(1, 9)), draw(st.integers(1, 9))
+    labels = draw(arrays(np.uint8, (h, w), elements=st.integers(0, len(classes) - 1)))
+    heights = st.floats(0, 30, allow_nan=False, width=32)
+    object_height = draw(arrays(np.float32, (h, w), elements=heights))
+    elevation = draw(arrays(np.float32, (h, w), elements=st.floats(-50, 50, width=32)))
+    grouped = draw(st.lists(st.sampled_from(classes), unique=True))
+    return World(
+        classes=classes,
+        labels=labels,
+        elevation=elevation,
+        object_height=object_height,
+        groups={f"g{i}": (c,) for i, c in enumerate(grouped)},
+        lethal=tuple(draw(st.lists(st.sampled_from(classes), unique=True))),
+        resolution=draw(st.sampled_from([0.1, 0.5, 1.0, 2.5])),
+        origin=(draw(st.floats(-1e4, 1e4)), draw(st.floats(-1e4, 1e4))),
+        name="w",
+    )
+
+
+@settings(max_examples=40, deadline=None)
+@given(worlds())
+def test_every_format_round_trips_any_small_world(w: World) -> None:
+    assert_same_world(w, load_npz(npz_bytes(w)))
+    assert_same_world(w, load_ros_bundle(ros_bundle_bytes(w)))
+    with tempfile.TemporaryDirectory() as tmp:
+        png, legend = save_semantic_image(w, Path(tmp) / "w.png", Path(tmp) / "w.json")
+        back = load_semantic_image(
+            png, legend, groups=w.groups, lethal=w.lethal, resolution=w.resolution, origin=w.origin
+        )
+    assert back.classes == w.classes and np.array_equal(back.labels, w.labels)
