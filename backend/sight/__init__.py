@@ -5,7 +5,8 @@
 - :func:`expected_visibility`: the same expected over weighted adversary positions;
 - :func:`exact_visibility`: the brute-force caster the sweep is tested against;
 - :func:`render_visibility`: the visible region tinted over the terrain;
-- :class:`VisibilityCache`, :func:`save_visibility`, :func:`load_visibility`: keeping results.
+- :class:`VisibilityCache`, :func:`save_visibility`, :func:`load_visibility`: keeping results;
+- :func:`warm_up`: load the compiled sweep at a server's start.
 """
 
 from backend.sight.cache import (
@@ -19,7 +20,7 @@ from backend.sight.exact import exact_cells, exact_visibility
 from backend.sight.expected import expected_visibility
 from backend.sight.model import Observer, SightParams, Visibility
 from backend.sight.render import render_visibility, save_visibility_png, visibility_png
-from backend.sight.viewshed import visibility
+from backend.sight.viewshed import visibility, warm_up
 
 __all__ = [
     "DEFAULT_CACHE",
@@ -37,4 +38,5 @@ __all__ = [
     "save_visibility_png",
     "visibility",
     "visibility_png",
+    "warm_up",
 ]

@@ -29,10 +29,10 @@ visibility algorithms and experiments", 1994), adapted to a 2.5D block world
 
 The rays fall in four cones (major axis +col, -col, +row, -row). Each cone's rays
 are walked by one loop compiled with numba (cached on disk; :func:`warm_up` loads
-it), keeping the G + 1 running maxima in registers: a whole-numpy version of the
-same walk needs a running-maximum pass over rays x steps per group and was about
-ten times slower (close to 0.5 s on the 1280 x 1280 demo world even on an idle
-machine). Choosing each cell's ray is vectorised numpy.
+it), keeping the G + 1 running maxima in registers and judging each cell by its
+nearest ray in the same pass. A whole-numpy version of the same walk needs a
+running-maximum pass over rays x steps per group and large temporaries: it took
+0.4-0.5 s of CPU on the 1280 x 1280 demo world against 0.09 s for this loop.
 """
 
 from __future__ import annotations

@@ -8,7 +8,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from backend.sight import exact_cells, exact_visibility, visibility
+from backend.sight import Observer, SightParams, exact_cells, exact_visibility, visibility
+from backend.sight.viewshed import sweep
 from backend.world import World
 
 CLASSES = ("grass", "tree", "building", "rock")
@@ -112,3 +113,31 @@ def test_a_taller_object_never_reveals_a_cell(data: Any) -> None:
     after = visibility(world.replace(object_height=taller), point, cache=None)
     if grow != a:  # raising the adversary's own cell raises its eye instead
         assert not (after.visible & ~before.visible).any()
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    h=st.integers(1, 40),
+    w=st.integers(1, 40),
+    data=st.data(),
+    rule=st.sampled_from(["nearest", "every"]),
+)
+def test_every_cell_is_judged_by_some_ray(h: int, w: int, data: Any, rule: str) -> None:
+    # Walled in by its 8 neighbours, taller than its eye, the adversary sees only them: a cell
+    # no ray judged would wrongly stay visible.
+    ar, ac = data.draw(st.integers(0, h - 1)), data.draw(st.integers(0, w - 1))
+    labels = np.zeros((h, w), np.uint8)
+    labels[max(ar - 1, 0) : ar + 2, max(ac - 1, 0) : ac + 2] = CLASSES.index("building")
+    labels[ar, ac] = 0
+    world = World(
+        classes=CLASSES, labels=labels, object_height=np.where(labels > 0, 5.0, 0.0), groups=GROUPS
+    )
+    obs = Observer.place(world, world.grid.cell_to_world(ar, ac), SightParams())
+    visible, gamma = sweep(world, obs, rule=rule)  # type: ignore[arg-type]
+    ring = labels > 0
+    outside = ~ring
+    outside[ar, ac] = False
+    assert visible[ar, ac] and not visible[outside].any()
+    if rule == "nearest":  # (the every-ray rule may also hide a wall cell seen past a corner)
+        assert visible[ring].all()
+    assert not gamma.any()  # the walls are within the exclusion radius
