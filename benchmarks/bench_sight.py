@@ -8,19 +8,23 @@ Figures, all in one run, one adversary near the centre, all groups:
   map; the ratio is that estimate over the sweep's time. On the same cells: how often the
   sweep agrees with it (visible, and gamma per (cell, group)), and how often the rule
   "visible only if every ray through the cell says so" would.
+* numba: the sweep's first-call compile time (an empty cache, in a child process) and
+  the load time of the cached machine code in a new process.
 * when ``gdal_viewshed`` (GDAL) is installed: its time on the surface raster (elevation
-  + object height) and its agreement with our sweep on the same question (targets above
-  that surface), over the whole map.
+  + object height) and its agreement with our sweep and with the exact caster on the
+  same question (targets above that surface).
 """
 
 from __future__ import annotations
 
+import os
 import shutil
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -35,8 +39,10 @@ N_SAMPLED = 20_000
 SPEEDUP_TARGET = 100.0
 
 
-def _gdal_viewshed(world, vis_surface, point, eye: float, target: float) -> str:  # type: ignore[no-untyped-def]
-    """Run gdal_viewshed on the surface raster (no curvature correction); time and agreement."""
+def _gdal_viewshed(
+    world: Any, point: tuple[float, float], eye: float, target: float
+) -> tuple[Any, float]:
+    """gdal_viewshed on the surface raster (no curvature correction): (visible (H, W), median s)."""
     import rasterio
     from rasterio.transform import from_origin
 
@@ -61,14 +67,17 @@ def _gdal_viewshed(world, vis_surface, point, eye: float, target: float) -> str:
             subprocess.run(cmd, check=True, capture_output=True)
             times.append(time.perf_counter() - t0)
         with rasterio.open(dst) as ds:
-            gdal_visible = ds.read(1) > 0
-    agree = float(np.mean(gdal_visible == vis_surface))
-    gdal_s = float(np.median(times))
-    return (
-        f"gdal_viewshed on the surface raster: {gdal_s:.3f} s median of 3 (incl. file I/O); "
-        f"agrees with our sweep on the same surface on {100 * agree:.2f}% of cells "
-        f"(visible share: GDAL {100 * gdal_visible.mean():.2f}%, ours {100 * vis_surface.mean():.2f}%)"
+            return ds.read(1) > 0, float(np.median(times))
+
+
+_WARM = "import time; t0 = time.perf_counter(); import backend.sight as s; s.warm_up(); print(time.perf_counter() - t0)"
+
+
+def _child_warm_up(env: dict[str, str]) -> float:
+    out = subprocess.run(
+        [sys.executable, "-c", _WARM], cwd=ROOT, env=env, capture_output=True, text=True, check=True
     )
+    return float(out.stdout.strip().splitlines()[-1])
 
 
 def main() -> int:
@@ -108,20 +117,51 @@ def main() -> int:
     agree_gamma = float(np.mean(vis.gamma[at] == ex_gamma))
     every, _ = sweep(world, Observer.place(world, point, params), rule="every")
     agree_every = float(np.mean(every[at] == ex_visible))
+    # Most cells are hidden; also the agreement where either caster says "seen" (or "concealed").
+    either = vis.visible[at] | ex_visible
+    either_every = every[at] | ex_visible
+    either_gamma = (vis.gamma[at] > 0) | (ex_gamma > 0)
     print(
         f"agreement with the exact caster on those cells: visible {100 * agree_visible:.2f}% "
         f"(target >= 98.5%) {'ok' if agree_visible >= 0.985 else 'OVER'}, gamma "
         f"{100 * agree_gamma:.2f}% of (cell, group) (target >= 98%) "
-        f"{'ok' if agree_gamma >= 0.98 else 'OVER'}; the every-ray rule's visible: "
-        f"{100 * agree_every:.2f}%"
+        f"{'ok' if agree_gamma >= 0.98 else 'OVER'}; where either says seen: "
+        f"{100 * np.mean(vis.visible[at][either] == ex_visible[either]):.1f}% of "
+        f"{either.sum()} cells; where either says concealed: "
+        f"{100 * np.mean(vis.gamma[at][either_gamma] == ex_gamma[either_gamma]):.1f}% of "
+        f"{either_gamma.sum()} pairs"
+    )
+    print(
+        f"the every-ray rule instead of the nearest ray: visible {100 * agree_every:.2f}%, "
+        f"where either says seen {100 * np.mean(every[at][either_every] == ex_visible[either_every]):.1f}%"
+    )
+
+    with tempfile.TemporaryDirectory() as cache_dir:
+        compile_s = _child_warm_up({**os.environ, "NUMBA_CACHE_DIR": cache_dir})
+    cached_s = _child_warm_up(dict(os.environ))
+    print(
+        f"numba: first call with an empty cache (compile) {compile_s:.2f} s; import + load of "
+        f"the cached sweep in a new process {cached_s:.2f} s"
     )
 
     if shutil.which("gdal_viewshed"):
+        # GDAL has one raster: targets stand on the surface. Ask our casters the same question.
         on_surface = world.replace(
             elevation=world.surface, object_height=np.zeros(world.shape, np.float32)
         )
         same = visibility(on_surface, point, cache=None)
-        print(_gdal_viewshed(world, same.visible, point, params.eye_height, params.target_height))
+        same_s = median_seconds(lambda: visibility(on_surface, point, cache=None), repeat=3)
+        gdal_visible, gdal_s = _gdal_viewshed(world, point, params.eye_height, params.target_height)
+        truth, _ = exact_cells(on_surface, point, cells)
+        print(
+            f"gdal_viewshed on the surface raster: {gdal_s:.3f} s median of 3 incl. GeoTIFF I/O "
+            f"(our sweep on the same surface {same_s:.3f} s); visible share GDAL "
+            f"{100 * gdal_visible.mean():.2f}%, ours {100 * same.visible.mean():.2f}%; "
+            f"GDAL agrees with ours on {100 * np.mean(gdal_visible == same.visible):.2f}% of cells; "
+            f"against the exact caster on the {N_SAMPLED} cells: GDAL "
+            f"{100 * np.mean(gdal_visible[at] == truth):.2f}%, ours "
+            f"{100 * np.mean(same.visible[at] == truth):.2f}%"
+        )
     else:
         print("gdal_viewshed: not installed (apt-get install gdal-bin), not compared")
     return 0
