@@ -118,7 +118,8 @@ def png_bytes(rgb: NDArray[np.uint8]) -> bytes:
             f"An RGB image must be an (H, W, 3) uint8 array; got {arr.shape} {arr.dtype}."
         )
     buf = io.BytesIO()
-    Image.fromarray(arr, "RGB").save(buf, format="PNG", optimize=False, compress_level=6)
+    # Level 3 is as small as 6 for these maps, in half the time.
+    Image.fromarray(arr, "RGB").save(buf, format="PNG", compress_level=3)
     return buf.getvalue()
 
 
