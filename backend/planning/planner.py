@@ -6,10 +6,10 @@ Two exact shortest-path searches, picked by the cost grid:
   passable cell costs at least ``c_min > 0`` per metre, no step is cheaper than
   ``delta = resolution * c_min``, so all cells whose tentative cost lies in the
   lowest open bucket ``[k delta, (k + 1) delta)`` are already final and can be
-  settled in any order. The queue is a ring of ``ceil(max step / delta) + 1``
-  buckets with O(1) insert and pop: no heap, no log factor. Used when the cost
-  ratio ``c_max / c_min`` is at most :data:`BUCKET_MAX_RATIO` (Nav2 costmaps:
-  3).
+  settled in any order. The queue is a ring of about ``max step / delta``
+  buckets, each a stack, with O(1) insert and pop: no heap, no log factor.
+  Used when the cost ratio ``c_max / c_min`` is at most
+  :data:`BUCKET_MAX_RATIO` (Nav2 costmaps: 3).
 * A* (Hart, Nilsson & Raphael 1968) with a binary heap and the octile-distance
   heuristic scaled by ``c_min``, which is consistent, for every other grid
   (zero-cost cells, or a huge cost range that would need too many buckets).
@@ -58,12 +58,16 @@ if TYPE_CHECKING:
 
 SQRT2 = math.sqrt(2.0)
 
-BUCKET_MAX_RATIO = 1000.0
+BUCKET_MAX_RATIO = 64.0
 """Largest ``c_max / c_min`` for the bucket queue: beyond it A* with a heap is used.
 
-The bucket search scans one bucket per ``delta`` of path cost, so a huge ratio
-(hence a tiny ``delta``) would make it scan mostly empty buckets.
+The ring holds about ``sqrt(2) * ratio`` buckets, each a stack as long as the
+fullest, and the search scans one bucket per ``delta`` of path cost: a large
+ratio (hence a tiny ``delta``) costs memory and empty scans.
 """
+
+# Initial length of each bucket's stack; stacks double when one fills up.
+_BUCKET_CAPACITY = 4096
 
 # The heuristic is multiplied by this so that floating-point rounding in the
 # octile sum can never make it exceed the true remaining cost by an ulp.
@@ -198,10 +202,12 @@ def _search_buckets(
     delta: float,
     n_buckets: int,
     corner_cutting: bool,
+    capacity: int,
 ) -> tuple[NDArray[np.int8], float]:  # pragma: no cover - compiled
-    """Dijkstra with a ring of ``n_buckets`` buckets of width ``delta`` (<= the cheapest step).
+    """Dijkstra with a ring of ``n_buckets`` (a power of 2) buckets of width ``delta``.
 
-    Same grid, padding and return values as :func:`_search_astar`.
+    ``delta`` must not exceed the cheapest step. Same grid, padding and return
+    values as :func:`_search_astar`.
     """
     n = cost.size
     dr = np.array([-1, 1, 0, 0, -1, -1, 1, 1])
@@ -212,32 +218,28 @@ def _search_buckets(
     closed = np.zeros(n, np.bool_)
     parent = np.full(n, -1, np.int8)
     inv_delta = 1.0 / delta
+    ring_mask = n_buckets - 1
 
-    # Each bucket is a linked list (LIFO) of entries in one pool; popped
-    # entries go to a free list. A cell may be queued several times; entries
-    # of cells already settled are skipped when popped.
-    head = np.full(n_buckets, -1, np.int64)
-    cap = 1 << 16
-    entry_cell = np.empty(cap, np.int64)
-    entry_next = np.empty(cap, np.int64)
-    free = -1
-    used = 1
-    entry_cell[0] = start
-    entry_next[0] = -1
-    head[0] = 0
+    # Each bucket is a stack (LIFO) in one row of ``stacks``: contiguous
+    # pushes and pops are much faster than linked lists. A cell may be queued
+    # several times; entries of cells already settled are skipped when popped.
+    cap = capacity
+    stacks = np.empty((n_buckets, cap), np.int64)
+    top = np.zeros(n_buckets, np.int64)
+    stacks[0, 0] = start
+    top[0] = 1
     queued = 1
     g[start] = 0.0
     k = 0  # the lowest open bucket, counted from 0 without wrapping
     while queued > 0:
-        b = k % n_buckets
-        e = head[b]
-        if e == -1:
+        b = k & ring_mask
+        t = top[b]
+        if t == 0:
             k += 1
             continue
-        head[b] = entry_next[e]
-        u = entry_cell[e]
-        entry_next[e] = free
-        free = e
+        t -= 1
+        top[b] = t
+        u = stacks[b, t]
         queued -= 1
         if closed[u]:
             continue
@@ -263,24 +265,15 @@ def _search_buckets(
                 kb = int(ng * inv_delta)
                 if kb < k:  # only by rounding: ng >= g[u] >= k * delta
                     kb = k
-                if free != -1:
-                    ne = free
-                    free = entry_next[free]
-                else:
-                    if used == cap:
-                        cap *= 2
-                        grown = np.empty(cap, np.int64)
-                        grown[:used] = entry_cell[:used]
-                        entry_cell = grown
-                        grown = np.empty(cap, np.int64)
-                        grown[:used] = entry_next[:used]
-                        entry_next = grown
-                    ne = used
-                    used += 1
-                bb = kb % n_buckets
-                entry_cell[ne] = v
-                entry_next[ne] = head[bb]
-                head[bb] = ne
+                bb = kb & ring_mask
+                tb = top[bb]
+                if tb == cap:
+                    grown = np.empty((n_buckets, 2 * cap), np.int64)
+                    grown[:, :cap] = stacks
+                    stacks = grown
+                    cap *= 2
+                stacks[bb, tb] = v
+                top[bb] = tb + 1
                 queued += 1
     return parent, np.inf
 
@@ -397,9 +390,20 @@ def plan_cells(
     if c_min > 0 and c_max <= BUCKET_MAX_RATIO * c_min:
         delta = resolution * c_min
         # the dearest step is a diagonal between two c_max cells
-        n_buckets = int(math.ceil(SQRT2 * resolution * c_max / delta)) + 2
+        # queued keys span at most one dearest step (a diagonal between two
+        # c_max cells) above the lowest open bucket
+        span = int(math.ceil(SQRT2 * resolution * c_max / delta)) + 2
+        n_buckets = 1 << (span - 1).bit_length()
         parent, total = _search_buckets(
-            flat, width, start_i, goal_i, float(resolution), delta, n_buckets, bool(corner_cutting)
+            flat,
+            width,
+            start_i,
+            goal_i,
+            float(resolution),
+            delta,
+            n_buckets,
+            bool(corner_cutting),
+            _BUCKET_CAPACITY,
         )
     else:
         # The cheapest cost per metre bounds every step from below, so this

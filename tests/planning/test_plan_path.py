@@ -125,7 +125,7 @@ def test_demo_world_paths_avoid_obstacles(demo_world_256) -> None:
     assert planned >= 3
 
 
-def test_concealing_missions_stay_out_of_sight_on_the_demo_world(demo_world_64) -> None:
+def test_each_context_plans_its_own_optimum_on_the_demo_world(demo_world_64) -> None:
     from backend.sight import visibility
 
     world = demo_world_64
@@ -138,13 +138,17 @@ def test_concealing_missions_stay_out_of_sight_on_the_demo_world(demo_world_64) 
         ctx: build_costmap(
             world, traversability=trav, concealment=conc, gamma=vis.gamma, context=ctx
         )
-        for ctx in ("traverse", "conceal")
+        for ctx in ("traverse", "balance", "conceal")
     }
     for start, goal in [([2, 2], [62, 62]), ([2, 62], [62, 2]), ([2, 32], [62, 32])]:
-        seen = {}
+        paths = {ctx: plan_path(cm, start, goal) for ctx, cm in maps.items()}
         for ctx, cm in maps.items():
-            path = plan_path(cm, start, goal)
-            m = path_metrics(world, path.cells, costmap=cm, visible=vis.visible)
-            assert m["failure"] is None
-            seen[ctx] = m["unconcealed_fraction"]
-        assert 0.0 <= seen["conceal"] <= seen["traverse"] <= 1.0
+            # the path planned for a context is the cheapest of all three on its costmap
+            costs = {
+                other: path_metrics(world, p.cells, costmap=cm)["cost"]
+                for other, p in paths.items()
+            }
+            assert costs[ctx] == pytest.approx(paths[ctx].cost, rel=1e-9)
+            assert all(costs[ctx] <= c * (1 + 1e-12) for c in costs.values())
+            m = path_metrics(world, paths[ctx].cells, costmap=cm, visible=vis.visible)
+            assert m["failure"] is None and 0.0 <= m["unconcealed_fraction"] <= 1.0

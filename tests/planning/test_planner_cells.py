@@ -12,7 +12,8 @@ from hypothesis.extra.numpy import arrays
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from backend.planning.planner import PlanningError, path_length, plan_cells
+from backend.planning import planner
+from backend.planning.planner import BUCKET_MAX_RATIO, PlanningError, path_length, plan_cells
 
 SQRT2 = math.sqrt(2.0)
 STEPS = [(-1, 0), (1, 0), (0, -1), (0, 1), (-1, -1), (-1, 1), (1, -1), (1, 1)]
@@ -181,6 +182,7 @@ def test_cost_equals_scipy_dijkstra_on_random_costmaps(
 ) -> None:
     # "narrow" costs (ratio 15) take the bucket-queue search, "wide" ones
     # (ratio 1e5, beyond BUCKET_MAX_RATIO) the A* search.
+    assert 3.0 / 0.2 <= BUCKET_MAX_RATIO < 1e5
     rng = np.random.default_rng(seed)
     if costs == "narrow":
         cost = rng.uniform(0.2, 3.0, (size, size))
@@ -232,3 +234,24 @@ def test_any_small_grid_matches_dijkstra(cost: np.ndarray, data) -> None:
     cells, got = plan_cells(cost, start, goal, corner_cutting=corner_cutting)
     assert got == pytest.approx(expected, rel=1e-9)
     assert_valid_path(cost, cells, start, goal, corner_cutting)
+
+
+def test_bucket_stacks_grow_when_full(monkeypatch) -> None:
+    # tiny stacks force the doubling path on an ordinary grid
+    monkeypatch.setattr(planner, "_BUCKET_CAPACITY", 2)
+    rng = np.random.default_rng(9)
+    cost = rng.uniform(0.5, 2.0, (64, 64))
+    cost[rng.random(cost.shape) < 0.2] = np.inf
+    cost[0, 0] = cost[63, 63] = 1.0
+    expected = reference_cost(cost, (0, 0), (63, 63), 1.0, False)
+    assert np.isfinite(expected)
+    cells, got = plan_cells(cost, (0, 0), (63, 63))
+    assert got == pytest.approx(expected, rel=1e-9)
+    assert_valid_path(cost, cells, (0, 0), (63, 63), corner_cutting=False)
+
+
+def test_open_ground_costs_the_octile_distance() -> None:
+    cost = np.ones((401, 401))
+    cells, got = plan_cells(cost, (200, 200), (0, 100), resolution=0.5)
+    assert got == pytest.approx(0.5 * (200 + (SQRT2 - 1) * 100), rel=1e-12)
+    assert len(cells) == 201
