@@ -17,6 +17,7 @@ Figures, all in one run, one adversary near the centre, all groups:
 
 from __future__ import annotations
 
+import importlib.util
 import os
 import shutil
 import subprocess
@@ -144,7 +145,7 @@ def main() -> int:
         f"the cached sweep in a new process {cached_s:.2f} s"
     )
 
-    if shutil.which("gdal_viewshed"):
+    if shutil.which("gdal_viewshed") and importlib.util.find_spec("rasterio"):
         # GDAL has one raster: targets stand on the surface. Ask our casters the same question.
         on_surface = world.replace(
             elevation=world.surface, object_height=np.zeros(world.shape, np.float32)
@@ -163,7 +164,7 @@ def main() -> int:
             f"{100 * np.mean(same.visible[at] == truth):.2f}%"
         )
     else:
-        print("gdal_viewshed: not installed (apt-get install gdal-bin), not compared")
+        print("gdal_viewshed: not installed (apt-get install gdal-bin; rasterio), not compared")
     return 0
 
 

@@ -22,8 +22,9 @@ visibility algorithms and experiments", 1994), adapted to a 2.5D block world
   the brute-force caster of :mod:`backend.sight.exact`. The rule "visible only if
   every ray through it says visible" (logical AND; with OR for gamma) was
   measured too: it is conservative, hiding cells that are seen just past a corner,
-  and disagrees with the exact answer about twice to three times as often
-  (see ``tests/sight/test_accuracy.py`` and ``benchmarks/RESULTS.md``). Taking
+  and disagrees with the exact answer about three times as often (on the 256 x 256
+  demo world 0.2% of cells against 0.06%; see ``tests/sight/test_accuracy.py`` and
+  ``benchmarks/RESULTS.md``). Taking
   both fields from one ray keeps them consistent: ``gamma[s, k] = 1`` implies
   "not visible", as in the exact answer.
 
