@@ -171,3 +171,22 @@ def test_results_are_read_only(make_flat_world: Callable[..., Any]) -> None:
     vis = visibility(make_flat_world(4, 4), [1.0, 1.0], cache=None)
     with pytest.raises(ValueError):
         vis.visible[0, 0] = False
+
+
+def test_distances_are_metres_on_a_coarser_grid(
+    cast: Caster, make_flat_world: Callable[..., Any]
+) -> None:
+    # A tree 3 cells from the adversary: 3 m at 1 m per cell, 6 m at 2 m per cell.
+    cells = {"tree": [(r, 4) for r in range(5)]}
+    fine = make_flat_world(5, 12, cells=cells, heights={"tree": 5.0})
+    coarse = make_flat_world(
+        5, 12, cells=cells, heights={"tree": 5.0}, resolution=2.0, origin=(100.0, -50.0)
+    )
+    tree = group(fine, "tree")
+    for world, concealed in ((fine, False), (coarse, True)):
+        vis = cast(world, at(world, 2, 1), exclusion_radius=5.0)
+        assert vis.visible[:, :5].all() and not vis.visible[:, 5:].any()
+        assert (
+            vis.gamma[:, 5:, tree].all() == concealed and vis.gamma[:, 5:, tree].any() == concealed
+        )
+    assert at(coarse, 2, 1) == (103.0, -45.0)
