@@ -28,9 +28,10 @@ or, for regret and Thompson sampling, rewards ``R[m, k] = w_m . phi_k``.
   trajectories each sample would pick are compared.
 - ``random``: uniform scores.
 
-The pair loop runs over rows ``i`` of the pair triangle with preallocated
-(K - 1, M) buffers, so memory stays at a few K x M arrays whatever the number
-of pairs, and no row allocates.
+The pair loop runs over blocks of the pair triangle (part of a row ``i``,
+about 131,072 (pair, sample) values) with five preallocated buffers, so memory
+stays at a few K x M arrays whatever the number of pairs, the buffers stay in
+cache, and no block allocates.
 """
 
 from __future__ import annotations
@@ -49,6 +50,9 @@ ACQUISITIONS: tuple[str, ...] = (
     "thompson",
     "random",
 )
+
+_BLOCK_ELEMENTS = 1 << 17
+"""(pair, sample) values per block of the pair loop: five float64 buffers of 1 MiB."""
 
 _MAX_SPREAD = 300.0
 """|scaled reward - its mean over candidates| is clipped here so exp() cannot overflow;
@@ -99,51 +103,53 @@ class _PairSums:
             return
         a = math.exp(self.delta)
         weak = self.delta > 0
-        buf = [np.empty((k - 1, m)) for _ in range(5)]
+        # Blocks of about _BLOCK_ELEMENTS (pair, sample) values keep the five work
+        # buffers in cache; a block is part of one row i of the pair triangle.
+        rows_per_block = max(1, _BLOCK_ELEMENTS // m)
+        buf = [np.empty((min(rows_per_block, k - 1), m)) for _ in range(5)]
+        c_equal = math.log(math.expm1(2 * self.delta)) * math.expm1(2 * self.delta) if weak else 0.0
         pos = 0
         for i in range(k - 1):
-            n = k - 1 - i
-            sl = slice(pos, pos + n)
-            t, s1, s2, pa, pb = (b[:n] for b in buf)
-            np.multiply(einv[i + 1 :], e[i], out=t)
-            if weak:
-                np.add(t, a, out=s1)
-                np.divide(t, s1, out=pa)
-                np.multiply(t, a, out=s2)
-                s2 += 1.0
-                np.divide(1.0, s2, out=pb)
-            else:
-                np.add(t, 1.0, out=s1)
-                np.divide(t, s1, out=pa)
-                np.subtract(1.0, pa, out=pb)
-            self.sums["a"][sl] = pa.sum(axis=1)
-            self.sums["b"][sl] = pb.sum(axis=1)
-            self.sums["ab"][sl] = np.einsum("ij,ij->i", pa, pb)
-            if entropies:
-                du = s2 if not weak else t  # reuse a free buffer for u = U_i - U_j
+            for j0 in range(i + 1, k, rows_per_block):
+                j1 = min(k, j0 + rows_per_block)
+                n = j1 - j0
+                sl = slice(pos, pos + n)
+                t, s1, s2, pa, pb = (b[:n] for b in buf)
+                np.multiply(einv[j0:j1], e[i], out=t)
                 if weak:
-                    # log P(a) = u - log(t + a); log P(b) = -log(1 + a t);
-                    # -H = lA (1 - pB) + lB (1 - pA) + log(a^2 - 1) P(equal).
-                    np.subtract(ut[i], ut[i + 1 :], out=du)
-                    np.log(s1, out=s1)
-                    np.subtract(du, s1, out=s1)  # s1 = log P(a)
-                    np.log(s2, out=s2)  # s2 = -log P(b)
-                    neg_h = (
-                        s1.sum(axis=1)
-                        - np.einsum("ij,ij->i", s1, pb)
-                        - s2.sum(axis=1)
-                        + np.einsum("ij,ij->i", s2, pa)
-                        + math.log(math.expm1(2 * self.delta))
-                        * math.expm1(2 * self.delta)
-                        * self.sums["ab"][sl]
-                    )
-                    self.sums["h"][sl] = -neg_h
+                    np.add(t, a, out=s1)
+                    np.divide(t, s1, out=pa)
+                    np.multiply(t, a, out=s2)
+                    s2 += 1.0
+                    np.divide(1.0, s2, out=pb)
                 else:
-                    # H = log(1 + t) - P(a) u for the two-outcome (Bradley-Terry) query.
-                    np.subtract(ut[i], ut[i + 1 :], out=du)
+                    np.add(t, 1.0, out=s1)
+                    np.divide(t, s1, out=pa)
+                    np.subtract(1.0, pa, out=pb)
+                self.sums["a"][sl] = pa.sum(axis=1)
+                self.sums["b"][sl] = pb.sum(axis=1)
+                self.sums["ab"][sl] = np.einsum("ij,ij->i", pa, pb)
+                if entropies:
+                    du = t if weak else s2  # a free buffer for u = U_i - U_j
+                    np.subtract(ut[i], ut[j0:j1], out=du)
                     np.log(s1, out=s1)
-                    self.sums["h"][sl] = s1.sum(axis=1) - np.einsum("ij,ij->i", pa, du)
-            pos += n
+                    if weak:
+                        # log P(a) = u - log(t + a); log P(b) = -log(1 + a t);
+                        # -H = lA (1 - pB) + lB (1 - pA) + log(a^2 - 1) P(equal).
+                        np.subtract(du, s1, out=s1)  # s1 = log P(a)
+                        np.log(s2, out=s2)  # s2 = -log P(b)
+                        neg_h = (
+                            s1.sum(axis=1)
+                            - np.einsum("ij,ij->i", s1, pb)
+                            - s2.sum(axis=1)
+                            + np.einsum("ij,ij->i", s2, pa)
+                            + c_equal * self.sums["ab"][sl]
+                        )
+                        self.sums["h"][sl] = -neg_h
+                    else:
+                        # H = log(1 + t) - P(a) u for the two-outcome (Bradley-Terry) query.
+                        self.sums["h"][sl] = s1.sum(axis=1) - np.einsum("ij,ij->i", pa, du)
+                pos += n
 
     def mean_probabilities(self) -> NDArray[np.float64]:
         """(P, n_outcomes) the outcome probabilities averaged over samples."""

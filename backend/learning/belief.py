@@ -50,7 +50,7 @@ Determinism
     with ``(seed, n)``; the state after ``n`` answers is always computed from the
     state after ``n - 1`` answers (a skip leaves it as it was). An update runs only
     the steps after the longest prefix its answers share with the current
-    belief's (the states after each answer are kept, so undo costs nothing);
+    belief's (the chains after each answer are kept, so undo costs one step);
     new features replay every step from the prior. So the weights are a function of
     (features, answers, seed) alone: a rebuild after a restart gives bit-identical
     samples, whether done in one call or answer by answer.
@@ -60,7 +60,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -89,12 +89,17 @@ class _ChainState:
     """(C,) log rationality of each chain (constant when beta is fixed)."""
     sigma: float
     sigma_beta: float
-    draws: NDArray[np.float64]
-    """(S, C, r) recorded states: the posterior samples."""
-    draws_log_beta: NDArray[np.float64]
+    draws: NDArray[np.float64] | None
+    """(S, C, r) recorded states: the posterior samples (None in the history)."""
+    draws_log_beta: NDArray[np.float64] | None
     """(S, C) their log beta."""
     ess: float
     acceptance: float
+
+
+def _light(state: _ChainState) -> _ChainState:
+    """The state without its samples: enough to continue the chains from."""
+    return replace(state, draws=None, draws_log_beta=None)
 
 
 @dataclass(frozen=True)
@@ -234,7 +239,8 @@ class SamplingBelief:
         self._uninformed: tuple[int, ...] = ()
         self._state = self._prior_state(self.n_features)
         self._history: list[_ChainState] = [self._state]
-        """``_history[n]`` is the state after ``n`` answers: undo and edits restart there."""
+        """``_history[n]``: the chains after ``n`` answers, without their samples (kept small);
+        undo and edits restart there."""
         self._samples: NDArray[np.float64] | None = None
 
     # ------------------------------------------------------------------ results
@@ -257,6 +263,7 @@ class SamplingBelief:
         """(M, G) posterior samples of the weights, each of unit norm."""
         if self._samples is None:
             s = self._state
+            assert s.draws is not None  # the current state always has its samples
             z = s.draws.reshape(-1, s.draws.shape[-1])[: self.n_samples]
             w = z @ self._basis.T
             w.setflags(write=False)
@@ -266,7 +273,9 @@ class SamplingBelief:
     @property
     def beta_samples(self) -> NDArray[np.float64]:
         """(M,) the rationality of each sample (all equal to ``beta`` unless inferred)."""
-        lb = self._state.draws_log_beta.reshape(-1)[: self.n_samples]
+        draws_lb = self._state.draws_log_beta
+        assert draws_lb is not None  # the current state always has its samples
+        lb = draws_lb.reshape(-1)[: self.n_samples]
         return np.exp(lb)
 
     @property
@@ -373,17 +382,30 @@ class SamplingBelief:
         else:
             out._set_features(phi)
             out._history = [out._state]
-        out._state = out._history[-1]
         phi.setflags(write=False)
         out._features = phi
         rows = phi @ out._basis
+        out._state = out._full_state(rows, new, start)
         for n in range(start + 1, len(new) + 1):
             if new[n - 1].choice != "skip":
                 out._state = out._sample(out._state, out._evidence(rows, new[:n]), n)
-            out._history.append(out._state)
+            out._history.append(_light(out._state))
         out._answers = list(new)
         out._samples = None
         return out
+
+    def _full_state(self, rows: NDArray[np.float64], answers: list[Answer], n: int) -> _ChainState:
+        """The state after ``answers[:n]`` with its samples, from the (light) history."""
+        state = self._history[n]
+        if state.draws is not None:
+            return state
+        # Skips leave the state as it was: redo the last informative step.
+        q = n
+        while q > 0 and answers[q - 1].choice == "skip":
+            q -= 1
+        if q == 0:
+            return self._history[0]
+        return self._sample(self._history[q - 1], self._evidence(rows, answers[:q]), q)
 
     def _copy(self) -> SamplingBelief:
         out = object.__new__(SamplingBelief)

@@ -102,7 +102,7 @@ def free_point_near(
     p = np.asarray(point, dtype=np.float64).reshape(1, 2)
     rc = world.grid.points_to_cells(p)[0]
     best = allowed[np.argmin(((allowed - rc) ** 2).sum(axis=1))]
-    return world.grid.cell_to_world(int(best[0]), int(best[1]))  # type: ignore[no-any-return]
+    return world.grid.cell_to_world(int(best[0]), int(best[1]))
 
 
 def _endpoint(

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.stats import kendalltau
 
 from backend.learning import SamplingBelief, SimulatedExpert, effective_sample_size
@@ -108,6 +110,11 @@ def test_belief_is_a_function_of_answers_and_seed() -> None:
         once.update(ONEHOT, answers[:-1]).samples,
         SamplingBelief(3, seed=7, n_samples=200).update(ONEHOT, answers[:-1]).samples,
     )
+    # Back to a prefix that ends in a skip, from a belief that has gone further.
+    assert np.array_equal(
+        once.update(ONEHOT, answers[:6]).samples,
+        SamplingBelief(3, seed=7, n_samples=200).update(ONEHOT, answers[:6]).samples,
+    )
     other = SamplingBelief(3, seed=8, n_samples=200).update(ONEHOT, answers)
     assert not np.array_equal(other.samples, once.samples)
 
@@ -147,3 +154,28 @@ def test_effective_sample_size() -> None:
     # Chains that never move after their start: four copies of each start.
     stuck = np.repeat(rng.standard_normal((1, 500, 2)), 4, axis=0)
     assert effective_sample_size(stuck) <= 500  # 500 distinct values
+
+
+@settings(max_examples=15, deadline=None)
+@given(
+    seed=st.integers(0, 1000),
+    k=st.integers(2, 6),
+    onehot=st.booleans(),
+    choices=st.lists(st.sampled_from(["a", "b", "equal", "skip"]), max_size=6),
+)
+def test_belief_invariants(seed: int, k: int, onehot: bool, choices: list[str]) -> None:
+    rng = np.random.default_rng(seed)
+    phi = rng.dirichlet(np.ones(4), size=k) if onehot else rng.random((k, 4))
+    answers = []
+    for c in choices:
+        i, j = (int(x) for x in rng.choice(k, 2, replace=False))
+        answers.append((i, j, c))
+    b = SamplingBelief(4, seed=seed, n_samples=40).update(phi, answers)
+    assert np.allclose(np.linalg.norm(b.samples, axis=1), 1.0)
+    assert np.linalg.norm(b.mean) == pytest.approx(1.0)
+    assert 0.0 <= b.convergence <= 1.0
+    assert b.centred == onehot
+    # Weights only vary where candidates differ.
+    spread = np.ptp(phi, axis=0)
+    assert np.allclose(b.samples[:, spread <= 1e-12], 0.0)
+    assert b.n_answers == len(answers)

@@ -58,6 +58,9 @@ def test_candidates_are_valid_distinct_and_reproducible(
     assert np.allclose(cs.features.sum(axis=1), 1.0)
     # Both gaps in the wall get used.
     assert {int(t.cells[t.cells[:, 0] == 15][0, 1]) < 15 for t in cs.trajectories} == {True, False}
+    with_length = make_candidates(world, start, goal, k=8, seed=3, length_feature=True)
+    assert with_length.feature_names[-1] == "length_ratio"
+    assert np.all(with_length.features[:, -1] >= 1.0)
     again = make_candidates(world, start, goal, k=8, seed=3)
     assert all(
         np.array_equal(a.cells, b.cells)

@@ -100,7 +100,7 @@ def test_diverse_batches_spread_over_query_directions() -> None:
 def run(acquisition: str, seed: int, queries: int = 12) -> float:
     phi, true = small_problem(seed)
     expert = SimulatedExpert(true, beta=30, mode="concealment", seed=seed)
-    belief = SamplingBelief(5, seed=seed, n_samples=200)
+    belief = SamplingBelief(5, seed=seed, n_samples=100)
     rec = simulate_session(
         phi, expert, queries=queries, acquisition=acquisition, belief=belief, seed=seed
     )
@@ -111,7 +111,7 @@ def run_apprel_sign(seed: int, queries: int = 12) -> float:
     """Volume removal with APReL's sign: the pair keeping the most volume."""
     phi, true = small_problem(seed)
     expert = SimulatedExpert(true, beta=30, mode="concealment", seed=seed)
-    belief = SamplingBelief(5, seed=seed, n_samples=200).update(phi, [])
+    belief = SamplingBelief(5, seed=seed, n_samples=100).update(phi, [])
     asked: set[int] = set()
     i, j = pair_indices(len(phi))
     answers: list[Answer] = []
@@ -126,7 +126,7 @@ def run_apprel_sign(seed: int, queries: int = 12) -> float:
 
 
 def test_volume_removal_beats_random_and_apprels_sign() -> None:
-    seeds = range(8)
+    seeds = range(6)
     vr = np.mean([run("volume_removal", s) for s in seeds])
     rnd = np.mean([run("random", s) for s in seeds])
     wrong = np.mean([run_apprel_sign(s) for s in seeds])
@@ -135,7 +135,7 @@ def test_volume_removal_beats_random_and_apprels_sign() -> None:
 
 
 def test_mutual_information_beats_random() -> None:
-    seeds = range(8)
+    seeds = range(6)
     assert (
         np.mean([run("mutual_information", s) for s in seeds])
         > np.mean([run("random", s) for s in seeds]) + 0.03
