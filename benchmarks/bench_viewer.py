@@ -31,7 +31,7 @@ def main() -> int:
 
     from backend.world.demo import demo_world
     from viewer.pair import candidate_pair
-    from viewer.scene import QueryScene, record_query_scene
+    from viewer.scene import QueryScene, clear_ground_cache, record_query_scene
 
     world = demo_world(seed=0, size=SIZE)
     x_min, x_max, y_min, y_max = world.grid.extent
@@ -52,8 +52,14 @@ def main() -> int:
         b=b,
     )
 
-    data = record_query_scene(query)
-    build_s = median_seconds(lambda: record_query_scene(query), repeat=5, warmup=1)
+    def cold() -> bytes:
+        # A new world's first query: nothing of its ground is cached yet.
+        clear_ground_cache()
+        return record_query_scene(query)
+
+    data = cold()
+    build_s = median_seconds(cold, repeat=5, warmup=1)
+    warm_s = median_seconds(lambda: record_query_scene(query), repeat=5, warmup=1)
     raw = world.labels.tobytes() + world.elevation.tobytes()
     compressor = zstandard.ZstdCompressor(level=12, threads=-1)
     base_s = median_seconds(lambda: compressor.compress(raw), repeat=5, warmup=1)
@@ -63,10 +69,11 @@ def main() -> int:
         f"world {SIZE} x {SIZE}, paths of {len(a)} and {len(b)} points (the most different 2 of {pair.n_candidates} concealment candidates, made in {plan_s:.1f} s, not timed)"
     )
     print(
-        f"query scene build + serialise: {build_s:.3f} s (target <= {BUILD_LIMIT_S:g} s) "
+        f"query scene build + serialise (new world): {build_s:.3f} s (target <= {BUILD_LIMIT_S:g} s) "
         f"{verdict(build_s, BUILD_LIMIT_S)}; baseline zstd of the raw arrays {base_s:.3f} s, "
         f"ratio {build_s / base_s:.1f}x"
     )
+    print(f"query scene of a world whose ground is cached (its later queries): {warm_s:.3f} s")
     print(
         f"recording size: {size_mb:.2f} MB (target <= {SIZE_LIMIT_MB:g} MB) {verdict(size_mb, SIZE_LIMIT_MB)}"
     )

@@ -90,9 +90,14 @@ def object_boxes(
 
     n_block_cols = -(-world.width // step)
     keys = (rows // step) * n_block_cols + (cols // step)
-    blocks, inverse = np.unique(keys, return_inverse=True)
+    # Blocks that hold tall cells, numbered in key order (a bincount is cheaper than unique).
+    per_block = np.bincount(keys, minlength=int(keys.max()) + 1)
+    blocks = np.flatnonzero(per_block)
+    number = np.zeros(per_block.size, np.int64)
+    number[blocks] = np.arange(blocks.size)
+    inverse = number[keys]
     n = blocks.size
-    count = np.bincount(inverse, minlength=n).astype(np.float64)
+    count = per_block[blocks].astype(np.float64)
 
     x, y = world.grid.cell_to_world(rows, cols)
     ground = world.elevation[rows, cols].astype(np.float64)

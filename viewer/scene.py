@@ -16,7 +16,9 @@ builds the same scene on any viser server (the live viewer uses it).
 from __future__ import annotations
 
 import contextlib
+import io
 import threading
+from collections import OrderedDict
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 
@@ -26,7 +28,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from backend.world import World
 from backend.world.render import class_colours, render_map
-from viewer.objects import MAX_BLOCKS_SIDE, object_boxes
+from viewer.objects import MAX_BLOCKS_SIDE, ObjectBoxes, object_boxes
 from viewer.terrain import MAX_SIDE, SceneFrame, ground_height, terrain_mesh
 
 RGB = tuple[int, int, int]
@@ -118,9 +120,17 @@ def srgb_to_linear(rgb: NDArray[np.uint8]) -> NDArray[np.uint8]:
     >>> srgb_to_linear(np.array([0, 128, 255], np.uint8)).tolist()
     [0, 55, 255]
     """
-    c = np.asarray(rgb, dtype=np.float32) / np.float32(255.0)
+    return _SRGB_TO_LINEAR[np.asarray(rgb, dtype=np.uint8)]
+
+
+def _srgb_lut() -> NDArray[np.uint8]:
+    # A table of the 256 values: indexing is ten times faster than the power law per pixel.
+    c = np.arange(256, dtype=np.float64) / 255.0
     lin = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
     return np.clip(np.rint(lin * 255.0), 0, 255).astype(np.uint8)
+
+
+_SRGB_TO_LINEAR = _srgb_lut()
 
 
 def configure_look(server: viser.ViserServer, world: World, frame: SceneFrame) -> None:
@@ -180,15 +190,8 @@ def add_ground(
     frame = SceneFrame.of(world)
     scene = server.scene
     configure_look(server, world, frame)
-    colors = render_map(world) if drape is None else np.asarray(drape, np.uint8)
-    terrain = scene.add_mesh_trimesh(
-        "/terrain",
-        terrain_mesh(world, srgb_to_linear(colors), frame, max_side=max_side),
-        cast_shadow=False,
-    )
-    boxes = object_boxes(
-        world, srgb_to_linear(class_colours(world.classes)), frame, max_side=max_object_side
-    )
+    glb, boxes = _ground(world, frame, drape, max_side, max_object_side)
+    terrain = scene.add_glb("/terrain", glb, cast_shadow=False)
     if not len(boxes):
         return frame, terrain, None
     objects = scene.add_batched_meshes_simple(
@@ -205,6 +208,53 @@ def add_ground(
         receive_shadow=False,
     )
     return frame, terrain, objects
+
+
+# The ground of the last few worlds: every query of a session shares its world, so
+# only its first scene pays for the class colours, the mesh and the boxes.
+_GROUND_CACHE_SIZE = 4
+_ground_cache: OrderedDict[tuple[str, int, int], tuple[bytes, ObjectBoxes]] = OrderedDict()
+_ground_lock = threading.Lock()
+
+
+def clear_ground_cache() -> None:
+    """Forget the cached grounds (the next scene of every world builds its ground again)."""
+    with _ground_lock:
+        _ground_cache.clear()
+
+
+def _ground(
+    world: World,
+    frame: SceneFrame,
+    drape: NDArray[np.uint8] | None,
+    max_side: int,
+    max_object_side: int,
+) -> tuple[bytes, ObjectBoxes]:
+    """The terrain as GLB bytes (what ``add_mesh_trimesh`` would send) and the object boxes.
+
+    Cached per world when not draped.
+    """
+    key = (world.fingerprint, max_side, max_object_side)
+    if drape is None:
+        with _ground_lock:
+            hit = _ground_cache.get(key)
+            if hit is not None:
+                _ground_cache.move_to_end(key)
+                return hit
+    colors = render_map(world) if drape is None else np.asarray(drape, np.uint8)
+    mesh = terrain_mesh(world, srgb_to_linear(colors), frame, max_side=max_side)
+    with io.BytesIO() as buffer:
+        mesh.export(buffer, file_type="glb")
+        glb = buffer.getvalue()
+    boxes = object_boxes(
+        world, srgb_to_linear(class_colours(world.classes)), frame, max_side=max_object_side
+    )
+    if drape is None:
+        with _ground_lock:
+            _ground_cache[key] = (glb, boxes)
+            while len(_ground_cache) > _GROUND_CACHE_SIZE:
+                _ground_cache.popitem(last=False)
+    return glb, boxes
 
 
 # A unit cube standing on z = 0, its 12 triangles facing outwards.

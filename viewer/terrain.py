@@ -100,7 +100,7 @@ def block_mean(
     (R, C) or (R, C, C') float64: each vertex's block is bounded half-way to its
     neighbouring vertices, so the blocks tile the grid.
     """
-    v = np.asarray(values, dtype=np.float64)
+    v = np.asarray(values)
 
     def starts(idx: NDArray[np.int64]) -> NDArray[np.int64]:
         # Block i spans [midpoint(i-1, i), midpoint(i, i+1)).
@@ -108,7 +108,8 @@ def block_mean(
         return np.concatenate([[0], mid]).astype(np.int64)
 
     rs, cs = starts(rows), starts(cols)
-    sums = np.add.reduceat(np.add.reduceat(v, rs, axis=0), cs, axis=1)
+    # Accumulating in float64 straight from the input avoids a float64 copy of the whole grid.
+    sums = np.add.reduceat(np.add.reduceat(v, rs, axis=0, dtype=np.float64), cs, axis=1)
     n_r = np.diff(np.append(rs, v.shape[0]))
     n_c = np.diff(np.append(cs, v.shape[1]))
     counts = np.outer(n_r, n_c)
@@ -163,8 +164,8 @@ def terrain_mesh(
     n_r, n_c = len(rows), len(cols)
     rr, cc = np.meshgrid(rows, cols, indexing="ij")
     x, y = world.grid.cell_to_world(rr.ravel(), cc.ravel())
-    z = block_mean(world.elevation, rows, cols).ravel()
-    vertices = frame.to_scene(np.column_stack([x, y]), z)
+    z_grid = block_mean(world.elevation, rows, cols)
+    vertices = frame.to_scene(np.column_stack([x, y]), z_grid.ravel())
 
     rgb = np.clip(np.rint(block_mean(colors, rows, cols)), 0, 255).astype(np.uint8).reshape(-1, 3)
     rgba = np.concatenate([rgb, np.full((rgb.shape[0], 1), 255, np.uint8)], axis=1)
@@ -182,6 +183,10 @@ def terrain_mesh(
     mesh = trimesh.Trimesh(
         vertices=vertices, faces=faces, visual=visual, process=False, validate=False
     )
-    # Computed now so that the exported GLB carries normals: smooth shading of the slopes.
-    _ = mesh.vertex_normals
+    # Normals of the height field from its gradient (exact for a grid, and far cheaper
+    # than trimesh's angle-weighted face sums); the GLB carries them for smooth shading.
+    xs, ys = vertices[:n_c, 0], vertices[::n_c, 1]
+    dz_dy, dz_dx = np.gradient(z_grid, ys, xs)
+    normals = np.dstack([-dz_dx, -dz_dy, np.ones_like(z_grid)]).reshape(-1, 3)
+    mesh.vertex_normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
     return mesh

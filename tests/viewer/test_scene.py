@@ -91,6 +91,11 @@ def test_the_recording_holds_the_terrain_mesh_one_vertex_per_cell_in_class_colou
     # A grass cell keeps its map colour (linearised for the renderer); no vertex is black.
     assert colours.min(axis=1).max() > 0
     assert len(np.unique(colours, axis=0)) > 1
+    # Smooth shading: one unit normal per vertex, all leaning west (the ground rises eastwards).
+    normals = glb_attribute(terrain_glb(messages), "NORMAL")
+    assert normals.shape == vertices.shape
+    assert np.allclose(np.linalg.norm(normals, axis=1), 1.0, atol=1e-5)
+    assert np.all(normals[:, 0] < 0) and np.all(normals[:, 2] > 0)
     zs = vertices[:, 2]
     assert zs.min() == pytest.approx(0.0) and zs.max() == pytest.approx(7.5)
 
@@ -316,3 +321,21 @@ def test_the_live_viewer_serves_on_loopback_and_shows_a_pair_then_a_mission() ->
             live.show_path(world, path, start=(1.5, 1.5), goal=(99.0, 1.0))
     finally:
         live.stop()
+
+
+def test_later_scenes_of_a_world_reuse_its_ground_but_a_drape_does_not() -> None:
+    from viewer.scene import clear_ground_cache
+
+    world = small_world()
+    clear_ground_cache()
+    first = terrain_glb(read_recording(record_query_scene(make_query(world), animate=False))[1])
+    again = terrain_glb(read_recording(record_query_scene(make_query(world), animate=False))[1])
+    assert again == first
+    grey = np.full((*world.shape, 3), 128, np.uint8)
+    q = make_query(world)
+    draped = QueryScene(world=world, start=q.start, goal=q.goal, a=q.a, b=q.b, drape=grey)
+    assert terrain_glb(read_recording(record_query_scene(draped, animate=False))[1]) != first
+    # A different world (one more tree) gets its own ground.
+    other = world.replace(labels=np.where(np.arange(16) == 0, 1, world.labels).astype(np.uint8))
+    q2 = QueryScene(world=other, start=q.start, goal=q.goal, a=q.a, b=q.b)
+    assert terrain_glb(read_recording(record_query_scene(q2, animate=False))[1]) != first

@@ -188,3 +188,15 @@ def test_boxes_are_bounded_and_keep_the_total_tall_area(
     if tall:
         assert boxes.sizes[:, 2].max() <= heights.max() + 1e-4
         assert boxes.sizes[:, 2].min() >= heights[heights > 0].min() - 1e-4
+
+
+def test_normals_of_a_slope_lean_away_from_the_rise(make_flat_world: Callable[..., World]) -> None:
+    # Ground rising 1 m per column eastwards: every normal is (-1, 0, 1) / sqrt(2).
+    elevation = np.tile(np.arange(6, dtype=np.float32), (5, 1))
+    world = make_flat_world(5, 6).replace(elevation=elevation)
+    mesh = terrain_mesh(world, np.zeros((5, 6, 3), np.uint8), SceneFrame.of(world))
+    assert np.allclose(mesh.vertex_normals, [-(0.5**0.5), 0.0, 0.5**0.5])
+    # Flat ground looks straight up.
+    flat = make_flat_world(5, 6)
+    mesh = terrain_mesh(flat, np.zeros((5, 6, 3), np.uint8), SceneFrame.of(flat))
+    assert np.allclose(mesh.vertex_normals, [0.0, 0.0, 1.0])
