@@ -12,7 +12,8 @@ Figures, all in one run, one adversary near the centre, all groups:
   the load time of the cached machine code in a new process.
 * when ``gdal_viewshed`` (GDAL) is installed: its time on the surface raster (elevation
   + object height) and its agreement with our sweep and with the exact caster on the
-  same question (targets above that surface).
+  same question (targets above that surface); and both against the exact caster on
+  the 256 x 256 demo world with 5 random adversaries, every cell.
 """
 
 from __future__ import annotations
@@ -81,6 +82,31 @@ def _child_warm_up(env: dict[str, str]) -> float:
     return float(out.stdout.strip().splitlines()[-1])
 
 
+def _gdal_on_small_world() -> str:
+    """GDAL and our sweep against the exact caster: 256 x 256 demo, 5 adversaries, every cell."""
+    from backend.sight import exact_cells, visibility
+    from backend.world.demo import demo_world
+
+    world = demo_world(seed=1, size=256)
+    world = world.replace(elevation=world.surface, object_height=np.zeros(world.shape, np.float32))
+    h, w = world.shape
+    rows, cols = np.mgrid[0:h, 0:w]
+    cells = np.stack([rows.ravel(), cols.ravel()], axis=1)
+    rng = np.random.default_rng(2024)
+    gdal_agree, ours_agree = [], []
+    for _ in range(5):
+        point = world.grid.cell_to_world(*(int(v) for v in rng.integers(0, (h, w))))
+        gdal_visible, _ = _gdal_viewshed(world, point, 1.5, 1.0)
+        truth = exact_cells(world, point, cells)[0].reshape(h, w)
+        gdal_agree.append(np.mean(gdal_visible == truth))
+        ours_agree.append(np.mean(visibility(world, point, cache=None).visible == truth))
+    return (
+        "on the 256 x 256 demo surface, 5 random adversaries, every cell, against the exact "
+        f"caster: GDAL {100 * np.mean(gdal_agree):.2f}% (worst {100 * min(gdal_agree):.2f}%), "
+        f"ours {100 * np.mean(ours_agree):.2f}% (worst {100 * min(ours_agree):.2f}%)"
+    )
+
+
 def main() -> int:
     from backend.sight import Observer, SightParams, exact_cells, visibility
     from backend.sight.viewshed import sweep
@@ -91,12 +117,15 @@ def main() -> int:
     point = world.grid.cell_to_world(h // 2, w // 2)
     params = SightParams()
 
-    sweep_s = median_seconds(lambda: visibility(world, point, cache=None), repeat=5)
+    cpu0 = time.process_time()
+    sweep_s = median_seconds(lambda: visibility(world, point, cache=None), repeat=5, warmup=1)
+    cpu_s = (time.process_time() - cpu0) / 6  # CPU time per run: what the machine's load hides
     vis = visibility(world, point, cache=None)
     print(
         f"visibility (sweep) {SIZE} x {SIZE}, {world.n_groups} groups, adversary at "
         f"[{point[0]:g}, {point[1]:g}]: {sweep_s:.3f} s median of 5 (target <= {SWEEP_LIMIT_S} s) "
-        f"{verdict(sweep_s, SWEEP_LIMIT_S)}; visible {100 * vis.visible_fraction:.2f}% of cells"
+        f"{verdict(sweep_s, SWEEP_LIMIT_S)}, {cpu_s:.3f} s of CPU per run; visible "
+        f"{100 * vis.visible_fraction:.2f}% of cells"
     )
 
     rng = np.random.default_rng(0)
@@ -163,6 +192,7 @@ def main() -> int:
             f"{100 * np.mean(gdal_visible[at] == truth):.2f}%, ours "
             f"{100 * np.mean(same.visible[at] == truth):.2f}%"
         )
+        print(_gdal_on_small_world())
     else:
         print("gdal_viewshed: not installed (apt-get install gdal-bin; rasterio), not compared")
     return 0
