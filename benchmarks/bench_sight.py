@@ -117,10 +117,10 @@ def main() -> int:
     point = world.grid.cell_to_world(h // 2, w // 2)
     params = SightParams()
 
+    vis = visibility(world, point, cache=None)  # loads the compiled walk
     cpu0 = time.process_time()
-    sweep_s = median_seconds(lambda: visibility(world, point, cache=None), repeat=5, warmup=1)
-    cpu_s = (time.process_time() - cpu0) / 6  # CPU time per run: what the machine's load hides
-    vis = visibility(world, point, cache=None)
+    sweep_s = median_seconds(lambda: visibility(world, point, cache=None), repeat=5, warmup=0)
+    cpu_s = (time.process_time() - cpu0) / 5  # CPU time per run: what the machine's load hides
     print(
         f"visibility (sweep) {SIZE} x {SIZE}, {world.n_groups} groups, adversary at "
         f"[{point[0]:g}, {point[1]:g}]: {sweep_s:.3f} s median of 5 (target <= {SWEEP_LIMIT_S} s) "
