@@ -1,4 +1,4 @@
-"""The sweep against the brute-force caster on the 256 x 256 demo world (the issue's measure).
+"""The sweep against the brute-force caster on the 256 x 256 demo world (the accuracy target).
 
 Five adversaries at seeded random cells. The exact traversal is evaluated on every cell of
 the map; the dense sampling (every 0.25 cell) on 20,000 random cells per adversary.
