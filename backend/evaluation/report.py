@@ -269,6 +269,7 @@ def render_markdown(results: dict[str, Any], summary: dict[str, Any], plots: dic
                     *row_for("traverse", "failure_rate", **pct),
                 ],
                 ["regret vs true plan", *row_for("traverse", "regret", **pct)],
+                ["unconcealed (for comparison)", *row_for("traverse", "unconcealed", **pct)],
             ],
         )
     )
@@ -470,6 +471,10 @@ def render_markdown(results: dict[str, Any], summary: dict[str, Any], plots: dic
         md.append("")
     if plots.get("missions"):
         md.append("## Paths\n")
+        md.append(
+            "The first missions of seed 0: true weights dashed white, PbIRL blue, IOC red, in "
+            "each context; the legend gives each path's length and the share of it in sight.\n"
+        )
         for p in plots["missions"]:
             md.append(f"![mission]({p})\n")
     md.append("## Weights\n")
