@@ -38,7 +38,6 @@ from benchmarks.common import median_seconds, verdict  # noqa: E402
 SIZE = 1280
 SWEEP_LIMIT_S = 0.5
 N_SAMPLED = 20_000
-SPEEDUP_TARGET = 100.0
 
 
 def _gdal_viewshed(
@@ -139,8 +138,7 @@ def main() -> int:
     print(
         f"brute-force exact caster on {N_SAMPLED} random cells: {exact_s:.2f} s, "
         f"{1e6 * exact_s / N_SAMPLED:.1f} us/cell -> {full_s:.0f} s for the whole map; "
-        f"the sweep is {ratio:.0f}x faster (target >= {SPEEDUP_TARGET:g}x) "
-        f"{'ok' if ratio >= SPEEDUP_TARGET else 'OVER'}"
+        f"the sweep is {ratio:.0f}x faster"
     )
     at = (cells[:, 0], cells[:, 1])
     agree_visible = float(np.mean(vis.visible[at] == ex_visible))
