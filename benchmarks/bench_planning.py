@@ -14,16 +14,22 @@ Figures, all in one run on the same grid and costs:
 * numba: the first-call compile time (a fresh cache directory, in a child
   process) and the load time of the cached machine code in a new process.
 * ``build_costmap`` for the same world (weights -> layers -> inflation).
+
+Wall times are also given as CPU times: the machine is shared, and both
+planners run on one thread.
 """
 
 from __future__ import annotations
 
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -31,6 +37,20 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.common import median_seconds, verdict  # noqa: E402
+
+
+def median_cpu_seconds(fn: Callable[[], Any], repeat: int = 5, warmup: int = 1) -> float:
+    """Median CPU time of ``fn()`` in this process: less noisy than wall time on a shared
+    machine, and fair here since both planners are single-threaded."""
+    for _ in range(warmup):
+        fn()
+    times = []
+    for _ in range(repeat):
+        t0 = time.process_time()
+        fn()
+        times.append(time.process_time() - t0)
+    return statistics.median(times)
+
 
 SIZE = 1280
 PLAN_LIMIT_S = 0.3
@@ -114,6 +134,8 @@ def main() -> int:
 
     mcp_cost = mcp()
     mcp_s = median_seconds(mcp, repeat=3, warmup=0)
+    ours_cpu = median_cpu_seconds(lambda: plan_path(costmap, start_xy, goal_xy), repeat=7)
+    mcp_cpu = median_cpu_seconds(mcp, repeat=3, warmup=0)
     rel = abs(mcp_cost - same_graph_cost) / mcp_cost
 
     print(
@@ -128,6 +150,11 @@ def main() -> int:
     print(
         f"skimage MCP_Geometric same grid and costs: {mcp_s:.3f} s median; ours is {ratio:.1f}x faster "
         f"(target >= {SPEEDUP_TARGET:g}x) {'ok' if ratio >= SPEEDUP_TARGET else 'OVER'}"
+    )
+    print(
+        f"the same two in CPU time (less load noise): ours {ours_cpu:.3f} s, MCP {mcp_cpu:.3f} s, "
+        f"{mcp_cpu / ours_cpu:.1f}x (target >= {SPEEDUP_TARGET:g}x) "
+        f"{'ok' if mcp_cpu / ours_cpu >= SPEEDUP_TARGET else 'OVER'}"
     )
     print(
         f"path cost on MCP's graph: ours {same_graph_cost:.6f}, MCP {mcp_cost:.6f}, relative "
