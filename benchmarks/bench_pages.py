@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from benchmarks.common import verdict  # noqa: E402
-from tests.e2e.live_server import CHROMIUM, CHROMIUM_ARGS, LiveServer  # noqa: E402
+from tests.e2e.live_server import CHROMIUM, CHROMIUM_ARGS, LiveServer, passable_mission  # noqa: E402
 
 FIRST_PAIR_LIMIT_S = 2.0
 PAGE_WEIGHT_LIMIT_KB = 300.0
@@ -42,14 +42,13 @@ def main() -> int:
         server.client() as api,
     ):
         scene = api.get("/api/scenes").raise_for_status().json()[0]
-        w, h, res = scene["width"], scene["height"], scene["resolution"]
-        ox, oy = scene["origin"]
+        mission = passable_mission(api, scene)
         body = {
             "scene_id": scene["id"],
             "annotator": "bench",
             "mode": "traversability",
-            "start": [ox + 0.14 * w * res, oy + 0.16 * h * res],
-            "goal": [ox + 0.84 * w * res, oy + 0.8 * h * res],
+            "start": mission["start"],
+            "goal": mission["goal"],
         }
         session = api.post("/api/sessions", json=body).raise_for_status().json()
         label_url = f"/label?session={session['id']}&token={session['token']}"

@@ -481,13 +481,16 @@ async function compareView(ids) {
   const feats = [...new Set(records.flatMap((r) => r.w.features || Object.keys(r.w.mean || {})))];
   const modes = new Set(records.map((r) => r.s.mode));
   const chart = h("div", { id: "compare-chart" });
-  const name = (r) => `${r.s.annotator || r.id} (${r.s.mode})`;
+  const name = (r, i) => `${i + 1}. ${r.s.annotator || r.id}${modes.size > 1 ? ` (${r.s.mode})` : ""}`;
+  const dot = (i) => h("span", { class: "dot", style: { background: SERIES_COLOURS[i % SERIES_COLOURS.length] } });
+  // A compact matrix: rows named in full, columns by number.
   const matrix = h("table", { id: "agreement" },
-    h("thead", {}, h("tr", {}, h("th", {}, ""), records.map((r) => h("th", {}, name(r))))),
-    h("tbody", {}, records.map((r, i) => h("tr", {}, h("th", {}, name(r)), records.map((o, j) => {
-      if (i === j) return h("td", { class: "muted" }, "—");
+    h("thead", {}, h("tr", {}, h("th", {}, "Session"), records.map((r, i) => h("th", { class: "num", title: name(r, i) }, dot(i), ` ${i + 1}`)))),
+    h("tbody", {}, records.map((r, i) => h("tr", {}, h("th", { scope: "row" }, dot(i), ` ${name(r, i)}`), records.map((o, j) => {
+      if (i === j) return h("td", { class: "num muted" }, "—");
       const ag = agreement(r.rec, o.rec);
-      return h("td", { class: "num" }, ag.both ? `${fmtPct(ag.fraction)} of ${ag.both}` : h("span", { class: "muted" }, "no shared pair"));
+      return h("td", { class: "num", title: ag.both ? `${ag.same} of ${ag.both} shared pairs answered alike` : "" },
+        ag.both ? h("span", {}, h("b", {}, fmtPct(ag.fraction)), h("span", { class: "muted small" }, ` of ${ag.both}`)) : h("span", { class: "muted small" }, "none shared"));
     })))));
   replace(view,
     h("p", {}, h("a", { href: "#/" }, "← All sessions")),
@@ -496,13 +499,13 @@ async function compareView(ids) {
     modes.size > 1 ? h("div", { class: "notice warn" }, "These sessions judged different things (traversability and concealment); their weights mean different things.") : null,
     h("div", { class: "compare-grid" },
       h("section", { class: "card" }, h("div", { class: "card-head" }, h("h2", {}, "Learned weights side by side"), h("span", { class: "muted small" }, "mean ± spread")), chart,
-        h("ul", { class: "legend" }, records.map((r, i) => h("li", {}, h("span", { class: "dot", style: { background: SERIES_COLOURS[i % SERIES_COLOURS.length] } }), name(r))))),
+        h("ul", { class: "legend" }, records.map((r, i) => h("li", {}, dot(i), name(r, i))))),
       h("section", { class: "card" }, h("div", { class: "card-head" }, h("h2", {}, "Agreement on shared pairs")),
         h("p", { class: "muted small" }, "Pairs are shared when both sessions were shown the same two trajectories (same scene, start, goal and seed). Skips are left out."),
         h("div", { class: "table-wrap" }, matrix))));
   barChart(chart, {
     categories: feats.map(groupLabel),
-    series: records.map((r, i) => ({ name: name(r), values: feats.map((f) => r.w.mean?.[f] ?? null), errors: feats.map((f) => r.w.std?.[f] ?? 0), colour: SERIES_COLOURS[i % SERIES_COLOURS.length] })),
+    series: records.map((r, i) => ({ name: name(r, i), values: feats.map((f) => r.w.mean?.[f] ?? null), errors: feats.map((f) => r.w.std?.[f] ?? 0), colour: SERIES_COLOURS[i % SERIES_COLOURS.length] })),
     domain: [-1, 1],
     label: "Learned weights of the compared sessions",
   });

@@ -140,6 +140,9 @@ async function startForm() {
       await openSession(session);
     } catch (err) {
       notices.error(err.message);
+      // A refused point: select it, so that the next click on the map moves it.
+      const which = ["adversary", "start", "goal"].find((p) => new RegExp(`\\b${p}\\b`, "i").test(err.message));
+      if (which && picker.enabled.has(which)) picker.select(which);
     } finally {
       button.disabled = false;
       $("#start-status").textContent = "";
@@ -304,6 +307,15 @@ function loadViewer({ replay = false } = {}) {
   }
 }
 
+/** Stop the 3D view of a pair that is about to be replaced (it may be gone after an undo). */
+function unloadViewer() {
+  const iframe = $("#view3d-frame iframe");
+  if (iframe && iframe.dataset.src) {
+    iframe.dataset.src = "";
+    iframe.src = "about:blank";
+  }
+}
+
 function showProgress(weights) {
   state.weights = weights;
   const n = weights.n_answers ?? 0;
@@ -361,6 +373,7 @@ async function answer(choice, source) {
   const button = document.querySelector(`.answer[data-choice="${choice}"]`);
   if (button) button.classList.add("chosen");
   setBusy(true);
+  unloadViewer();
   try {
     const stored = await postAnswer(pending);
     localStorage.removeItem(store.pendingKey(state.session.id));
@@ -371,6 +384,7 @@ async function answer(choice, source) {
     state.pending = null;
     if (button) button.classList.remove("chosen");
     notices.error(err.message);
+    loadViewer();
   } finally {
     state.busy = false;
     setBusy(false);
@@ -395,6 +409,7 @@ async function undo() {
   if (state.busy || !state.session) return;
   state.busy = true;
   setBusy(true);
+  unloadViewer();
   try {
     const undone = await api.del(`/api/sessions/${encodeURIComponent(state.session.id)}/answers/last`, {
       headers: { "X-Session-Token": state.session.token },
@@ -409,6 +424,7 @@ async function undo() {
     notices.show("undo", "info", "Your last answer was taken back; this is that pair again.", { timeoutMs: 3000 });
   } catch (err) {
     notices.error(err.message);
+    loadViewer();
   } finally {
     state.busy = false;
     setBusy(false);

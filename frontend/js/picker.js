@@ -9,6 +9,16 @@ import { MapFrame, MapView, mapLegend } from "./mapview.js";
 
 const NAMES = { start: "Start", goal: "Goal", adversary: "Adversary" };
 
+/** Default placements to try, as fractions of the map from its lower-left corner. */
+const SUGGESTIONS = [
+  [[0.14, 0.16], [0.84, 0.8], [0.55, 0.42]],
+  [[0.12, 0.5], [0.88, 0.5], [0.5, 0.3]],
+  [[0.16, 0.18], [0.86, 0.24], [0.5, 0.6]],
+  [[0.5, 0.1], [0.5, 0.9], [0.3, 0.5]],
+  [[0.15, 0.85], [0.85, 0.15], [0.6, 0.6]],
+  [[0.3, 0.2], [0.7, 0.75], [0.45, 0.5]],
+];
+
 /** The scenes of the server, and a <select> of them. */
 export async function loadScenes() {
   return api.get("/api/scenes");
@@ -22,9 +32,16 @@ export function sceneOptions(select, scenes, selectedId = null) {
   );
 }
 
-/** The credit a scene's data asks for (OpenStreetMap imports carry one), or nothing. */
+/**
+ * The credit a scene's data asks for, or nothing: its `attribution` text, or OpenStreetMap's
+ * credit when its source or name says it came from there.
+ */
 export function attributionLine(summary) {
-  const text = summary && summary.attribution;
+  if (!summary) return null;
+  let text = summary.attribution || "";
+  if (!text && /\b(osm|openstreetmap)\b/i.test(`${summary.source || ""} ${summary.name || ""}`)) {
+    text = "© OpenStreetMap contributors";
+  }
   return text ? h("p", { class: "attribution" }, text) : null;
 }
 
@@ -88,17 +105,52 @@ export class PointPicker {
     mapView.setMarkers(this.get());
   }
 
-  /** Show a scene: its terrain and default points spread over it. */
+  /** Show a scene: its terrain and default points spread over it (then passable ones). */
   async setScene(summary, { keep = false } = {}) {
     this.summary = summary;
     this.frame = new MapFrame(summary);
+    this.touched = new Set();
     if (this.map) this.map.setScene(summary);
-    const defaults = { start: this.frame.at(0.14, 0.16), goal: this.frame.at(0.84, 0.8), adversary: this.frame.at(0.55, 0.42) };
+    const [s, g, a] = SUGGESTIONS[0];
+    const defaults = { start: this.frame.at(...s), goal: this.frame.at(...g), adversary: this.frame.at(...a) };
+    let kept = keep;
     for (const name of this.points) {
-      if (!keep || !this.values[name] || !this.frame.contains(this.values[name])) this.values[name] = defaults[name];
+      if (!keep || !this.values[name] || !this.frame.contains(this.values[name])) {
+        this.values[name] = defaults[name];
+        kept = false;
+      }
     }
     this.render();
-    if (this.map) await this.map.setBase(`/api/scenes/${encodeURIComponent(summary.id)}/map.png`);
+    const base = this.map ? this.map.setBase(`/api/scenes/${encodeURIComponent(summary.id)}/map.png`) : null;
+    this.ready = kept ? Promise.resolve() : this.suggest(summary);
+    this.ready.then(() => { document.body.dataset.pointsReady = "true"; });
+    await base;
+  }
+
+  /**
+   * Move the untouched default points to the first trial placement the server can plan
+   * (neutral weights), so that a new user can start at once whatever the scene looks like.
+   */
+  async suggest(summary) {
+    delete document.body.dataset.pointsReady;
+    const neutral = Object.fromEntries(Object.keys(summary.groups || {}).map((g) => [g, 0]));
+    for (const [s, g, a] of SUGGESTIONS) {
+      const trial = { start: this.frame.at(...s), goal: this.frame.at(...g), adversary: this.frame.at(...a) };
+      try {
+        await api.post("/api/plan", {
+          scene_id: summary.id, ...trial,
+          traversability: { weights: neutral }, concealment: { weights: neutral },
+          context: { traversability: 0.5, concealment: 0.5 },
+        });
+      } catch {
+        continue;
+      }
+      if (this.summary !== summary) return;
+      for (const name of this.points) if (!this.touched.has(name)) this.values[name] = trial[name];
+      this.render();
+      this.onChange(this.get());
+      return;
+    }
   }
 
   /** Offer only some of the points (the adversary only for concealment, say). */
@@ -128,6 +180,7 @@ export class PointPicker {
   }
 
   set(name, point, { typed = false } = {}) {
+    this.touched.add(name);
     this.values[name] = point;
     this.render(typed ? name : null);
     this.onChange(this.get());

@@ -480,6 +480,7 @@ async function init() {
   sceneOptions(sel, page.scenes, params.get("scene") || page.scenes[0].id);
   sel.addEventListener("change", () => setScene(page.scenes.find((s) => String(s.id) === sel.value)));
   await setScene(page.scenes.find((s) => String(s.id) === sel.value) || page.scenes[0]);
+  await page.picker.ready;
   document.body.dataset.ready = "true";
 }
 

@@ -14,6 +14,7 @@ import sys
 import time
 from pathlib import Path
 from types import TracebackType
+from typing import Any
 
 import httpx
 
@@ -31,6 +32,51 @@ CHROMIUM_ARGS = [
     "--disable-component-update",
     "--disable-sync",
 ]
+
+
+# Start / goal / adversary placements to try, as fractions of the map from its lower-left corner.
+_MISSIONS = [
+    ((0.14, 0.16), (0.84, 0.8), (0.55, 0.42)),
+    ((0.12, 0.5), (0.88, 0.5), (0.5, 0.3)),
+    ((0.16, 0.18), (0.86, 0.24), (0.5, 0.6)),
+    ((0.5, 0.1), (0.5, 0.9), (0.3, 0.5)),
+    ((0.15, 0.85), (0.85, 0.15), (0.6, 0.6)),
+    ((0.3, 0.2), (0.7, 0.75), (0.45, 0.5)),
+]
+
+
+def map_point(scene: dict[str, Any], fx: float, fy: float) -> list[float]:
+    """The [x, y] metres at fractions (fx, fy) of a scene summary's extent (from the lower left)."""
+    ox, oy = scene["origin"]
+    res = scene["resolution"]
+    return [round(ox + fx * scene["width"] * res, 2), round(oy + fy * scene["height"] * res, 2)]
+
+
+def passable_mission(api: httpx.Client, scene: dict[str, Any]) -> dict[str, list[float]]:
+    """A start, goal and adversary the server accepts on ``scene`` (a path joins start and goal).
+
+    Asks ``POST /api/plan`` with neutral weights, so that tests and benchmarks keep working
+    when the demo world's layout changes.
+    """
+    neutral = {g: 0.0 for g in scene["groups"]}
+    for s, g, a in _MISSIONS:
+        mission = {
+            "start": map_point(scene, *s),
+            "goal": map_point(scene, *g),
+            "adversary": map_point(scene, *a),
+        }
+        body = {
+            "scene_id": scene["id"],
+            **mission,
+            "traversability": {"weights": neutral},
+            "concealment": {"weights": neutral},
+            "context": {"traversability": 0.5, "concealment": 0.5},
+        }
+        if api.post("/api/plan", json=body).status_code == 200:
+            return mission
+    raise RuntimeError(
+        f"None of {len(_MISSIONS)} trial missions can be planned on scene {scene['id']}."
+    )
 
 
 def free_port() -> int:

@@ -14,7 +14,7 @@ from urllib.parse import parse_qs, urlparse
 import httpx
 import pytest
 
-from .live_server import LiveServer
+from .live_server import LiveServer, passable_mission
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.xdist_group("browser")]
 
@@ -29,14 +29,13 @@ def make_session(
     api: httpx.Client, scene: dict[str, Any], annotator: str, choices: list[str]
 ) -> dict[str, Any]:
     """A traversability session on the demo scene answered with ``choices`` through the API."""
-    w, hgt, res = scene["width"], scene["height"], scene["resolution"]
-    ox, oy = scene["origin"]
+    mission = passable_mission(api, scene)
     body = {
         "scene_id": scene["id"],
         "annotator": annotator,
         "mode": "traversability",
-        "start": [round(ox + 0.14 * w * res, 2), round(oy + 0.16 * hgt * res, 2)],
-        "goal": [round(ox + 0.84 * w * res, 2), round(oy + 0.8 * hgt * res, 2)],
+        "start": mission["start"],
+        "goal": mission["goal"],
         "n_candidates": 8,
         "seed": 3,
     }
@@ -57,7 +56,8 @@ def test_a_labelling_session_of_ten_answers_by_keyboard_only(
 ) -> None:
     page.goto("/label")
     expect(page.locator("#annotator")).to_be_focused()
-    page.wait_for_function("document.querySelector('#scene').options.length > 0")
+    # The page moves its default points to ones the server can plan on.
+    page.wait_for_selector("body[data-points-ready='true']", state="attached")
     page.keyboard.type("Ada Keys")
     page.keyboard.press("Enter")
     page.wait_for_selector("body[data-first-pair='drawn']", timeout=120_000)
@@ -199,15 +199,18 @@ def test_the_planner_draws_a_path_with_its_metrics(
 ) -> None:
     page.goto("/plan")
     page.wait_for_selector("body[data-ready='true']")
-    # A click on the map places the start there.
-    canvas = page.locator(".result-a canvas")
-    box = canvas.bounding_box()
-    fx, fy = 0.16, 0.82  # from the top-left corner of the map
-    page.mouse.click(box["x"] + fx * box["width"], box["y"] + fy * box["height"])
+    # A click on the map places the start there: two cells east of the suggested start.
     w, hgt, res = demo_scene["width"], demo_scene["height"], demo_scene["resolution"]
     ox, oy = demo_scene["origin"]
-    assert abs(float(page.input_value("#plan-start-x")) - (ox + fx * w * res)) <= 2 * res
-    assert abs(float(page.input_value("#plan-start-y")) - (oy + (1 - fy) * hgt * res)) <= 2 * res
+    x0 = float(page.input_value("#plan-start-x")) + 2 * res
+    y0 = float(page.input_value("#plan-start-y"))
+    box = page.locator(".result-a canvas").bounding_box()
+    fx, fy = (x0 - ox) / (w * res), 1 - (y0 - oy) / (hgt * res)  # from the top-left corner
+    page.mouse.click(box["x"] + fx * box["width"], box["y"] + fy * box["height"])
+    assert abs(float(page.input_value("#plan-start-x")) - x0) <= res
+    assert abs(float(page.input_value("#plan-start-y")) - y0) <= res
+    # The picker moved on to the goal.
+    expect(page.locator("input[name='plan-place'][value='goal']")).to_be_checked()
 
     page.click("#plan-button")
     page.wait_for_selector("body[data-planned]", timeout=60_000)

@@ -1,0 +1,156 @@
+"""Screenshots of the pages for the README: ``python -m tests.e2e.screenshots [out_dir]``.
+
+Starts its own server on the demo world, lets three annotators answer pairs through the API
+(each preferring terrain by a fixed linear taste, so the curves look like real ones), then
+photographs the labelling page, the dashboard, a session, the comparison and the planner in
+headless Chromium at 1280 x 800, and the labelling page at 390 x 844.
+"""
+
+from __future__ import annotations
+
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import httpx
+
+from .live_server import CHROMIUM, CHROMIUM_ARGS, ROOT, LiveServer, passable_mission
+
+TASTES = {
+    "traversability": {
+        "road": 1.0,
+        "grass": 0.5,
+        "sand": 0.1,
+        "tree_bush": -0.4,
+        "rock": -0.5,
+        "water": -1.0,
+    },
+    "concealment": {
+        "tree_bush": 1.0,
+        "building_sidewalk_wall_fence": 0.8,
+        "rock": 0.3,
+        "grass": -0.4,
+        "road": -0.8,
+    },
+}
+
+
+def labelled(
+    api: httpx.Client,
+    scene: dict[str, Any],
+    annotator: str,
+    mode: str,
+    n: int,
+    taste_scale: dict[str, float] | None = None,
+) -> dict[str, Any]:
+    """A session on ``scene`` whose ``n`` answers follow the mode's taste (optionally re-weighted)."""
+    mission = passable_mission(api, scene)
+    body: dict[str, Any] = {
+        "scene_id": scene["id"], "annotator": annotator, "mode": mode,
+        "start": mission["start"], "goal": mission["goal"],
+    }  # fmt: skip
+    if mode == "concealment":
+        body["adversary"] = mission["adversary"]
+    made = api.post("/api/sessions", json=body).raise_for_status().json()
+    taste = {**TASTES[mode], **(taste_scale or {})}
+    feats = {
+        c["trajectory_id"]: c["features"]
+        for c in api.get(f"/api/sessions/{made['id']}/export").json()["candidates"]
+    }
+    for _ in range(n):
+        q = api.get(f"/api/sessions/{made['id']}/query").raise_for_status().json()
+        ra, rb = (
+            sum(taste.get(g, 0.0) * v for g, v in feats[q[s]["trajectory_id"]].items())
+            for s in ("a", "b")
+        )
+        choice = "equal" if abs(ra - rb) < 0.02 else "a" if ra > rb else "b"
+        api.post(
+            f"/api/sessions/{made['id']}/answers",
+            json={"query_id": q["query_id"], "choice": choice},
+            headers={"X-Session-Token": made["token"]},
+        ).raise_for_status()
+    return made  # type: ignore[no-any-return]
+
+
+def main(out: Path) -> None:
+    from playwright.sync_api import sync_playwright
+
+    out.mkdir(parents=True, exist_ok=True)
+    with (
+        tempfile.TemporaryDirectory() as tmp,
+        LiveServer(Path(tmp)) as server,
+        server.client() as api,
+    ):
+        scene = api.get("/api/scenes").raise_for_status().json()[0]
+        dana = labelled(api, scene, "Dana Ruiz", "traversability", 14)
+        labelled(api, scene, "Lee Chen", "traversability", 10, {"grass": 0.9, "water": -0.6})
+        sam = labelled(api, scene, "Sam Okafor", "concealment", 9)
+        fresh = labelled(api, scene, "Ada Keys", "concealment", 3)
+        with sync_playwright() as p:
+            browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+
+            def shot(
+                path: str,
+                name: str,
+                ready: str,
+                size: tuple[int, int] = (1280, 800),
+                full: bool = False,
+                admin: bool = False,
+            ) -> None:
+                ctx = browser.new_context(
+                    viewport={"width": size[0], "height": size[1]}, base_url=server.url
+                )
+                if admin:
+                    ctx.add_init_script(
+                        f"sessionStorage.setItem('stealthnav.adminToken', '{server.admin_token}')"
+                    )
+                page = ctx.new_page()
+                page.goto(path)
+                page.wait_for_selector(ready, state="attached", timeout=120_000)
+                for y in range(0, 3000, 300):  # lazy thumbnails draw as they scroll into view
+                    page.evaluate(f"window.scrollTo(0, {y})")
+                    page.wait_for_timeout(60)
+                page.evaluate("window.scrollTo(0, 0)")
+                page.wait_for_timeout(2500)
+                page.screenshot(path=str(out / f"page-{name}.png"), full_page=full)
+                ctx.close()
+                print(f"wrote {out / f'page-{name}.png'}")
+
+            label = f"/label?session={fresh['id']}&token={fresh['token']}"
+            shot(label, "label", "body[data-first-pair='drawn']")
+            shot(label, "label-phone", "body[data-first-pair='drawn']", size=(390, 844), full=True)
+            shot("/admin", "admin", "body[data-enriched]", admin=True)
+            shot(
+                f"/admin#/session/{dana['id']}",
+                "admin-session",
+                "#previews img",
+                admin=True,
+                full=True,
+            )
+            ids = ",".join(
+                s["id"] for s in api.get("/api/sessions").json() if s["mode"] == "traversability"
+            )
+            shot(f"/admin#/compare/{ids}", "admin-compare", "#agreement", admin=True)
+
+            ctx = browser.new_context(viewport={"width": 1280, "height": 800}, base_url=server.url)
+            ctx.add_init_script(
+                f"sessionStorage.setItem('stealthnav.adminToken', '{server.admin_token}')"
+            )
+            page = ctx.new_page()
+            page.goto(f"/plan?traversability={dana['id']}&concealment={sam['id']}")
+            page.wait_for_selector("body[data-ready='true']")
+            page.click("#compare-toggle")
+            page.click("#plan-button")
+            page.wait_for_function(
+                "document.querySelectorAll('#metrics thead th').length == 4", timeout=120_000
+            )
+            page.wait_for_timeout(1500)
+            page.screenshot(path=str(out / "page-plan.png"))
+            print(f"wrote {out / 'page-plan.png'}")
+            ctx.close()
+            browser.close()
+
+
+if __name__ == "__main__":
+    main(Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "docs" / "images")
