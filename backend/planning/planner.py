@@ -389,7 +389,6 @@ def plan_cells(
     flat = padded.ravel()
     if c_min > 0 and c_max <= BUCKET_MAX_RATIO * c_min:
         delta = resolution * c_min
-        # the dearest step is a diagonal between two c_max cells
         # queued keys span at most one dearest step (a diagonal between two
         # c_max cells) above the lowest open bucket
         span = int(math.ceil(SQRT2 * resolution * c_max / delta)) + 2
