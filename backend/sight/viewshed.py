@@ -198,15 +198,16 @@ def _walk_rays(
 
     The rays are sorted by slope, all distinct. The rays reaching step k form a contiguous
     run of slopes whose ends bracket every cell of the cone at step k, and their spacing
-    there is below one cell, so the nearest ray to a cell's centre passes within half a
-    cell of it (through the cell) and is found by comparing a ray with its two neighbours
-    (ties go to the lower slope).
+    there is at most one cell (one cell only at the far border, where they meet the cell
+    centres), so the nearest ray to a cell's centre passes within half a cell of it, that
+    is through the cell, and is found by comparing a ray with its two neighbours (ties go
+    to the lower slope).
     """
     n_rays = ends_minor.shape[0]
     n_groups = gamma.shape[1]
     group_max = np.empty(n_groups)
     minus_inf = -np.inf
-    for i in range(ends_minor.shape[0]):
+    for i in range(n_rays):
         length = ends_major[i]
         slope = ends_minor[i] / length  # in [-1, 1]
         direction = 1.0 if slope > 0.0 else -1.0
@@ -241,22 +242,15 @@ def _walk_rays(
             # The cell under the centre line: what may block it is every cell of the columns
             # before, and part a of this column when the cell is part b.
             target = _flat_index(minor_mid, k, col_major, sign, h, w, ar, ac)
+            judge = True
             if nearest:
                 # Is this ray the nearest to the target's centre among the rays reaching step k?
                 centre = minor_mid / k
                 off = abs(slope - centre)
                 if i > 0 and ends_major[i - 1] >= k:
-                    if abs(ends_minor[i - 1] / ends_major[i - 1] - centre) <= off:
-                        judge = False
-                    else:
-                        judge = True
-                else:
-                    judge = True
+                    judge = abs(ends_minor[i - 1] / ends_major[i - 1] - centre) > off
                 if judge and i + 1 < n_rays and ends_major[i + 1] >= k:
-                    if abs(ends_minor[i + 1] / ends_major[i + 1] - centre) < off:
-                        judge = False
-            else:
-                judge = True
+                    judge = abs(ends_minor[i + 1] / ends_major[i + 1] - centre) >= off
             if judge:
                 in_b = minor_mid != minor_in
                 prior = max(running, angle_a) if in_b else running
