@@ -524,6 +524,14 @@ def load_ros_bundle(src: Source, *, name: str | None = None) -> World:
                 raise WorldFormatError(
                     f"{mw} has resolution {meta['resolution']} but the scene has {resolution}."
                 )
+            m_origin = meta.get("origin")
+            if isinstance(m_origin, list) and len(m_origin) >= 2:
+                mx, my = (_number(v, f"{mw} 'origin'") for v in m_origin[:2])
+                if not (np.isclose(mx, ox) and np.isclose(my, oy)):
+                    raise WorldFormatError(
+                        f"{mw} has origin [{mx:g}, {my:g}] but the scene has [{ox:g}, {oy:g}]; "
+                        "all masks must cover the same area."
+                    )
             image_name = _join(mask_name, str(meta["image"]))
             pgm = parse_pgm(
                 bundle.read(image_name, pixel_limit, f"the mask image of class '{cls}'"),

@@ -226,12 +226,12 @@ def test_bad_pgm_is_refused(data: bytes, message: str) -> None:
 
 
 # --------------------------------------------------------------------- ROS bundle
-def _mask_yaml(image: str, resolution: float = 1.0) -> str:
+def _mask_yaml(image: str, origin: list[float], resolution: float = 1.0) -> str:
     return yaml.safe_dump(
         {
             "image": image,
             "resolution": resolution,
-            "origin": [0.0, 0.0, 0.0],
+            "origin": [*origin[:2], 0.0],
             "negate": 0,
             "occupied_thresh": 0.65,
             "free_thresh": 0.196,
@@ -241,9 +241,12 @@ def _mask_yaml(image: str, resolution: float = 1.0) -> str:
 
 
 def _bundle(
-    masks: dict[str, np.ndarray], scene_extra: dict | None = None, extra_files: dict | None = None
+    masks: dict[str, np.ndarray],
+    scene_extra: dict | None = None,
+    extra_files: dict | None = None,
+    mask_origin: list[float] | None = None,
 ) -> bytes:
-    """A hand-made bundle: one mask (0/255 uint8) per class."""
+    """A hand-made bundle: one mask (0/255 uint8) per class, placed at the scene's origin."""
     scene = {
         "name": "hand-made",
         "resolution": 1.0,
@@ -257,7 +260,8 @@ def _bundle(
     with zipfile.ZipFile(buf, "w") as zf:
         zf.writestr("scene.yaml", yaml.safe_dump(scene, sort_keys=False))
         for c, m in masks.items():
-            zf.writestr(f"masks/{c}.yaml", _mask_yaml(f"{c}.pgm"))
+            origin = mask_origin or scene["origin"]
+            zf.writestr(f"masks/{c}.yaml", _mask_yaml(f"{c}.pgm", origin))
             zf.writestr(f"masks/{c}.pgm", pgm_bytes(m.astype(np.uint8)))
         for name, blob in (extra_files or {}).items():
             zf.writestr(name, blob)
@@ -354,6 +358,12 @@ def test_a_cell_in_no_mask_is_named() -> None:
     rock[0, 2] = 0
     with pytest.raises(WorldFormatError, match=r"no mask covers cell \(row 0, col 2\)"):
         load_ros_bundle(_bundle({"grass": GRASS_MASK, "rock": rock}))
+
+
+def test_a_mask_placed_elsewhere_is_refused() -> None:
+    data = _bundle({"grass": np.full((2, 3), 255)}, {"origin": [10.0, 0.0]}, mask_origin=[0.0, 0.0])
+    with pytest.raises(WorldFormatError, match=r"origin \[0, 0\] but the scene has \[10, 0\]"):
+        load_ros_bundle(data)
 
 
 def test_masks_of_different_sizes_are_refused() -> None:
