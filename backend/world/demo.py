@@ -283,9 +283,8 @@ class _Builder:
         level = float(np.quantile(relief[:: max(1, n // 256), :: max(1, n // 256)], 0.07))
         self.level = level
 
-        # A river from one edge to the opposite one, as row = f(col) in a rotated frame.
+        # A river from one edge to the opposite one: col = f(row) or row = f(col).
         rows, cols = np.ogrid[0:n, 0:n]
-        along = np.arange(n, dtype=np.float64)
         centre = n * rng.uniform(0.25, 0.75) + _smooth_curve(rng, n, 0.18 * n, 6)
         slope = np.gradient(centre)
         half_w = np.clip(0.012 * n, 2.5, 14.0) * (1.0 + 0.35 * _smooth_curve(rng, n, 1.0, 5))
@@ -296,13 +295,11 @@ class _Builder:
         else:
             d = np.abs(rows - centre[cols]) / np.sqrt(1.0 + slope[cols] ** 2)
             hw = half_w[cols]
-        del along
         # The river bed, then banks that rise back to the relief over a wide flood plain,
         # so the shores stay gentle however high the land around.
         bed = np.float32(level - 0.3)
         rise = _smoothstep((d - 0.4 * hw) / (0.06 * n + 16.0)).astype(np.float32)
         z = bed + (relief - bed) * rise
-        self.river_vertical = transpose
         self.z = z.astype(np.float32)
 
     def _plan_town(self) -> None:
@@ -450,7 +447,6 @@ class _Builder:
         gate = (r0 + span_r // 2, c0 + span_c // 2)
         i = int(np.argmin(np.hypot(main[:, 0] - gate[0], main[:, 1] - gate[1])))
         target = (float(main[i, 0]), float(main[i, 1]))
-        self.factory_gate_dir = (np.sign(target[0] - gate[0]), np.sign(target[1] - gate[1]))
         self.centre_lines.append((_line_cells(gate, target), self.hw_street, False))
 
     def _natural(self) -> None:
