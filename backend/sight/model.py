@@ -123,6 +123,19 @@ class Visibility:
         for arr in (self.visible, self.gamma):
             arr.setflags(write=False)  # shared through the cache: nobody may change it
 
+    def __repr__(self) -> str:
+        h, w = self.shape
+        where = (
+            f"adversary [{self.adversary[0]:g}, {self.adversary[1]:g}]"
+            if len(self.adversaries) == 1
+            else f"{len(self.adversaries)} weighted positions"
+        )
+        return (
+            f"Visibility({h} x {w}, {where}, visible {100 * self.visible_fraction:.2f}%, "
+            f"eye {self.eye_height:g} m, target {self.target_height:g} m, "
+            f"exclusion {self.exclusion_radius:g} m, groups {list(self.group_names)})"
+        )
+
     @property
     def shape(self) -> tuple[int, int]:
         """(H, W)."""

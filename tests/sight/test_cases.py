@@ -144,6 +144,7 @@ def test_point_anywhere_in_a_cell_means_its_centre(make_flat_world: Callable[...
     b = visibility(world, at(world, 1, 1), cache=None)
     np.testing.assert_array_equal(a.visible, b.visible)
     assert a.adversary == b.adversary == (1.5, 4.5)
+    assert repr(a).startswith("Visibility(6 x 6, adversary [1.5, 4.5], visible ")
 
 
 @pytest.mark.parametrize("caster", [visibility, exact_visibility])

@@ -33,6 +33,7 @@ def test_two_sides_of_a_wall_weighted(world: Any) -> None:
     assert ev.adversaries == (west, east)
     assert ev.adversary == pytest.approx((0.75 * west[0] + 0.25 * east[0], west[1]))
     assert ev.visible_fraction == pytest.approx(np.mean(ev.visible))
+    assert repr(ev).startswith("Visibility(10 x 13, 2 weighted positions, visible ")
 
 
 def test_weights_are_normalised_and_positions_in_one_cell_merge(world: Any) -> None:
