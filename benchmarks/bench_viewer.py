@@ -29,6 +29,7 @@ SIZE = 1280
 def main() -> int:
     import zstandard
 
+    from backend.learning.candidates import free_point_near
     from backend.world.demo import demo_world
     from viewer.pair import candidate_pair
     from viewer.scene import QueryScene, clear_ground_cache, record_query_scene
@@ -36,8 +37,8 @@ def main() -> int:
     world = demo_world(seed=0, size=SIZE)
     x_min, x_max, y_min, y_max = world.grid.extent
     span_x, span_y = x_max - x_min, y_max - y_min
-    start = (x_min + 0.12 * span_x, y_min + 0.15 * span_y)
-    goal = (x_min + 0.85 * span_x, y_min + 0.86 * span_y)
+    start = free_point_near(world, (x_min + 0.12 * span_x, y_min + 0.15 * span_y))
+    goal = free_point_near(world, (x_min + 0.85 * span_x, y_min + 0.86 * span_y))
     t0 = time.perf_counter()
     adversary = (x_min + 0.55 * span_x, y_min + 0.45 * span_y)
     pair = candidate_pair(world, start, goal, adversary=adversary, k=6)
