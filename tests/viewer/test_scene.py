@@ -317,6 +317,12 @@ def test_the_live_viewer_serves_on_loopback_and_shows_a_pair_then_a_mission() ->
         _, messages = read_recording(live.server.get_scene_serializer().serialize())
         lines = by_name(messages, "LineSegmentsMessage")
         assert lines["/mission/path"].body["props"]["colors"].tolist() == list(MISSION_COLOR)
+        # Software WebGL renders an environment map washed out; the share button is a public tunnel.
+        assert [m.body["hdri_data"] for m in messages if m.type == "EnvironmentMapMessage"][
+            -1
+        ] is None
+        theme = [m for m in messages if m.type == "ThemeConfigurationMessage"][-1]
+        assert theme.body["show_share_button"] is False
         with pytest.raises(ValueError, match="goal .* is off the map"):
             live.show_path(world, path, start=(1.5, 1.5), goal=(99.0, 1.0))
     finally:
