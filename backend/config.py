@@ -48,6 +48,8 @@ class Settings(BaseSettings):
     """Migrate the database and load the demo scene when the app starts."""
     log_requests: bool = True
     """Log one line per request (method, path, status, milliseconds)."""
+    belief_workers: int = 2
+    """Worker processes for belief updates (0: in the request's thread); see services.beliefs."""
     live_viewer: bool = False
     """Start the live 3D viewer (loopback, ``viewer_port``) with the app; ``serve`` turns it on."""
 

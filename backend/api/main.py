@@ -101,6 +101,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     async def lifespan(_app: FastAPI) -> AsyncIterator[None]:
         if settings.prepare_on_start:
             await run_in_threadpool(prepare, runtime)
+        await run_in_threadpool(runtime.beliefs.start)
         viewer = start_live_viewer(runtime) if settings.live_viewer else None
         try:
             yield

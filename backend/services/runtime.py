@@ -5,9 +5,9 @@ A :class:`Runtime` is made once per app. Every database session made by its
 only the ``db`` argument (``runtime_of(db)``) to reach files and caches.
 
 The caches here only ever hold what can be rebuilt from the database and the
-data dir: worlds loaded from scene files, candidate sets, beliefs keyed by the
-exact answers they were built from. Another process (a second worker) keeps
-its own; a stale entry is detected by its key and rebuilt.
+data dir: worlds loaded from scene files, candidate sets, visibility layers and
+costmaps; the beliefs live in their worker processes
+(:mod:`backend.services.beliefs`). Another server process keeps its own.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from sqlalchemy import Engine
 from sqlalchemy.orm import Session, sessionmaker
 
 from backend.config import Settings
+from backend.services.beliefs import BeliefPool
 from backend.store import DataDir, make_engine
 
 T = TypeVar("T")
@@ -105,15 +106,17 @@ class Runtime:
     visibility: LruCache[Any] = field(default_factory=lambda: LruCache(32))
     costmaps: LruCache[Any] = field(default_factory=lambda: LruCache(16))
     candidates: LruCache[Any] = field(default_factory=lambda: LruCache(512))
-    beliefs: LruCache[Any] = field(default_factory=lambda: LruCache(512))
+    beliefs: BeliefPool = field(default_factory=lambda: BeliefPool(0))
     session_locks: KeyedLocks = field(default_factory=KeyedLocks)
 
     def clear_caches(self) -> None:
         """Forget everything held in memory (as a restart would)."""
-        for cache in (self.worlds, self.visibility, self.costmaps, self.candidates, self.beliefs):
+        for cache in (self.worlds, self.visibility, self.costmaps, self.candidates):
             cache.clear()
+        self.beliefs.forget()
 
     def dispose(self) -> None:
+        self.beliefs.shutdown()
         self.engine.dispose()
 
 
@@ -132,6 +135,7 @@ def build_runtime(settings: Settings) -> Runtime:
         data=data,
         admin_token=token,
         admin_token_made=made,
+        beliefs=BeliefPool(settings.belief_workers),
     )
     factory.configure(info={"runtime": runtime})
     return runtime

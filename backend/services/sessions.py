@@ -32,6 +32,7 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
 from backend.services import scenes
+from backend.services.beliefs import StepResult
 from backend.services.errors import ConflictError, NotFoundError, UnauthorizedError
 from backend.services.runtime import runtime_of
 from backend.store.models import (
@@ -116,13 +117,6 @@ def session_candidates(db: Session, session_id: str) -> SessionCandidates:
 
 
 # ---------------------------------------------------------------------- belief
-def new_belief(n_features: int, seed: int) -> Any:
-    """The prior belief of a session."""
-    from backend.learning import SamplingBelief
-
-    return SamplingBelief(n_features, seed=seed)
-
-
 def weights_view(mode: str, summary: dict[str, Any]) -> dict[str, Any]:
     """The API's weights object from a belief summary (or a stored snapshot)."""
     return {
@@ -135,10 +129,6 @@ def weights_view(mode: str, summary: dict[str, Any]) -> dict[str, Any]:
         "centred": bool(summary["centred"]),
         "uninformed": list(summary.get("uninformed", [])),
     }
-
-
-def _belief_weights(row: LabelSession, belief: Any) -> dict[str, Any]:
-    return weights_view(row.mode, belief.summary(row.features))
 
 
 def _snapshot_weights(row: LabelSession, snap: WeightSnapshot) -> dict[str, Any]:
@@ -239,53 +229,50 @@ def _lock_session_row(db: Session, session_id: str) -> None:
     db.execute(select(LabelSession.id).where(LabelSession.id == session_id).with_for_update())
 
 
-def _belief_after(db: Session, row: LabelSession, answers: list[tuple[int, int, str]]) -> Any:
-    """The belief after ``answers`` (all of them, oldest first).
-
-    Starts from the belief this process holds for the session, so only the answers
-    after the prefix they share cost a sampler run; without one (after a restart,
-    or in another worker) it replays them all from the prior. Either way the
-    result is the same: the belief is deterministic from (answers, seed).
-    """
-    runtime = runtime_of(db)
-    cands = session_candidates(db, row.id)
-    base = runtime.beliefs.get(row.id)
-    if base is None:
-        base = new_belief(cands.features.shape[1], row.seed)
-    belief = base.update(cands.features, answers)
-    runtime.beliefs.put(row.id, belief)
-    return belief
-
-
-def _belief_for(db: Session, state: _State) -> Any:
-    """The belief for exactly the state's answers."""
-    return _belief_after(db, state.row, state.answer_tuples())
-
-
-def _next_pair(
+def _step(
+    db: Session,
     row: LabelSession,
     features: NDArray[np.float64],
-    belief: Any,
-    asked: set[frozenset[int]],
-    index: int,
+    answers: list[tuple[int, int, str]],
+    *,
+    next_index: int | None = None,
+    asked: set[frozenset[int]] | None = None,
+) -> StepResult:
+    """The belief after ``answers`` (all, oldest first) and, with ``next_index``, the next pair.
+
+    Runs on the session's belief worker, which keeps the belief between answers
+    (one sampler run per new answer) and replays the answers when it has none;
+    the belief is deterministic from (answers, seed), so both give the same.
+    """
+    select = None
+    if next_index is not None:
+        select = {
+            "acquisition": row.acquisition,
+            "asked": [sorted(p) for p in (asked or set())],
+            "index": next_index,
+        }
+    return runtime_of(db).beliefs.step(
+        row.id, features, answers, seed=row.seed, group_names=row.features, select=select
+    )
+
+
+def _state_step(db: Session, state: _State) -> StepResult:
+    """The belief for exactly the state's answers."""
+    cands = session_candidates(db, state.row.id)
+    return _step(db, state.row, cands.features, state.answer_tuples())
+
+
+def _shown_sides(
+    row: LabelSession, pair: tuple[int, int] | None, index: int
 ) -> tuple[int, int, bool] | None:
     """(A's index, B's index, swapped) of the query at ``index``, or None when all were asked.
 
     The acquisition picks the pair; which one is shown on the left is a coin
     flip seeded by (session, index), so a replay of the session shows the same.
     """
-    k = features.shape[0]
-    if len(asked) >= k * (k - 1) // 2:
+    if pair is None:
         return None
-    from backend.learning import select_query
-
-    i, j = select_query(
-        features,
-        belief,
-        acquisition=row.acquisition,
-        asked=set(asked),
-        rng=np.random.default_rng([row.seed, index, 1]),
-    )
+    i, j = pair
     coin = np.random.default_rng([row.seed, index, int(row.id[:8], 16), 2])
     swapped = bool(coin.integers(2))
     return (int(j), int(i), True) if swapped else (int(i), int(j), False)
@@ -389,12 +376,11 @@ def create_session(
                 features=features[k].tolist(),
             )
         )
-    belief = new_belief(features.shape[1], seed).update(features, [])
-    pair = _next_pair(row, features, belief, set(), 0)
+    first = _step(db, row, features, [], next_index=0, asked=set())
+    pair = _shown_sides(row, first.pair, 0)
     assert pair is not None  # two or more candidates always leave a pair
     db.add(QueryRow(session_id=row.id, index=0, a_index=pair[0], b_index=pair[1], swapped=pair[2]))
     db.commit()
-    runtime_of(db).beliefs.put(row.id, belief)
     return CreatedSession(row=row, token=token, n_candidates=len(trajectories))
 
 
@@ -504,9 +490,11 @@ def _add_missing_query(db: Session, session_id: str) -> QueryRow:
                 return state.open_query
             cands = session_candidates(db, session_id)
             index = len(state.queries)
-            pair = _next_pair(
-                state.row, cands.features, _belief_for(db, state), state.asked(), index
-            )
+            step = _step(
+                db, state.row, cands.features, state.answer_tuples(),
+                next_index=index, asked=state.asked(),
+            )  # fmt: skip
+            pair = _shown_sides(state.row, step.pair, index)
             if pair is None:
                 if state.row.status != "complete":
                     state.row.status = "complete"
@@ -591,8 +579,9 @@ def _answer_once(
     cands = session_candidates(db, session_id)
     answers = [*state.answer_tuples(), (q.a_index, q.b_index, choice)]
     answer_id = new_id()
-    belief = _belief_after(db, row, answers)
-    pair = _next_pair(row, cands.features, belief, state.asked(), q.index + 1)
+    asked = state.asked()
+    step = _step(db, row, cands.features, answers, next_index=q.index + 1, asked=asked)
+    pair = _shown_sides(row, step.pair, q.index + 1)
 
     now = utcnow()
     shown = as_utc(q.shown_at)
@@ -609,7 +598,7 @@ def _answer_once(
     )
     db.add(answer)
     db.flush()  # the unique (session, query) guard fires here
-    snap = _snapshot(row, answer_id, _belief_weights(row, belief))
+    snap = _snapshot(row, answer_id, weights_view(row.mode, step.summary))
     db.add(snap)
     if pair is None:
         row.status = "complete"
@@ -635,8 +624,8 @@ def _snapshot_for(db: Session, state: _State, answer: AnswerRow) -> WeightSnapsh
         if a.id == answer.id:
             break
     cands = session_candidates(db, state.row.id)
-    belief = new_belief(cands.features.shape[1], state.row.seed).update(cands.features, prefix)
-    return _snapshot(state.row, answer.id, _belief_weights(state.row, belief))
+    step = _step(db, state.row, cands.features, prefix)
+    return _snapshot(state.row, answer.id, weights_view(state.row.mode, step.summary))
 
 
 def undo_last_answer(db: Session, session_id: str) -> dict[str, Any]:
@@ -661,7 +650,7 @@ def undo_last_answer(db: Session, session_id: str) -> dict[str, Any]:
         db.execute(update(LabelSession).where(LabelSession.id == session_id).values(status="open"))
         db.commit()
         state = _load_state(db, session_id)
-        weights = _belief_weights(state.row, _belief_for(db, state))
+        weights = weights_view(state.row.mode, _state_step(db, state).summary)
     return {
         "undone_answer_id": a.id,
         "query_id": q.id,
@@ -673,13 +662,14 @@ def undo_last_answer(db: Session, session_id: str) -> dict[str, Any]:
 def session_weights(db: Session, session_id: str) -> dict[str, Any]:
     """The belief's weights after every stored answer (skips included in ``n_answers``)."""
     state = _load_state(db, session_id)
-    return _belief_weights(state.row, _belief_for(db, state))
+    return weights_view(state.row.mode, _state_step(db, state).summary)
 
 
 def session_weight_vector(db: Session, session_id: str) -> tuple[LabelSession, NDArray[np.float64]]:
     """The session row and its mean weights (G,) in its feature order (for costmap layers)."""
     state = _load_state(db, session_id)
-    return state.row, np.asarray(_belief_for(db, state).mean, np.float64)
+    mean = _state_step(db, state).summary["mean"]
+    return state.row, np.array([mean[g] for g in state.row.features], np.float64)
 
 
 # ---------------------------------------------------------------------- admin
@@ -749,7 +739,7 @@ def delete_session(db: Session, session_id: str) -> None:
         db.execute(delete(LabelSession).where(LabelSession.id == session_id))
         db.commit()
     runtime.candidates.discard(session_id)
-    runtime.beliefs.discard(session_id)
+    runtime.beliefs.forget(session_id)
 
 
 # ---------------------------------------------------------------------- viewer

@@ -45,6 +45,7 @@ def api_settings(data_dir: Any, database_url: str | None, **changes: Any) -> Set
         "demo_size": DEMO_SIZE,
         "max_upload_bytes": 2_000_000,
         "log_requests": False,
+        "belief_workers": 0,
     }
     values.update(changes)
     return Settings(**values)
