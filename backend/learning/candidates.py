@@ -22,8 +22,10 @@ the set covers the feature space rather than one corner of it.
 Speed: the search is cropped to a box around start and goal with a margin.
 When that box has more than ``coarse_cells`` cells a side, each attempt plans
 first on a coarse grid (blocks of f x f cells, the mean cost of their free
-cells), then exactly on the fine grid inside a corridor three blocks wide
-around the coarse path; this keeps 40 candidates on a 1280 x 1280 map within a
+cells; first only through blocks free of obstacles), then exactly on the fine
+grid inside a corridor three blocks wide around the coarse path (through any
+block with free cells and wider corridors if a wall the coarse grid cannot see
+cuts it, and at full resolution as a last resort); this keeps 40 candidates on a 1280 x 1280 map within a
 few seconds.
 """
 
@@ -35,7 +37,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.ndimage import map_coordinates
+from scipy.ndimage import label, map_coordinates
 from scipy.spatial import cKDTree
 
 from backend.learning.features import feature_names, features_matrix, gamma_array
@@ -150,6 +152,12 @@ def _block_mean(values: NDArray[Any], weight: NDArray[np.float64], f: int) -> ND
     return np.divide(vb, wb[..., None], out=np.zeros_like(vb), where=wb[..., None] > 0)
 
 
+_CORRIDOR_TRIES = ((True, 1), (False, 1), (False, 3), (False, 6))
+"""(strict, radius) of each coarse-to-fine try: first on coarse blocks free of any
+obstacle, then on blocks with any free cell, with a corridor ``radius`` blocks either
+side of the coarse path."""
+
+
 class _Planner:
     """Plans random-costmap paths in the crop around start and goal."""
 
@@ -178,6 +186,11 @@ class _Planner:
         # Padding beyond the crop (or the map) is impassable.
         self.free = np.zeros((hp, wp), bool)
         self.free[: r1 - r0, : c1 - c0] = ~forbidden[r0:r1, c0:c1]
+        # Only ground the robot can reach from the start counts: an enclosed yard would
+        # make a coarse block look passable from every side.
+        components, _ = label(self.free, structure=np.ones((3, 3), bool))
+        self.free &= components == components[start[0] - r0, start[1] - c0]
+        self.corridor_failures = 0
         g = world.n_groups
         self.group = np.full((hp, wp), -1, np.int16)
         self.group[: r1 - r0, : c1 - c0] = world.group_map[r0:r1, c0:c1]
@@ -196,7 +209,9 @@ class _Planner:
             onehot[rr, cc, self.group[rr, cc]] = 1.0
             self.coarse_onehot = _block_mean(onehot, weight, f)
             self.coarse_gamma = None if self.gamma is None else _block_mean(self.gamma, weight, f)
-            self.coarse_free = weight.reshape(hp // f, f, wp // f, f).sum(axis=(1, 3)) > 0
+            n_free = weight.reshape(hp // f, f, wp // f, f).sum(axis=(1, 3))
+            self.coarse_free = n_free > 0
+            self.coarse_clear = n_free == f * f
             hc, wc = hp // f, wp // f
             self.coarse_centres = (
                 np.arange(hc)[:, None] * f + (f - 1) / 2.0,
@@ -243,22 +258,36 @@ class _Planner:
             via = self._via_point(rng)
         legs = [self.start, self.goal] if via is None else [self.start, via, self.goal]
         try:
-            if self.f == 1:
-                rows, cols = np.indices(self.shape, dtype=np.float64)
-                onehot_term = np.where(self.group >= 0, v_t[np.maximum(self.group, 0)], 0.0)
-                gamma_term = None if self.gamma is None else self.gamma @ v_c
-                cost = np.exp(self._log_cost(onehot_term, gamma_term, rows, cols, noise))
-                cost[~self.free] = np.inf
-                parts = [
-                    plan_cells(cost, a, b, resolution=self.resolution)[0]
-                    for a, b in zip(legs, legs[1:], strict=False)
-                ]
-                path = _without_loops(np.concatenate([parts[0], *[p[1:] for p in parts[1:]]]))
-            else:
-                path = self._plan_coarse_to_fine(legs, v_t, v_c, noise)
+            if self.f > 1:
+                # A coarse block may join cells a thin wall separates, cutting the corridor:
+                # widen it, and in the end plan at full resolution.
+                for strict, radius in _CORRIDOR_TRIES:
+                    try:
+                        path = self._plan_coarse_to_fine(legs, v_t, v_c, noise, radius, strict)
+                        return path + self.offset
+                    except PlanningError:
+                        self.corridor_failures += 1
+            return self._plan_fine(legs, v_t, v_c, noise) + self.offset
         except PlanningError:
             return None
-        return path + self.offset
+
+    def _plan_fine(
+        self,
+        legs: list[tuple[int, int]],
+        v_t: NDArray[np.float64],
+        v_c: NDArray[np.float64],
+        noise: tuple[NDArray[np.float64], float, float],
+    ) -> NDArray[np.int64]:
+        rows, cols = np.indices(self.shape, dtype=np.float64)
+        onehot_term = np.where(self.group >= 0, v_t[np.maximum(self.group, 0)], 0.0)
+        gamma_term = None if self.gamma is None else self.gamma @ v_c
+        cost = np.exp(self._log_cost(onehot_term, gamma_term, rows, cols, noise))
+        cost[~self.free] = np.inf
+        parts = [
+            plan_cells(cost, a, b, resolution=self.resolution)[0]
+            for a, b in zip(legs, legs[1:], strict=False)
+        ]
+        return _without_loops(np.concatenate([parts[0], *[p[1:] for p in parts[1:]]]))
 
     def _via_point(self, rng: np.random.Generator) -> tuple[int, int] | None:
         s, g = np.array(self.start, float), np.array(self.goal, float)
@@ -277,37 +306,84 @@ class _Planner:
         v_t: NDArray[np.float64],
         v_c: NDArray[np.float64],
         noise: tuple[NDArray[np.float64], float, float],
+        radius: int,
+        strict: bool,
     ) -> NDArray[np.int64]:
         f = self.f
         rows_c, cols_c = np.broadcast_arrays(*self.coarse_centres)
         gamma_c = None if self.coarse_gamma is None else self.coarse_gamma @ v_c
         cost_c = np.exp(self._log_cost(self.coarse_onehot @ v_t, gamma_c, rows_c, cols_c, noise))
-        cost_c[~self.coarse_free] = np.inf
         coarse = [(a[0] // f, a[1] // f) for a in legs]
+        passable = self.coarse_free
+        if strict:
+            passable = self.coarse_clear.copy()
+            for r, c in coarse:
+                passable[r, c] = self.coarse_free[r, c]
+        cost_c[~passable] = np.inf
         parts = [plan_cells(cost_c, a, b)[0] for a, b in zip(coarse, coarse[1:], strict=False)]
         path_c = np.concatenate(parts)
         hc, wc = cost_c.shape
-        corridor_c = np.zeros((hc + 2, wc + 2), bool)
-        for dr in (0, 1, 2):
-            for dc in (0, 1, 2):
+        corridor_c = np.zeros((hc + 2 * radius, wc + 2 * radius), bool)
+        for dr in range(2 * radius + 1):
+            for dc in range(2 * radius + 1):
                 corridor_c[path_c[:, 0] + dr, path_c[:, 1] + dc] = True
-        corridor = np.repeat(np.repeat(corridor_c[1:-1, 1:-1], f, axis=0), f, axis=1) & self.free
-        rr, cc = np.nonzero(corridor)
+        corridor_c = corridor_c[radius : radius + hc, radius : radius + wc]
+        # The corridor's fine cells, built from its coarse cells (no full-size mask).
+        br, bc = np.nonzero(corridor_c)
+        offsets = np.arange(f)
+        rr = (br[:, None, None] * f + offsets[None, :, None] + 0 * offsets[None, None, :]).ravel()
+        cc = (bc[:, None, None] * f + offsets[None, None, :] + 0 * offsets[None, :, None]).ravel()
+        keep = self.free[rr, cc]
+        rr, cc = rr[keep], cc[keep]
         group = self.group[rr, cc]
         onehot_term = np.where(group >= 0, v_t[np.maximum(group, 0)], 0.0)
         gamma_term = None if self.gamma is None else self.gamma[rr, cc] @ v_c
         log_cost = self._log_cost(
             onehot_term, gamma_term, rr.astype(float), cc.astype(float), noise
         )
-        cost = np.full(self.shape, np.inf)
-        cost[rr, cc] = np.exp(log_cost)
-        return plan_cells(cost, legs[0], legs[-1], resolution=self.resolution)[0]
+        # Plan on the corridor's bounding box only.
+        r0, c0 = int(rr.min()), int(cc.min())
+        cost = np.full((int(rr.max()) - r0 + 1, int(cc.max()) - c0 + 1), np.inf)
+        cost[rr - r0, cc - c0] = np.exp(log_cost)
+        a, b = legs[0], legs[-1]
+        path, _ = plan_cells(
+            cost, (a[0] - r0, a[1] - c0), (b[0] - r0, b[1] - c0), resolution=self.resolution
+        )
+        return path + np.array([r0, c0])
 
 
 def _mhd(tree_a: cKDTree, a: NDArray[np.float64], tree_b: cKDTree, b: NDArray[np.float64]) -> float:
     d_ab, _ = tree_b.query(a)
     d_ba, _ = tree_a.query(b)
     return float(max(d_ab.mean(), d_ba.mean()))
+
+
+class _PathShape:
+    """A path's points for the distance test, at two levels of thinning.
+
+    Keeping every s-th cell of a path moves each of its points' distance to
+    another path by at most ``s * sqrt(2) / 2`` cells, so the Modified Hausdorff
+    distance of two thinned paths is within the sum of those of the exact one.
+    The coarse level (~32 points) settles most pairs; only pairs near the
+    separation are measured on the fine level.
+    """
+
+    def __init__(self, path: NDArray[np.int64], res: float, fine_step: int) -> None:
+        self.coarse_step = max(1, len(path) // 32)
+        self.coarse = path[:: self.coarse_step].astype(np.float64) * res
+        self.coarse_tree = cKDTree(self.coarse)
+        self.fine = path[::fine_step].astype(np.float64) * res
+        self.fine_tree = cKDTree(self.fine)
+        self.res = res
+
+    def closer_than(self, other: _PathShape, separation: float) -> bool:
+        err = (self.coarse_step + other.coarse_step) * math.sqrt(0.5) * self.res
+        d = _mhd(self.coarse_tree, self.coarse, other.coarse_tree, other.coarse)
+        if d - err >= separation:
+            return False
+        if d + err < separation:
+            return True
+        return _mhd(self.fine_tree, self.fine, other.fine_tree, other.fine) < separation
 
 
 def make_candidates(
@@ -414,7 +490,7 @@ def make_candidates(
     attempts_max = 6 * k + 20 if max_attempts is None else int(max_attempts)
 
     pool: list[NDArray[np.int64]] = []
-    trees: list[tuple[cKDTree, NDArray[np.float64]]] = []
+    shapes: list[_PathShape] = []
     attempts = 0
     while len(pool) < pool_size and attempts < attempts_max:
         if attempts == 0:
@@ -425,14 +501,13 @@ def make_candidates(
         attempts += 1
         if path is None:
             continue
-        # Thin long paths for the distance test: exact enough (<= 2 cells) and much cheaper.
-        step = max(1, len(path) // 300)
-        pts = path[::step].astype(np.float64) * res
-        tree = cKDTree(pts)
-        if any(_mhd(t, p, tree, pts) < separation for t, p in trees):
+        # Every fine_step-th cell moves the distance by well under a quarter of the
+        # separation, and makes the test much cheaper on long paths.
+        shape = _PathShape(path, res, max(1, int(separation / (4.0 * res))))
+        if any(shape.closer_than(kept, separation) for kept in shapes):
             continue
         pool.append(path)
-        trees.append((tree, pts))
+        shapes.append(shape)
 
     feats = (
         features_matrix(world, pool, mode, gamma=gam, length_feature=length_feature)
