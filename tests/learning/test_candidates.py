@@ -120,3 +120,15 @@ def test_concealment_candidates_on_the_demo_world(demo_world_256: World) -> None
         assert np.allclose(t.features, gamma[t.cells[:, 0], t.cells[:, 1]].mean(axis=0))
     # Spread: the candidates' concealment features are not all alike.
     assert cs.features.std(axis=0).max() > 0.05
+
+
+def test_coarse_to_fine_planning_keeps_every_path_valid(
+    make_flat_world: Callable[..., World],
+) -> None:
+    # Blocks of 4 x 4 cells: the wall's gaps are narrower than a block, so the coarse
+    # grid cannot see them and the corridors must be widened or replanned finely.
+    world = open_field(make_flat_world)
+    start, goal = world.grid.cell_to_world(2, 3), world.grid.cell_to_world(27, 26)
+    cs = make_candidates(world, start, goal, k=6, seed=1, coarse_cells=8)
+    assert len(cs) == 6, cs.message
+    check_valid(world, cs, (2, 3), (27, 26))
