@@ -189,15 +189,27 @@ async function listView() {
   };
   filterInput.addEventListener("input", () => { listState.filter = filterInput.value; draw(); });
   modeSelect.addEventListener("change", () => { listState.mode = modeSelect.value; draw(); });
+  const strip = h("div", { class: "stats" });
+  const drawStrip = () => {
+    const conv = rows.map((r) => r.convergence).filter((c) => c !== null && c !== undefined);
+    replace(strip,
+      stat("Sessions", String(rows.length)),
+      stat("Annotators", String(new Set(rows.map((r) => r.annotator)).size)),
+      stat("Answers", String(rows.reduce((n, r) => n + r.answers, 0))),
+      stat("Median convergence", conv.length ? fmtPct(median(conv)) : "—"),
+      stat("Median response", fmtSeconds(median(rows.map((r) => r.median)))));
+  };
+  drawStrip();
   replace(view,
     h("div", { class: "page-head" }, h("div", { class: "grow" }, h("h1", {}, "Labelling sessions"), count),
       h("a", { class: "button", href: "#/new" }, "New labelling link"),
       h("button", { type: "button", class: "ghost", onclick: () => { adminToken.clear(); gate(); } }, "Sign out")),
+    strip,
     h("div", { class: "toolbar row" }, filterInput, modeSelect, h("span", { class: "grow" }), compare),
     h("div", { class: "table-wrap" }, table));
   syncCompare();
   draw();
-  enrich(sessions, rows, drawBody);
+  enrich(sessions, rows, () => { drawBody(); drawStrip(); });
 }
 
 /**
@@ -380,10 +392,11 @@ export function answersCsv(rec) {
 async function costmapPreviews(el, s, scene) {
   const other = s.mode === "traversability" ? "concealment" : "traversability";
   const sessions = cache.sessions || (await admin(() => api.get("/api/sessions", { admin: true })));
-  // The other layer comes from the latest session of the other mode on the same scene, the
-  // same annotator's if there is one.
+  // The other layer comes from a session of the other mode on the same scene: the same
+  // annotator's if there is one, else the one with the most answers.
   const candidates = sessions.filter((x) => x.mode === other && String(x.scene_id) === String(s.scene_id) && (x.n_answers ?? 0) > 0);
-  const partner = candidates.find((x) => x.annotator === s.annotator) || candidates[0] || null;
+  const partner = candidates.find((x) => x.annotator === s.annotator)
+    || [...candidates].sort((a, b) => (b.n_answers ?? 0) - (a.n_answers ?? 0))[0] || null;
   const adversary = s.adversary || partner?.adversary || null;
   const layers = { [s.mode]: { session_id: s.id } };
   if (partner) layers[other] = { session_id: partner.id };

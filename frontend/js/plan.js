@@ -319,7 +319,8 @@ async function planOne(p, points) {
 function describeSources(body) {
   return LAYERS.filter((l) => body[l]).map((l) => {
     const src = body[l];
-    const what = src.session_id ? `session ${src.session_id}` : src.ioc_id ? "IOC fit" : "typed weights";
+    const known = src.session_id && (page.sessions || []).find((s) => String(s.id) === String(src.session_id));
+    const what = known ? `${known.annotator}'s session` : src.session_id ? `session ${src.session_id}` : src.ioc_id ? "IOC fit" : "typed weights";
     return `${l}: ${what}`;
   }).join(" · ");
 }

@@ -113,6 +113,13 @@ def main(out: Path) -> None:
                     page.wait_for_timeout(60)
                 page.evaluate("window.scrollTo(0, 0)")
                 page.wait_for_timeout(2500)
+                # viser's own notice about software WebGL (headless has no GPU) is not ours to show.
+                for frame in page.frames[1:]:
+                    note = frame.get_by_text("Software WebGL rendering detected")
+                    if note.count():
+                        close = note.locator("xpath=ancestor::*[.//button][1]//button").first
+                        close.evaluate("b => b.click()")
+                page.wait_for_timeout(300)
                 page.screenshot(path=str(out / f"page-{name}.png"), full_page=full)
                 ctx.close()
                 print(f"wrote {out / f'page-{name}.png'}")
