@@ -344,7 +344,8 @@ def build_query_scene(
     for key, point, color in named:
         markers[key], labels[key] = add_marker(server, key, world, frame, point, color)
 
-    robot_size = max(1.5, map_span(world) / 32.0)
+    # Far larger than a Warthog so that both can be followed on a whole-map view, up to a point.
+    robot_size = float(np.clip(map_span(world) / 32.0, 1.5, 24.0))
     robots: dict[str, viser.BoxHandle] = {}
     for key, color in (("a", A_COLOR), ("b", B_COLOR)):
         robots[key] = server.scene.add_box(
