@@ -40,6 +40,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.ndimage import label, map_coordinates
 from scipy.spatial import cKDTree
 
+from backend.learning.alignment import MODES
 from backend.learning.features import feature_names, features_matrix, gamma_array
 from backend.planning import PlanningError, plan_cells
 from backend.planning.inflation import InflationParams, obstacle_distance
@@ -442,8 +443,11 @@ def make_candidates(
     ------
     ValueError
         If the start or goal is off the map, in an obstacle or within the
-        inscribed radius of one, or both are the same cell.
+        inscribed radius of one, both are the same cell, or obstacles separate
+        them; or for an unknown mode, or concealment without gamma.
     """
+    if mode not in MODES:
+        raise ValueError(f"Unknown mode {mode!r}; choose one of {', '.join(MODES)}.")
     k = int(k)
     if k < 1:
         raise ValueError(f"Ask for at least one candidate; got k={k}.")

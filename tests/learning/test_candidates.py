@@ -83,6 +83,8 @@ def test_bad_endpoints_name_themselves(make_flat_world: Callable[..., World]) ->
         make_candidates(world, [-5.0, 3.0], ok)
     with pytest.raises(ValueError, match=r"goal .* inside an obstacle \(building\)"):
         make_candidates(world, ok, world.grid.cell_to_world(15, 0))
+    with pytest.raises(ValueError, match="mode"):
+        make_candidates(world, ok, world.grid.cell_to_world(27, 26), mode="speed")
     with pytest.raises(ValueError, match="same cell"):
         make_candidates(world, ok, ok)
     fine = make_flat_world(10, 10, cells={"building": [(5, 5)]}, resolution=0.5)
