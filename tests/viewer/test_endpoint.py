@@ -19,7 +19,8 @@ from viewer.live import session_pairs
 from viewer.recording import read_recording
 from viewer.scene import A_COLOR, B_COLOR
 
-pytestmark = pytest.mark.slow
+# One server for the whole module: keep its tests on one xdist worker (make test uses loadgroup).
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("viewer_endpoint")]
 
 
 @pytest.fixture(scope="module")
