@@ -438,7 +438,7 @@ async function deleteSession(s) {
     try {
       await admin(() => api.del(`/api/sessions/${encodeURIComponent(s.id)}`, { admin: true }));
       listState.selected.delete(String(s.id));
-      notices.show("deleted", "ok", `${s.annotator || "The"} session was deleted.`, { timeoutMs: 4000 });
+      notices.show("deleted", "ok", s.annotator ? `${s.annotator}'s session was deleted.` : "The session was deleted.", { timeoutMs: 4000 });
       location.hash = "#/";
     } catch (err) {
       notices.error(err.message);

@@ -26,7 +26,7 @@ export function keyAction(event) {
     case "2": case "ArrowRight": return "b";
     case "3": case "=": return "equal";
     case "s": case "S": return "skip";
-    case "z": case "Z": case "Backspace": return "undo";
+    case "z": case "Z": return "undo";
     case " ": case "Spacebar": return "replay";
     case "?": return "help";
     default: return null;

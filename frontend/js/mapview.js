@@ -105,6 +105,10 @@ export class MapView {
         if (!this.frame) return;
         const [x, y] = this.eventToWorld(e);
         this.readout.textContent = `x ${x.toFixed(1)}  y ${y.toFixed(1)} m`;
+        // Inside the canvas's lower-right corner, wherever the canvas sits in its container.
+        this.readout.style.right = `${this.container.clientWidth - this.canvas.offsetLeft - this.canvas.offsetWidth + 6}px`;
+        this.readout.style.top = `${this.canvas.offsetTop + this.canvas.offsetHeight - 24}px`;
+        this.readout.style.bottom = "auto";
         this.readout.hidden = false;
       });
       this.canvas.addEventListener("mouseleave", () => { this.readout.hidden = true; });
@@ -256,7 +260,7 @@ export class MapView {
 
   drawTrajectory(ctx, traj, lw) {
     const pts = traj.points.map((p) => this.toCanvas(p));
-    const colour = cssVar(traj.kind === "b" ? "--traj-b" : "--traj-a");
+    const colour = traj.kind === "demo" ? cssVar("--ink") : cssVar(traj.kind === "b" ? "--traj-b" : "--traj-a");
     ctx.lineJoin = "round";
     ctx.lineCap = "round";
     const path = () => {
@@ -271,7 +275,8 @@ export class MapView {
     ctx.stroke();
     ctx.strokeStyle = colour;
     ctx.lineWidth = lw;
-    ctx.setLineDash(traj.kind === "b" ? [lw * 2.6, lw * 1.9] : []);
+    // A drawn demonstration is dotted, so it is not mistaken for either planned path.
+    ctx.setLineDash(traj.kind === "b" ? [lw * 2.6, lw * 1.9] : traj.kind === "demo" ? [0.1, lw * 1.8] : []);
     ctx.lineCap = traj.kind === "b" ? "butt" : "round";
     path();
     ctx.stroke();
@@ -283,7 +288,7 @@ export class MapView {
     // A at 35 % of its way, B at 65 %: the two tags rarely sit on each other.
     const at = pts[Math.min(pts.length - 1, Math.floor(pts.length * (index % 2 ? 0.65 : 0.35)))];
     const [x, y] = this.toCanvas(at);
-    const colour = cssVar(traj.kind === "b" ? "--traj-b" : "--traj-a");
+    const colour = traj.kind === "demo" ? cssVar("--ink") : cssVar(traj.kind === "b" ? "--traj-b" : "--traj-a");
     const size = 12 * dpr;
     ctx.font = `700 ${size}px system-ui, sans-serif`;
     const w = ctx.measureText(traj.label).width + 10 * dpr;

@@ -86,6 +86,7 @@ class PlanSettings {
       replace(typed, groups.map((g) => h("label", { class: "typed-row" }, h("span", { title: g }, groupLabel(g)),
         h("input", { type: "number", step: 0.1, min: -1, max: 1, value: defaults[g] ?? 0, dataset: { group: g }, "aria-label": `${layer} weight of ${groupLabel(g)}` }))));
     }
+    this.setFits();
   }
 
   setFits() {
@@ -298,7 +299,7 @@ function inflation() {
 
 function drawPaths() {
   const trajectories = page.plans.filter((p) => p.path).map((p) => ({ points: p.path.path, kind: p.key, label: p.key.toUpperCase() }));
-  if (page.demo) trajectories.push({ points: page.demo.points, kind: "a", label: "demo" });
+  if (page.demo) trajectories.push({ points: page.demo.points, kind: "demo", label: "demo" });
   for (const p of page.plans) {
     if (!p.active) continue;
     p.result.map.setTrajectories(trajectories);
