@@ -73,6 +73,28 @@ class LiveViewer:
             build_query_scene(self.server, query)
             self._set_showing(f"Showing {title}: A in blue, B in pink.")
 
+    def show_session(self, session_id: str, *, adversary_view: bool = False) -> None:
+        """Show a session's latest pair; with ``adversary_view``, tint the ground its adversary sees.
+
+        What goes wrong (no such session, no pair yet) is said in the panel, not raised:
+        this runs from the panel's button, in one of viser's threads.
+        """
+        session_id = session_id.strip()
+        if self.pair_for_session is None:
+            self._set_showing("This viewer was started without access to the sessions.")
+            return
+        if not session_id:
+            self._set_showing("Type a session id first.")
+            return
+        try:
+            query = self.pair_for_session(session_id)
+            if adversary_view and query.adversary is not None:
+                query = with_adversary_view(query)
+        except Exception as exc:  # shown to the user: an unknown id, a session with no pair...
+            self._set_showing(str(exc))
+            return
+        self.show_query(query, title=f"session {session_id}")
+
     def show_path(
         self,
         world: World,
@@ -122,6 +144,24 @@ class LiveViewer:
 
     def stop(self) -> None:
         self.server.stop()
+
+
+def with_adversary_view(query: QueryScene) -> QueryScene:
+    """``query`` with the ground its adversary sees tinted (``backend.sight.render_visibility``)."""
+    from backend.sight import render_visibility, visibility
+
+    if query.adversary is None:
+        raise ValueError("This pair has no adversary, so there is no view of one to show.")
+    vis = visibility(query.world, query.adversary)
+    return QueryScene(
+        world=query.world,
+        start=query.start,
+        goal=query.goal,
+        adversary=query.adversary,
+        a=query.a,
+        b=query.b,
+        drape=render_visibility(query.world, vis),
+    )
 
 
 def session_pairs(session_factory: Callable[[], Any]) -> PairForSession:
@@ -180,19 +220,13 @@ def start_live_viewer(
     live._status = server.gui.add_markdown("Nothing shown yet.")
     if pair_for_session is not None:
         session_field = server.gui.add_text("Session id", initial_value="")
-        button = server.gui.add_button("Show current pair")
+        adversary_view = server.gui.add_checkbox(
+            "Tint what the adversary sees", initial_value=False
+        )
+        button = server.gui.add_button("Show latest pair")
 
         @button.on_click
         def _(_: viser.GuiEvent) -> None:
-            session_id = session_field.value.strip()
-            if not session_id:
-                live._set_showing("Type a session id first.")
-                return
-            try:
-                query = pair_for_session(session_id)
-            except Exception as exc:  # shown to the user: an unknown id, a session with no pair...
-                live._set_showing(str(exc))
-                return
-            live.show_query(query, title=f"session {session_id}")
+            live.show_session(session_field.value, adversary_view=adversary_view.value)
 
     return live

@@ -180,13 +180,17 @@ def terrain_mesh(
     # an environment map; the ground is a rough dielectric lit by the scene's lights.
     visual = TextureVisuals(material=PBRMaterial(metallicFactor=0.0, roughnessFactor=1.0))
     visual.vertex_attributes["color"] = rgba
-    mesh = trimesh.Trimesh(
-        vertices=vertices, faces=faces, visual=visual, process=False, validate=False
-    )
     # Normals of the height field from its gradient (exact for a grid, and far cheaper
     # than trimesh's angle-weighted face sums); the GLB carries them for smooth shading.
     xs, ys = vertices[:n_c, 0], vertices[::n_c, 1]
     dz_dy, dz_dx = np.gradient(z_grid, ys, xs)
     normals = np.dstack([-dz_dx, -dz_dy, np.ones_like(z_grid)]).reshape(-1, 3)
-    mesh.vertex_normals = normals / np.linalg.norm(normals, axis=1, keepdims=True)
+    mesh = trimesh.Trimesh(
+        vertices=vertices,
+        faces=faces,
+        vertex_normals=normals / np.linalg.norm(normals, axis=1, keepdims=True),
+        visual=visual,
+        process=False,
+        validate=False,
+    )
     return mesh

@@ -299,6 +299,37 @@ def test_cache_keys_are_plain_names(tmp_path, key: str) -> None:
         RecordingCache(tmp_path).path(key)
 
 
+def test_the_live_viewer_shows_a_sessions_pair_or_says_what_is_wrong() -> None:
+    from viewer.live import with_adversary_view
+
+    world = small_world()
+    pairs = {"s1": make_query(world), "s2": make_query(world, adversary=None)}
+
+    def pair_for_session(session_id: str) -> QueryScene:
+        if session_id not in pairs:
+            raise KeyError(f"There is no session '{session_id}'.")
+        return pairs[session_id]
+
+    live = start_live_viewer(0, pair_for_session=pair_for_session)
+    try:
+        live.show_session("  ")
+        assert live.showing == "Type a session id first."
+        live.show_session("nope")
+        assert "no session 'nope'" in live.showing
+        live.show_session("s1", adversary_view=True)
+        assert "session s1" in live.showing
+        _, messages = read_recording(live.server.get_scene_serializer().serialize())
+        tinted = with_adversary_view(pairs["s1"])
+        assert tinted.drape is not None and tinted.drape.shape == (*world.shape, 3)
+        _, same = read_recording(record_query_scene(tinted, animate=False))
+        _, untinted = read_recording(record_query_scene(pairs["s1"], animate=False))
+        assert terrain_glb(messages) == terrain_glb(same) != terrain_glb(untinted)
+        live.show_session("s2", adversary_view=True)  # no adversary: shown without a tint
+        assert "session s2" in live.showing
+    finally:
+        live.stop()
+
+
 def test_the_live_viewer_serves_on_loopback_and_shows_a_pair_then_a_mission() -> None:
     live = start_live_viewer(0)
     try:
