@@ -57,7 +57,11 @@ export class Api {
     for (const fn of this.listeners) fn(state, info);
   }
 
-  async request(method, path, { body, headers = {}, keep = false, raw = false, admin = false, signal } = {}) {
+  /**
+   * One request. `keep: true` retries a lost connection until it gets through, and `note` is
+   * what the "retrying" notice adds about it (say, that an answer is kept).
+   */
+  async request(method, path, { body, headers = {}, keep = false, note = "", raw = false, admin = false, signal } = {}) {
     const init = { method, headers: { Accept: "application/json", ...headers }, signal };
     if (body instanceof FormData) init.body = body;
     else if (body !== undefined) {
@@ -102,7 +106,7 @@ export class Api {
         this.retrying += 1;
       }
       const delayMs = Math.min(8000, 500 * 2 ** Math.min(attempt - 1, 4));
-      this.emit("retrying", { attempt, delayMs, path, keep, error: failure });
+      this.emit("retrying", { attempt, delayMs, path, keep, note, error: failure });
       await sleep(delayMs, signal);
     }
   }

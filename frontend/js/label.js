@@ -250,7 +250,8 @@ async function fetchQuery() {
   const sid = encodeURIComponent(state.session.id);
   for (let attempt = 1; ; attempt += 1) {
     try {
-      return await api.get(`/api/sessions/${sid}/query`);
+      // Asking for the pair again is harmless, so a lost connection is waited out.
+      return await api.get(`/api/sessions/${sid}/query`, { keep: true });
     } catch (err) {
       if (!(err instanceof ApiError && err.status === 409) || attempt >= 4) throw err;
       const summary = await api.get(`/api/sessions/${sid}`);
@@ -353,6 +354,7 @@ async function postAnswer({ query_id, choice }) {
   return api.post(`/api/sessions/${sid}/answers`, { query_id, choice }, {
     headers: { "X-Session-Token": state.session.token },
     keep: true,
+    note: "Your answer is kept and will be sent when it is back.",
   });
 }
 
@@ -501,6 +503,15 @@ function replay() {
 
 function wire() {
   document.addEventListener("keydown", onKey);
+  // A click into the 3D view sends keys there; say how to get them back.
+  window.addEventListener("blur", () => {
+    setTimeout(() => {
+      if (document.activeElement && document.activeElement.tagName === "IFRAME" && !$("#labelling").hidden) {
+        notices.show("keys", "info", "The keys now go to the 3D view; click anywhere on the page to answer with the keys again.", { timeoutMs: 6000 });
+      }
+    }, 0);
+  });
+  window.addEventListener("focus", () => notices.clear("keys"));
   // Space on a focused button would also click it; the shortcut already handled it.
   document.addEventListener("keyup", (e) => { if (e.key === " " && !$("#labelling").hidden && e.target.matches?.("button")) e.preventDefault(); });
   document.querySelectorAll(".answer[data-choice]").forEach((b) => b.addEventListener("click", () => answer(b.dataset.choice, "click")));

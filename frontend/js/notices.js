@@ -44,7 +44,7 @@ export class Notices {
     api.onConnection((state, info) => {
       if (state === "retrying") {
         const secs = Math.round(info.delayMs / 1000) || 1;
-        const kept = info.keep ? " Your answer is kept and will be sent when it is back." : "";
+        const kept = info.note ? ` ${info.note}` : "";
         this.show("connection", "warn", `Connection lost — retrying in ${secs} s (attempt ${info.attempt}).${kept}`, {
           dismissible: false,
         });
