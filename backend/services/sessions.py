@@ -381,6 +381,20 @@ def create_session(
     assert pair is not None  # two or more candidates always leave a pair
     db.add(QueryRow(session_id=row.id, index=0, a_index=pair[0], b_index=pair[1], swapped=pair[2]))
     db.commit()
+    # The annotator asks for the first pair right away: keep the candidates at hand.
+    rows = list(
+        db.scalars(
+            select(CandidateRow)
+            .where(CandidateRow.session_id == row.id)
+            .order_by(CandidateRow.index)
+        )
+    )
+    runtime_of(db).candidates.put(
+        row.id,
+        SessionCandidates(
+            ids=tuple(r.id for r in rows), points=tuple(r.points for r in rows), features=features
+        ),
+    )
     return CreatedSession(row=row, token=token, n_candidates=len(trajectories))
 
 

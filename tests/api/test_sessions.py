@@ -396,3 +396,25 @@ def test_the_database_refuses_a_second_answer_to_one_query(
         db.add(AnswerRow(session_id=s["id"], query_id=q["query_id"], choice="b", annotator="x"))
         with pytest.raises(IntegrityError):
             db.commit()
+
+
+# ---------------------------------------------------------------------- several processes
+def test_two_servers_on_one_database_share_a_session(
+    client: TestClient, make_session: Callable[..., Session]
+) -> None:
+    """A second app (its own caches and beliefs, as another worker process) takes over mid-session."""
+    from backend.api.main import create_app
+
+    s = make_session(seed=8)
+    with TestClient(create_app(client.app.state.runtime.settings)) as other:  # type: ignore[attr-defined]
+        q = _query(client, s)
+        assert _query(other, s) == q
+        first = _answer(client, s, q["query_id"], "a").json()
+        assert _answer(other, s, q["query_id"], "a").json() == first  # idempotent across servers
+        assert _answer(other, s, q["query_id"], "b").status_code == 409
+        assert other.get(f"/api/sessions/{s['id']}/weights").json() == first["weights"]
+        q2 = _query(other, s)
+        second = _answer(other, s, q2["query_id"], "b")
+        assert second.status_code == 201
+        assert client.get(f"/api/sessions/{s['id']}/weights").json() == second.json()["weights"]
+        assert _query(client, s) == _query(other, s)

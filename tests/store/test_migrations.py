@@ -59,3 +59,15 @@ def test_upgrade_head_on_an_empty_postgres_schema_equals_the_models(
     finally:
         engine.dispose()
     assert set(Base.metadata.tables) <= tables
+
+
+def test_the_db_upgrade_command(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from backend.cli import main
+
+    monkeypatch.delenv("DATABASE_URL", raising=False)
+    assert main(["db", "upgrade", "--data-dir", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "stealthnav.db" in out and "revision 0001" in out
+    assert _diffs(f"sqlite:///{tmp_path / 'stealthnav.db'}") == []
