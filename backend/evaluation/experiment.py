@@ -384,11 +384,16 @@ def train_pbirl(
             continue
         full = np.stack([_features(sub, t.cells, mode, gamma, True) for t in cand.trajectories])
         phi = full if length_feature else full[:, :-1]
+        if float(np.ptp(phi, axis=0).max()) < 1e-9:
+            continue  # every candidate alike (e.g. nothing hides any of them): no answer informs
         pools.append(_Pool(features=phi, offset=offset, expert_features=full))
         blocks.append(phi)
         offset += len(phi)
     if not pools:
-        raise ValueError("Could not make any candidate trajectories on this world.")
+        raise ValueError(
+            f"Could not make candidate trajectories that differ in {mode} features on this world "
+            f"in {tries} tries; a larger world or other pool distances may help."
+        )
     all_phi = np.concatenate(blocks)
     n_feat = all_phi.shape[1]
     expert = SimulatedExpert(
