@@ -5,7 +5,9 @@ weights trains both learners the way the thesis's human did:
 
 * **PbIRL** answers pair queries (mutual information over candidate
   trajectories, a softmax user; ``backend.learning``), ``queries`` per
-  affordance (the thesis: 60 interactions in all);
+  affordance (the thesis: 60 interactions in all); the expert judges a path
+  by its terrain and its length (:func:`expert_weights`), the learner sees the
+  terrain shares only, or also the length ratio in the length-feature ablation;
 * **IOC** drives ``demonstrations`` paths of about ``demo_seconds`` per
   affordance (the thesis: 5 of 30 s each), through
   :class:`~backend.ioc.demonstrations.SimulatedDriver` on the true-weight

@@ -251,6 +251,12 @@ def render_markdown(results: dict[str, Any], summary: dict[str, Any], plots: dic
         f"seeds of the per-seed mean over missions. Run time {results['seconds'] / 60:.1f} min.\n"
     )
     md.append(
+        "The simulated expert judges a path by its terrain and by its length, as the true "
+        "costmap does; the thesis's PbIRL features (mean terrain shares) see only the terrain, "
+        "the length feature adds the rest (see its section). IOC demonstrations for concealment "
+        "are driven in sight of one adversary, as the thesis's were in one session.\n"
+    )
+    md.append(
         "The thesis's own figures are single runs from one start position in the Unity world, "
         "with a human expert; they are quoted for reference, not as a like-for-like comparison.\n"
     )
