@@ -89,7 +89,7 @@ def _optional_router(module: str) -> APIRouter | None:
     """The ``router`` of ``module`` when that module exists (import errors still surface)."""
     if importlib.util.find_spec(module) is None:
         return None
-    return importlib.import_module(module).router  # type: ignore[no-any-return]
+    return importlib.import_module(module).router
 
 
 def create_app(settings: Settings | None = None) -> FastAPI:
@@ -121,7 +121,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     app.state.runtime = runtime
     install_error_handlers(app)
     if settings.log_requests:
-        app.add_middleware(RequestLog)  # type: ignore[arg-type]
+        app.add_middleware(RequestLog)
 
     api = APIRouter(prefix="/api")
     for module in (health, scenes, sessions, queries, costmaps, plan, ioc):

@@ -275,11 +275,11 @@ def costmap_npy(db: Session, costmap_id: str) -> bytes:
     """The (H, W) uint8 Nav2 values as ``.npy`` bytes."""
     from backend.planning import npy_bytes
 
-    return npy_bytes(load_costmap(db, get_costmap_row(db, costmap_id)))  # type: ignore[no-any-return]
+    return npy_bytes(load_costmap(db, get_costmap_row(db, costmap_id)))
 
 
 def costmap_ros_zip(db: Session, costmap_id: str) -> bytes:
     """The costmap as a map_server YAML + PGM in a zip."""
     from backend.planning import map_server_zip_bytes
 
-    return map_server_zip_bytes(load_costmap(db, get_costmap_row(db, costmap_id)), name="costmap")  # type: ignore[no-any-return]
+    return map_server_zip_bytes(load_costmap(db, get_costmap_row(db, costmap_id)), name="costmap")

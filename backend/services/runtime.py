@@ -146,4 +146,4 @@ def runtime_of(db: Session) -> Runtime:
     runtime = db.info.get("runtime")
     if runtime is None:
         raise RuntimeError("This database session was not made by a service runtime.")
-    return runtime  # type: ignore[no-any-return]
+    return runtime

@@ -88,7 +88,7 @@ def world_of(db: Session, row: SceneRow) -> World:
             )
         return load_npz(path)
 
-    return runtime.worlds.get_or_make((row.id, row.fingerprint), load)  # type: ignore[no-any-return]
+    return runtime.worlds.get_or_make((row.id, row.fingerprint), load)
 
 
 # ---------------------------------------------------------------------- writing

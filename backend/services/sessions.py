@@ -113,7 +113,7 @@ def session_candidates(db: Session, session_id: str) -> SessionCandidates:
             features=np.array([r.features for r in rows], np.float64),
         )
 
-    return runtime.candidates.get_or_make(session_id, load)  # type: ignore[no-any-return]
+    return runtime.candidates.get_or_make(session_id, load)
 
 
 # ---------------------------------------------------------------------- belief
@@ -749,7 +749,7 @@ def delete_session(db: Session, session_id: str) -> None:
     get_session(db, session_id)
     with runtime.session_locks.hold(session_id):
         for table in (WeightSnapshot, AnswerRow, QueryRow, CandidateRow):
-            db.execute(delete(table).where(table.session_id == session_id))  # type: ignore[attr-defined]
+            db.execute(delete(table).where(table.session_id == session_id))
         db.execute(delete(LabelSession).where(LabelSession.id == session_id))
         db.commit()
     runtime.candidates.discard(session_id)

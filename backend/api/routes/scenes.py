@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any
 
 from fastapi import APIRouter, File, Form, Query, Request, Response, UploadFile
 from fastapi.concurrency import run_in_threadpool
@@ -20,7 +20,9 @@ from backend.services.errors import PayloadTooLargeError
 
 router = APIRouter(prefix="/scenes", tags=["scenes"])
 
-PNG = {200: {"content": {"image/png": {}}, "description": "A PNG image."}}
+PNG: dict[int | str, dict[str, Any]] = {
+    200: {"content": {"image/png": {}}, "description": "A PNG image."}
+}
 
 
 @router.get("", response_model=list[ScenePublic], summary="Every scene")

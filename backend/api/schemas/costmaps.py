@@ -55,10 +55,10 @@ class CostmapFields(BaseModel):
         None,
         description="Layer weights; by default 0.5/0.5 with both layers, 1/0 or 0/1 with one.",
     )
-    inflation: Inflation = Field(default_factory=Inflation)
+    inflation: Inflation = Field(default_factory=lambda: Inflation.model_validate({}))
 
 
-_COSTMAP_REQUEST = {
+_COSTMAP_REQUEST: Any = {
     "scene_id": "3f2a9c0e5b7d4e1f8a6b2c3d4e5f6a7b",
     "traversability": {"session_id": "9b1c2d3e4f5a6b7c8d9e0f1a2b3c4d5e"},
     "concealment": {

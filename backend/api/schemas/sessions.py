@@ -14,7 +14,7 @@ Acquisition = Literal[
     "mutual_information", "volume_removal", "disagreement", "regret", "thompson", "random"
 ]
 
-_SESSION_EXAMPLE: dict[str, Any] = {
+_SESSION_EXAMPLE: Any = {
     "id": "9b1c2d3e4f5a6b7c8d9e0f1a2b3c4d5e",
     "scene_id": "3f2a9c0e5b7d4e1f8a6b2c3d4e5f6a7b",
     "annotator": "alice",
@@ -164,7 +164,7 @@ class AnswerCreate(BaseModel):
     )
 
 
-_WEIGHTS_EXAMPLE = {
+_WEIGHTS_EXAMPLE: Any = {
     "mode": "traversability",
     "features": ["tree_bush", "water", "road"],
     "mean": {"tree_bush": -0.2, "water": -0.9, "road": 0.39},
