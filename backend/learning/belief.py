@@ -125,7 +125,10 @@ def uniform_on_sphere(
 def _proposal_shape(z: NDArray[np.float64]) -> NDArray[np.float64]:
     """(r, r) Cholesky factor of the chains' covariance, shrunk towards isotropy."""
     c, r = z.shape
-    cov = np.cov(z.T).reshape(r, r) if c > 1 else np.zeros((r, r))
+    if c <= r:
+        # Too few chains to estimate a shape: the spread of uniform points on the sphere.
+        return np.eye(r) / math.sqrt(r)
+    cov = np.cov(z.T).reshape(r, r)
     iso = max(float(np.trace(cov)) / r, 1e-12)
     cov = (1.0 - _SHRINKAGE) * cov + _SHRINKAGE * iso * np.eye(r)
     return np.linalg.cholesky(cov + 1e-12 * np.eye(r))

@@ -179,3 +179,17 @@ def test_belief_invariants(seed: int, k: int, onehot: bool, choices: list[str]) 
     spread = np.ptp(phi, axis=0)
     assert np.allclose(b.samples[:, spread <= 1e-12], 0.0)
     assert b.n_answers == len(answers)
+
+
+def test_a_belief_of_one_chain_still_moves() -> None:
+    phi = np.random.default_rng(0).random((6, 3))
+    b = SamplingBelief(3, seed=0, n_samples=2).update(phi, [(0, 1, "a"), (2, 3, "b")])
+    assert b.n_chains == 1
+    assert b.acceptance > 0.05
+
+
+def test_two_candidates_leave_one_direction() -> None:
+    phi = np.array([[0.7, 0.3], [0.2, 0.8]])
+    b = SamplingBelief(2, seed=0, n_samples=200).update(phi, [(0, 1, "a")] * 5)
+    assert b.rank == 1
+    assert b.mean == pytest.approx([np.sqrt(0.5), -np.sqrt(0.5)])
