@@ -75,6 +75,7 @@ async function startForm() {
   const mode = () => form.querySelector("input[name=mode]:checked").value;
   const syncMode = () => {
     picker.enable(mode() === "concealment" ? ["start", "goal", "adversary"] : ["start", "goal"]);
+    $("#points-title").textContent = mode() === "concealment" ? "Start, goal and adversary" : "Start and goal";
     modeHint.textContent = QUESTION[mode()][1];
   };
   form.querySelectorAll("input[name=mode]").forEach((r) => r.addEventListener("change", syncMode));

@@ -50,6 +50,31 @@ def make_session(
     return made  # type: ignore[no-any-return]
 
 
+def agreement_of(api: httpx.Client, first: str, second: str) -> tuple[int, int]:
+    """(pairs answered alike, pairs both answered) of two sessions, skips left out.
+
+    A pair is the same when its two trajectories are the same paths, whichever side each was on.
+    """
+
+    def preferences(session_id: str) -> dict[frozenset[tuple[float, ...]], object]:
+        ex = api.get(f"/api/sessions/{session_id}/export").raise_for_status().json()
+        path = {
+            c["trajectory_id"]: tuple(x for p in c["points"] for x in p) for c in ex["candidates"]
+        }
+        shown = {q["query_id"]: (path[q["a"]], path[q["b"]]) for q in ex["queries"]}
+        out: dict[frozenset[tuple[float, ...]], object] = {}
+        for a in ex["answers"]:
+            if a["choice"] == "skip":
+                continue
+            pa, pb = shown[a["query_id"]]
+            out[frozenset((pa, pb))] = {"a": pa, "b": pb, "equal": "equal"}[a["choice"]]
+        return out
+
+    p1, p2 = preferences(first), preferences(second)
+    shared = set(p1) & set(p2)
+    return sum(p1[k] == p2[k] for k in shared), len(shared)
+
+
 # ---------------------------------------------------------------------- /label
 def test_a_labelling_session_of_ten_answers_by_keyboard_only(
     page: Any, api_client: httpx.Client, page_errors: list[str]
@@ -70,6 +95,11 @@ def test_a_labelling_session_of_ten_answers_by_keyboard_only(
     expect(page.locator("#help")).to_contain_text("Undo the last answer")
     page.keyboard.press("Escape")
     expect(page.locator("#help")).to_be_hidden()
+    # Space replays the 3D animation of this pair: the viewer starts its recording again.
+    viewer = page.locator("#view3d-frame iframe")
+    expect(viewer).to_have_attribute("src", re.compile(r"playbackPath=.*scene\.viser"))
+    page.keyboard.press(" ")
+    expect(viewer).to_have_attribute("src", re.compile(r"&replay=\d+$"))
 
     shown: list[str] = []
 
@@ -150,6 +180,7 @@ def test_the_dashboard_lists_a_session_and_draws_its_convergence(
     page_errors: list[str],
 ) -> None:
     made = make_session(api_client, demo_scene, "Grace Admin", ["a", "b", "equal", "a", "skip"])
+    other = make_session(api_client, demo_scene, "Hal Second", ["a", "a"])
     page.goto("/admin")
     expect(page.locator("#gate")).to_be_visible()
     page.fill("#token", "not the token")
@@ -190,6 +221,20 @@ def test_the_dashboard_lists_a_session_and_draws_its_convergence(
     page.reload()
     page.wait_for_selector("body[data-view='session']")
     expect(page.locator("#gate")).to_be_hidden()
+
+    # Two annotators compared: their weights side by side, and their agreement on the pairs both
+    # were shown (same scene, points and seed: the same first pair, both answered "a", so the
+    # same second pair too; which side each was shown on is random).
+    page.click("text=← All sessions")
+    for session in (made, other):
+        page.locator(f"#sessions-table tr[data-id='{session['id']}'] input[type=checkbox]").check()
+    page.click("#compare-button")
+    expect(page.locator("#compare-chart rect")).to_have_count(2 * n_features)
+    same, both = agreement_of(api_client, made["id"], other["id"])
+    assert both >= 2
+    expect(page.locator("#agreement tbody tr").first.locator("td").nth(1)).to_have_text(
+        f"{round(100 * same / both)}% of {both}"
+    )
     assert page_errors == []
 
 
