@@ -6,6 +6,9 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 
 from backend.planning import (
     COMBINE_RULES,
@@ -123,3 +126,27 @@ def test_no_obstacles_means_no_inflation() -> None:
 def test_inflation_params_are_validated(kwargs, message) -> None:
     with pytest.raises(ValueError, match=message):
         InflationParams(**kwargs)
+
+
+values = arrays(np.uint8, 32, elements=st.integers(0, 255))
+
+
+@given(values, values)
+def test_combine_rule_invariants(base: np.ndarray, top: np.ndarray) -> None:
+    base, top = base.reshape(1, 32), top.reshape(1, 32)
+    stack = [Layer("base", base, "overwrite")]
+    both = (base != U) & (top != U)
+    graded = both & (base <= 252) & (top <= 252)
+    mx = combine_layers([*stack, Layer("top", top, "maximum")], base.shape)
+    add = combine_layers([*stack, Layer("top", top, "add")], base.shape)
+    over = combine_layers([*stack, Layer("top", top, "overwrite")], base.shape)
+    # no opinion leaves the master alone; an unknown master takes the layer
+    for out in (mx, add, over):
+        np.testing.assert_array_equal(out[top == U], base[top == U])
+        np.testing.assert_array_equal(out[(base == U) & (top != U)], top[(base == U) & (top != U)])
+    np.testing.assert_array_equal(mx[both], np.maximum(base, top)[both])
+    np.testing.assert_array_equal(over[top != U], top[top != U])
+    expected = np.minimum(base.astype(int) + top, 252)
+    np.testing.assert_array_equal(add[graded], expected[graded])
+    # adding never lowers anything, and obstacles stay obstacles
+    assert (add[both] >= np.maximum(base, top)[both]).all()
