@@ -140,3 +140,14 @@ def test_mutual_information_beats_random() -> None:
         np.mean([run("mutual_information", s) for s in seeds])
         > np.mean([run("random", s) for s in seeds]) + 0.03
     )
+
+
+def test_an_acquisition_that_cannot_rank_falls_back_to_mutual_information() -> None:
+    # Every sample has the same best candidate (0), so every pair's regret is 0.
+    phi = np.array([[1.0, 0.0], [0.0, 1.0], [0.5, 0.5], [0.4, 0.6]])
+    belief = SamplingBelief(2, seed=0, n_samples=100).update(phi, [(0, 1, "a")] * 10)
+    assert np.all(belief.samples @ (phi[0] - phi[1]) > 0)
+    asked = {frozenset((0, 1))}
+    assert select_query(phi, belief, acquisition="regret", asked=asked) == select_query(
+        phi, belief, acquisition="mutual_information", asked=asked
+    )
