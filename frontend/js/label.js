@@ -16,7 +16,6 @@ const QUESTION = {
   traversability: ["Which path would you rather drive?", "Better = faster and safer to get from start to goal."],
   concealment: ["Which path stays better hidden from the adversary?", "Better = less of the path in the adversary's line of sight (the faint tint)."],
 };
-const CHOICE_NAMES = { a: "A", b: "B", equal: "about equal", skip: "skip" };
 
 /** Map a key press to an action of the labelling view, or null. */
 export function keyAction(event) {
@@ -238,7 +237,7 @@ async function sendPendingThen(next) {
 }
 
 function handleQueryError(err) {
-  if (err instanceof ApiError && err.status === 409 && state.session) {
+  if (err.complete) {
     // Every pair has been asked: the session is complete.
     finish(err.message);
     return;
@@ -254,9 +253,14 @@ async function fetchQuery() {
       // Asking for the pair again is harmless, so a lost connection is waited out.
       return await api.get(`/api/sessions/${sid}/query`, { keep: true });
     } catch (err) {
-      if (!(err instanceof ApiError && err.status === 409) || attempt >= 4) throw err;
+      if (!(err instanceof ApiError && err.status === 409)) throw err;
+      // A 409 is either "no pair left" (the session is complete) or "busy, try again".
       const summary = await api.get(`/api/sessions/${sid}`);
-      if (summary.status === "complete") throw err;
+      if (summary.status === "complete") {
+        err.complete = true;
+        throw err;
+      }
+      if (attempt >= 4) throw err;
       await new Promise((r) => setTimeout(r, 300 * attempt));
     }
   }
@@ -543,4 +547,3 @@ const params = new URLSearchParams(location.search);
 if (params.get("session")) resume(params.get("session"), params.get("token"), Number(params.get("target")) || null);
 else startForm();
 
-export { CHOICE_NAMES };

@@ -12,7 +12,10 @@ from typing import Any
 from urllib.parse import parse_qs, urlparse
 
 import httpx
+import numpy as np
 import pytest
+
+from backend.world.grid import Grid
 
 from .live_server import LiveServer, passable_mission
 
@@ -313,3 +316,45 @@ def test_pages_fit_a_phone_and_show_keyboard_focus(
     finally:
         context.close()
     assert errors == []
+
+
+# ---------------------------------------------------------------------- the map's coordinates
+def test_the_map_draws_points_where_the_grid_puts_them(page: Any) -> None:
+    """The page's metres -> image pixel conversion is the grid's, both ways, on odd grids."""
+    rng = np.random.default_rng(7)
+    page.goto("/static/css/base.css")
+    cases = []
+    for height, width, res, origin in [
+        (8, 8, 1.0, (0.0, 0.0)),
+        (37, 61, 0.5, (-12.5, 300.25)),
+        (256, 128, 2.0, (1000.0, -40.0)),
+    ]:
+        grid = Grid(height, width, res, origin)
+        x_min, x_max, y_min, y_max = grid.extent
+        pts = np.column_stack([rng.uniform(x_min, x_max, 20), rng.uniform(y_min, y_max, 20)])
+        u, v = grid.world_to_pixel(pts[:, 0], pts[:, 1])
+        cases.append(
+            {
+                "scene": {
+                    "width": width,
+                    "height": height,
+                    "resolution": res,
+                    "origin": list(origin),
+                },
+                "points": pts.tolist(),
+                "expected": np.column_stack([u, v]).tolist(),
+            }
+        )
+    result = page.evaluate(
+        """async (cases) => {
+            const { MapFrame } = await import('/static/js/mapview.js');
+            return cases.map((c) => {
+                const f = new MapFrame(c.scene);
+                return { pixels: c.points.map((p) => f.toPixel(p)), back: c.points.map((p) => f.toWorld(f.toPixel(p))) };
+            });
+        }""",
+        cases,
+    )
+    for case, got in zip(cases, result, strict=True):
+        np.testing.assert_allclose(got["pixels"], case["expected"], atol=1e-9)
+        np.testing.assert_allclose(got["back"], case["points"], atol=1e-9)
