@@ -84,7 +84,7 @@ class _ChainState:
     """Where the chains are after some number of answers."""
 
     z: NDArray[np.float64]
-    """(C, r) chain positions, unit vectors in the identifiable subspace's coordinates."""
+    """(C, r) chain points in the identifiable subspace's coordinates (directions = weights)."""
     log_beta: NDArray[np.float64]
     """(C,) log rationality of each chain (constant when beta is fixed)."""
     sigma: float
