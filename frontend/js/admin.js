@@ -212,12 +212,15 @@ async function listView() {
   enrich(sessions, rows, () => { drawBody(); drawStrip(); });
 }
 
+const ENRICH_LIMIT = 100;
+
 /**
  * Convergence, last activity and median response time of the sessions whose summary does not
  * carry them, from each session's export (a few at a time; the table fills in as they come).
  */
 async function enrich(sessions, rows, redraw) {
-  const todo = rows.filter((r, i) => sessions[i].convergence === undefined && sessions[i].n_answers > 0);
+  // The newest first, and not more than a page's worth: each costs one export.
+  const todo = rows.filter((r, i) => sessions[i].convergence === undefined && sessions[i].n_answers > 0).slice(0, ENRICH_LIMIT);
   let next = 0;
   let frame = 0;
   const schedule = () => {
