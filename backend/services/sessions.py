@@ -248,7 +248,7 @@ def _step(
     if next_index is not None:
         select = {
             "acquisition": row.acquisition,
-            "asked": [sorted(p) for p in (asked or set())],
+            "asked": sorted(sorted(int(x) for x in p) for p in (asked or set())),
             "index": next_index,
         }
     return runtime_of(db).beliefs.step(
@@ -260,6 +260,28 @@ def _state_step(db: Session, state: _State) -> StepResult:
     """The belief for exactly the state's answers."""
     cands = session_candidates(db, state.row.id)
     return _step(db, state.row, cands.features, state.answer_tuples())
+
+
+def _speculate(
+    db: Session,
+    row: LabelSession,
+    features: NDArray[np.float64],
+    answers: list[tuple[int, int, str]],
+    query: QueryRow,
+    asked: set[frozenset[int]],
+) -> None:
+    """Let the session's worker work out what each answer to ``query`` would give, meanwhile."""
+    runtime_of(db).beliefs.speculate(
+        row.id,
+        features,
+        answers,
+        seed=row.seed,
+        group_names=row.features,
+        pair=(query.a_index, query.b_index),
+        acquisition=row.acquisition,
+        asked=[sorted(p) for p in asked | {frozenset((query.a_index, query.b_index))}],
+        index=query.index,
+    )
 
 
 def _shown_sides(
@@ -379,8 +401,12 @@ def create_session(
     first = _step(db, row, features, [], next_index=0, asked=set())
     pair = _shown_sides(row, first.pair, 0)
     assert pair is not None  # two or more candidates always leave a pair
-    db.add(QueryRow(session_id=row.id, index=0, a_index=pair[0], b_index=pair[1], swapped=pair[2]))
+    first_query = QueryRow(
+        session_id=row.id, index=0, a_index=pair[0], b_index=pair[1], swapped=pair[2]
+    )
+    db.add(first_query)
     db.commit()
+    _speculate(db, row, features, [], first_query, set())
     # The annotator asks for the first pair right away: keep the candidates at hand.
     rows = list(
         db.scalars(
@@ -491,7 +517,19 @@ def current_query(db: Session, session_id: str) -> dict[str, Any]:
         )
         db.commit()
         db.refresh(q)
+    if runtime_of(db).beliefs.workers and not runtime_of(db).beliefs.is_speculating(session_id):
+        # A server that has not seen this query yet (a restart, another process) gets ready too.
+        if state.open_query is None or state.open_query.id != q.id:
+            state = _load_state(db, session_id)
+        _speculate_open(db, state, q)
     return _query_view(db, q)
+
+
+def _speculate_open(db: Session, state: _State, q: QueryRow) -> None:
+    """Speculate on the answers to the open query ``q`` of ``state``."""
+    asked = {frozenset((x.a_index, x.b_index)) for x in state.queries if x.index < q.index}
+    cands = session_candidates(db, state.row.id)
+    _speculate(db, state.row, cands.features, state.answer_tuples(), q, asked)
 
 
 def _add_missing_query(db: Session, session_id: str) -> QueryRow:
@@ -614,19 +652,21 @@ def _answer_once(
     db.flush()  # the unique (session, query) guard fires here
     snap = _snapshot(row, answer_id, weights_view(row.mode, step.summary))
     db.add(snap)
+    next_query = None
     if pair is None:
         row.status = "complete"
     else:
-        db.add(
-            QueryRow(
-                session_id=session_id,
-                index=q.index + 1,
-                a_index=pair[0],
-                b_index=pair[1],
-                swapped=pair[2],
-            )
+        next_query = QueryRow(
+            session_id=session_id,
+            index=q.index + 1,
+            a_index=pair[0],
+            b_index=pair[1],
+            swapped=pair[2],
         )
+        db.add(next_query)
     db.commit()
+    if next_query is not None:
+        _speculate(db, row, cands.features, answers, next_query, asked)
     return _answer_view(row, answer, snap), True
 
 
@@ -665,6 +705,8 @@ def undo_last_answer(db: Session, session_id: str) -> dict[str, Any]:
         db.commit()
         state = _load_state(db, session_id)
         weights = weights_view(state.row.mode, _state_step(db, state).summary)
+        if state.open_query is not None:
+            _speculate_open(db, state, state.open_query)
     return {
         "undone_answer_id": a.id,
         "query_id": q.id,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -38,3 +40,68 @@ def test_a_worker_process_gives_what_the_calling_thread_gives() -> None:
         assert steps[0].summary["mean"]["tree"] > steps[0].summary["mean"]["water"]
     finally:
         pooled.shutdown()
+
+
+@pytest.mark.slow
+def test_a_speculated_step_is_the_step() -> None:
+    features = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.3, 0.3, 0.4]])
+    answers = [(0, 1, "a")]
+    asked = [[0, 1], [1, 2]]
+    local, pooled = BeliefPool(0), BeliefPool(1)
+    sid = "fedcba9876543210fedcba9876543210"
+    try:
+        pooled.start()
+        pooled.step(sid, features, answers, seed=2, group_names=GROUPS)
+        pooled.speculate(sid, features, answers, seed=2, group_names=GROUPS, pair=(1, 2),
+                         acquisition="mutual_information", asked=asked, index=1)  # fmt: skip
+        assert pooled.is_speculating(sid)
+        select = {"acquisition": "mutual_information", "asked": asked, "index": 2}
+        got = pooled.step(
+            sid, features, [*answers, (1, 2, "b")], seed=2, group_names=GROUPS, select=select
+        )
+        assert not pooled.is_speculating(sid)  # the other branches are dropped
+        want = local.step(
+            sid, features, [*answers, (1, 2, "b")], seed=2, group_names=GROUPS, select=select
+        )
+        assert got == want
+    finally:
+        pooled.shutdown()
+
+
+@pytest.mark.slow
+def test_labelling_through_worker_processes_gives_the_in_process_weights(tmp_path: Path) -> None:
+    """The whole answer path with speculation on, against the same answers computed in-process."""
+    from fastapi.testclient import TestClient
+
+    from backend.api.main import create_app
+    from backend.config import Settings
+
+    settings = Settings(data_dir=tmp_path, admin_token="t", demo_size=64, demo_seed=1, belief_workers=1,
+                        log_requests=False)  # fmt: skip
+    with TestClient(create_app(settings)) as c:
+        scene = c.get("/api/scenes").json()[0]["id"]
+        s = c.post("/api/sessions", json={"scene_id": scene, "annotator": "w", "mode": "traversability",
+                                          "start": [4.5, 4.5], "goal": [59.5, 59.5], "n_candidates": 5}).json()  # fmt: skip
+        h = {"X-Session-Token": s["token"]}
+        replies = []
+        for choice in ("a", "equal", "b", "skip", "a"):
+            q = c.get(f"/api/sessions/{s['id']}/query").json()
+            r = c.post(
+                f"/api/sessions/{s['id']}/answers",
+                json={"query_id": q["query_id"], "choice": choice},
+                headers=h,
+            )
+            assert r.status_code == 201, r.text
+            replies.append(r.json())
+        undone = c.delete(f"/api/sessions/{s['id']}/answers/last", headers=h).json()
+        assert undone["weights"] == replies[-2]["weights"]
+        runtime = c.app.state.runtime  # type: ignore[attr-defined]
+        assert runtime.beliefs.workers == 1
+    # The same stored answers, replayed in this process from the database.
+    with TestClient(create_app(settings.model_copy(update={"belief_workers": 0}))) as c:
+        w = c.get(f"/api/sessions/{s['id']}/weights").json()
+        assert w == replies[-2]["weights"]
+        export = c.get(
+            f"/api/sessions/{s['id']}/export", headers={"Authorization": "Bearer t"}
+        ).json()
+        assert [a["weights"] for a in export["answers"]] == [r["weights"] for r in replies[:-1]]
