@@ -144,6 +144,8 @@ class EvaluationConfig:
     """The adversary stands this far from the start (the thesis: 20 m, in sight)."""
     start_in_sight: bool = True
     """Only missions whose start the adversary sees (the thesis's setup)."""
+    avoid_groups: tuple[str, ...] = ("water",)
+    """Groups a path may cross but no mission, pool, demonstration or adversary starts or ends in."""
     margin_m: float = 40.0
     ioc_curve: tuple[int, ...] = (1, 2, 3, 4, 5)
     """Numbers of demonstrations at which the IOC alignment is measured."""
@@ -190,9 +192,14 @@ class Mission:
     """(row0, row1, col0, col1) of the world."""
 
 
-def _free_cells(world: World) -> NDArray[np.bool_]:
-    """Where the robot may stand: the obstacle-only costmap's graded cells."""
-    return np.asarray(build_costmap(world).values < INSCRIBED)
+def _free_cells(world: World, avoid_groups: tuple[str, ...] = ()) -> NDArray[np.bool_]:
+    """Where missions may start and end: free of obstacles (the obstacle-only costmap's graded
+    cells) and not in one of ``avoid_groups`` (a robot does not start in a lake)."""
+    free = np.asarray(build_costmap(world).values < INSCRIBED)
+    for g in avoid_groups:
+        if g in world.groups:
+            free &= np.asarray(world.group_map) != world.group_names.index(g)
+    return free
 
 
 def _box(world: World, cells: NDArray[np.int64], margin_m: float) -> tuple[int, int, int, int]:
@@ -230,7 +237,7 @@ def sample_missions(
     free: NDArray[np.bool_] | None = None,
 ) -> list[Mission]:
     """``n`` missions: start and goal ``mission_min..max`` m apart, adversary near the start, all on free ground."""
-    free = _free_cells(world) if free is None else free
+    free = _free_cells(world, config.avoid_groups) if free is None else free
     free_idx = np.argwhere(free)
     if len(free_idx) < 3:
         raise ValueError("The world has too little free ground for missions.")
@@ -448,15 +455,21 @@ def train_ioc(
     driver = SimulatedDriver(
         weights, noise=config.driver_noise, mode=mode, seed=seed, speed=config.driver_speed
     )
-    sub, gamma = world, None
+    sub, gamma, allowed = world, None, free
     if mode == "concealment":
         free_idx = np.argwhere(free)
         a = free_idx[rng.integers(len(free_idx))]
         box = _box(world, a[None, :], 2.0 * metres)
         sub = world.crop(*box)
+        allowed = free[box[0] : box[1], box[2] : box[3]]
         gamma = visibility(sub, world.grid.cells_to_points(a[None, :])[0]).gamma
     demos = driver.random_demonstrations(
-        sub, config.demonstrations, gamma, min_metres=0.8 * metres, max_metres=1.0 * metres
+        sub,
+        config.demonstrations,
+        gamma,
+        min_metres=0.8 * metres,
+        max_metres=1.0 * metres,
+        allowed=allowed,
     )
     curve: dict[int, float] = {}
     fit = None
@@ -607,7 +620,7 @@ def run_evaluation(
     """
     config = config or EvaluationConfig()
     t0 = time.perf_counter()
-    free = _free_cells(world)
+    free = _free_cells(world, config.avoid_groups)
     seeds: list[dict[str, Any]] = []
     for seed in range(config.seeds):
         t_seed = time.perf_counter()

@@ -178,15 +178,23 @@ class SimulatedDriver:
         min_metres: float = 30.0,
         max_metres: float = 60.0,
         region: tuple[int, int, int, int] | None = None,
+        allowed: ArrayLike | None = None,
         attempts: int = 200,
     ) -> list[Demonstration]:
         """``n`` demonstrations between random start/goal cells ``min..max`` metres apart.
 
-        ``region`` (row0, row1, col0, col1) restricts the starts and goals.
+        ``region`` (row0, row1, col0, col1) restricts the starts and goals, and so
+        does ``allowed``, an (H, W) bool mask of where they may be.
         """
         cost = self.cost_field(world, gamma)
         r0, r1, c0, c1 = region if region is not None else (0, world.height, 0, world.width)
-        free = np.argwhere(np.isfinite(cost[r0:r1, c0:c1])) + np.array([r0, c0])
+        ok = np.isfinite(cost)
+        if allowed is not None:
+            mask = np.asarray(allowed, bool)
+            if mask.shape != world.shape:
+                raise IocError(f"allowed has shape {mask.shape}; the world is {world.shape}.")
+            ok &= mask
+        free = np.argwhere(ok[r0:r1, c0:c1]) + np.array([r0, c0])
         if len(free) < 2:
             raise IocError("There is no free ground to drive demonstrations on.")
         out: list[Demonstration] = []
