@@ -87,3 +87,16 @@ def test_ioc_recovers_the_true_reward_and_reproduces_the_demonstrations(seed: in
         cells, _ = plan_cells(cost, tuple(d.cells[0]), tuple(d.cells[-1]))
         distances.append(modified_hausdorff(cells, d.cells))
     assert float(np.mean(distances)) <= 2.0
+
+
+def test_driver_starts_and_ends_only_where_allowed() -> None:
+    world = patch_world(2, 36)
+    allowed = np.zeros(world.shape, bool)
+    allowed[:, :12] = True
+    demos = SimulatedDriver(TRUE, seed=5).random_demonstrations(
+        world, 3, min_metres=10, max_metres=20, allowed=allowed
+    )
+    for d in demos:
+        assert d.cells[0, 1] < 12 and d.cells[-1, 1] < 12
+    with pytest.raises(IocError, match="allowed"):
+        SimulatedDriver(TRUE).random_demonstrations(world, 1, allowed=allowed[:5])
