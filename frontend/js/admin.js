@@ -4,7 +4,7 @@
 // "#/compare/<id>,<id>,..." several annotators side by side, "#/new" a labelling link.
 
 import { ApiError, adminToken, api } from "./api.js";
-import { SERIES_COLOURS, barChart, lineChart } from "./chart.js";
+import { SERIES_COLOURS, barChart, lineChart, weightsChart } from "./chart.js";
 import { $, fmtAgo, fmtPct, fmtSeconds, groupLabel, h, lineSwatch, median, replace, saveBlob, toMillis } from "./dom.js";
 import { MapView, costmapLegend, loadImage } from "./mapview.js";
 import { Notices } from "./notices.js";
@@ -271,7 +271,7 @@ async function sessionView(id) {
 
   const convChart = h("div", { id: "convergence-chart" });
   const convLine = h("div", { id: "convergence-line" });
-  const weightsChart = h("div", { id: "final-weights" });
+  const finalChart = h("div", { id: "final-weights" });
   const previews = h("div", { class: "previews", id: "previews" }, h("p", { class: "muted" }, h("span", { class: "spinner" }), " Building costmaps…"));
   const answersBody = h("tbody");
 
@@ -279,7 +279,11 @@ async function sessionView(id) {
     h("p", {}, h("a", { href: "#/" }, "← All sessions")),
     h("div", { class: "page-head" },
       h("div", { class: "grow" }, h("h1", {}, `${s.annotator || "Session"} · ${s.mode}`),
-        h("p", { class: "muted small" }, `${scene ? scene.name : `Scene ${s.scene_id}`} · session ${id}`)),
+        h("p", { class: "muted small" }, [
+          `${scene ? scene.name : `Scene ${s.scene_id}`} · session ${id}`,
+          s.start && s.goal ? ` · start [${s.start.join(", ")}] → goal [${s.goal.join(", ")}]` : "",
+          s.adversary ? ` · adversary [${s.adversary.join(", ")}]` : "",
+        ].join(""))),
       h("div", { class: "row actions" },
         h("button", { type: "button", id: "export-json", onclick: () => saveBlob(new Blob([JSON.stringify(ex, null, 2)], { type: "application/json" }), `session-${id}.json`) }, "Export JSON"),
         h("button", { type: "button", id: "export-csv", onclick: () => saveBlob(new Blob([answersCsv(rec)], { type: "text/csv" }), `session-${id}-answers.csv`) }, "Answers CSV"),
@@ -298,7 +302,7 @@ async function sessionView(id) {
         h("h3", { class: "sub" }, "Convergence"), convLine),
       h("section", { class: "card area-final", "aria-labelledby": "final-title" },
         h("div", { class: "card-head" }, h("h2", { id: "final-title" }, "Final weights"), h("span", { class: "muted small" }, "mean ± spread")),
-        weightsChart),
+        finalChart),
       h("section", { class: "card area-previews", "aria-labelledby": "prev-title" },
         h("div", { class: "card-head" }, h("h2", { id: "prev-title" }, "Costmap previews")), previews, costmapLegend(), attributionLine(scene)),
       h("section", { class: "card area-answers", "aria-labelledby": "ans-title" },
@@ -324,14 +328,9 @@ async function sessionView(id) {
     replace(convChart, h("p", { class: "empty" }, "No answers yet."));
     convLine.previousSibling.hidden = true;
   }
-  barChart(weightsChart, {
-    categories: feats.map(groupLabel),
-    series: [{ name: "final", values: feats.map((f) => finalW.mean?.[f] ?? 0), errors: feats.map((f) => finalW.std?.[f] ?? 0), colour: "#1d3b53" }],
-    domain: [-1, 1],
-    label: "Final learned weights with their spread",
-  });
+  weightsChart(finalChart, { features: feats, ...finalW }, "Final learned weights with their spread");
 
-  drawAnswers(answersBody, rec, scene);
+  drawAnswers(answersBody, rec, scene, s);
   costmapPreviews(previews, s, scene).catch((err) => replace(previews, h("p", { class: "notice error" }, err.message)));
 }
 
@@ -346,7 +345,7 @@ function choicePill(choice) {
   return h("span", { class: `choice choice-${choice}` }, swatch, CHOICE_TEXT[choice] || choice);
 }
 
-function drawAnswers(tbody, rec, scene) {
+function drawAnswers(tbody, rec, scene, session) {
   if (!rec.answers.length) {
     replace(tbody, h("tr", {}, h("td", { colspan: 4, class: "empty" }, "No answers yet.")));
     return;
@@ -374,6 +373,7 @@ function drawAnswers(tbody, rec, scene) {
       m.setScene(scene);
       m.setBase(`/api/scenes/${encodeURIComponent(scene.id)}/map.png`).then(() => {
         m.setTrajectories([{ points: pa, kind: "a" }, { points: pb, kind: "b" }]);
+        m.setMarkers({ start: session.start, goal: session.goal, adversary: session.adversary });
         m.fitTo([...(pa || []), ...(pb || [])], 6);
         m.resizer.disconnect();
       });

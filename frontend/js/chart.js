@@ -1,7 +1,7 @@
 // Small SVG charts: horizontal bars with a spread (weights) and lines over answers (convergence).
 // Both redraw themselves when their container changes width.
 
-import { h } from "./dom.js";
+import { groupLabel, h } from "./dom.js";
 
 const NS = "http://www.w3.org/2000/svg";
 
@@ -124,6 +124,22 @@ function renderBars(width, { categories, series, domain, format = (v) => v.toFix
   });
   if (lo < 0 && hi > 0) svg.append(s("line", { class: "zero", x1: x(0), x2: x(0), y1: top, y2: height - 20 }));
   return svg;
+}
+
+/**
+ * Learned weights (an API weights record: features, mean, std, uninformed) as bars with their
+ * spread. Groups no answer can inform (every candidate has the same share of them) are marked,
+ * so nobody reads meaning into their bars.
+ */
+export function weightsChart(el, weights, label = "Learned weights") {
+  const features = weights.features || Object.keys(weights.mean || {});
+  const uninformed = new Set(weights.uninformed || []);
+  barChart(el, {
+    categories: features.map((f) => (uninformed.has(f) ? `${groupLabel(f)} (n/a)` : groupLabel(f))),
+    series: [{ name: "mean", values: features.map((f) => (weights.mean || {})[f] ?? 0), errors: features.map((f) => (weights.std || {})[f] || 0), colour: "#1d3b53" }],
+    domain: [-1, 1],
+    label,
+  });
 }
 
 /**

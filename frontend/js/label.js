@@ -1,8 +1,8 @@
 // The annotator's page (/label): start a session, answer pairs by keyboard, see progress.
 
 import { ApiError, api } from "./api.js";
-import { barChart } from "./chart.js";
-import { $, fmtPct, groupLabel, h, replace } from "./dom.js";
+import { weightsChart } from "./chart.js";
+import { $, fmtPct, h, replace } from "./dom.js";
 import { MapView, costmapLegend, mapLegend } from "./mapview.js";
 import { Notices } from "./notices.js";
 import { PointPicker, attributionLine, loadScenes, sceneOptions } from "./picker.js";
@@ -186,6 +186,7 @@ async function openSession(session) {
   $("#question").textContent = q;
   $("#question-hint").textContent = hint;
   $("#n-target").textContent = ` / ${session.target}`;
+  $("#who").textContent = [session.annotator, session.mode].filter(Boolean).join(" · ");
   const weightsHint = "Higher = preferred terrain, relative to the average group. Whiskers show the spread.";
   $("#weights-hint").textContent = session.mode === "concealment"
     ? "Higher = a better concealer. Bars show the mean, whiskers the spread."
@@ -332,21 +333,6 @@ function showProgress(weights) {
   meter.setAttribute("aria-valuenow", String(Math.round(100 * c)));
   meter.firstElementChild.style.width = `${Math.round(100 * c)}%`;
   weightsChart($("#weights-chart"), weights, `Learned weights after ${n} answers`);
-}
-
-/**
- * The learned weights as bars with their spread. Groups no answer can inform (every candidate
- * has the same share of them) are marked, so nobody reads meaning into their bars.
- */
-function weightsChart(el, weights, label) {
-  const features = weights.features || Object.keys(weights.mean || {});
-  const uninformed = new Set(weights.uninformed || []);
-  barChart(el, {
-    categories: features.map((f) => (uninformed.has(f) ? `${groupLabel(f)} (n/a)` : groupLabel(f))),
-    series: [{ name: "mean", values: features.map((f) => weights.mean[f]), errors: features.map((f) => (weights.std || {})[f] || 0), colour: "#1d3b53" }],
-    domain: [-1, 1],
-    label,
-  });
 }
 
 function isFinished(weights) {
