@@ -38,7 +38,9 @@ from numpy.typing import NDArray
 
 _SESSIONS_HELD = 512
 _BRANCHES_HELD = 8
-CHOICES = ("a", "b", "equal", "skip")
+SPECULATED = ("a", "b", "skip")
+"""The answers worked out ahead: the two sides, and skip (no sampler run, only the next pair).
+"About equal" is rarer; it is computed when it comes."""
 
 
 @dataclass(frozen=True)
@@ -293,7 +295,7 @@ class BeliefPool:
         }
         base = [(int(i), int(j), str(c)) for i, j, c in answers]
         futures = {}
-        for choice in CHOICES:
+        for choice in SPECULATED:
             branch = [*base, (int(pair[0]), int(pair[1]), choice)]
             args = (session_id, np.asarray(features, np.float64), branch, int(seed),
                     list(group_names), select)  # fmt: skip
