@@ -46,6 +46,7 @@ def scene_summary(row: SceneRow) -> dict[str, Any]:
         "groups": {k: list(v) for k, v in row.groups.items()},
         "lethal": list(row.lethal),
         "source": row.source,
+        "attribution": row.attribution,
         "created_at": row.created_at,
     }
 
@@ -113,6 +114,7 @@ def add_world(
         array_file="",
         source=source,
         source_detail=detail,
+        attribution=world.attribution,
     )
     db.add(row)
     db.flush()  # assigns the id

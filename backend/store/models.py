@@ -88,6 +88,8 @@ class SceneRow(Base):
     """'demo' or 'upload'."""
     source_detail: Mapped[dict[str, Any]]
     """The demo's seed and size, or the uploaded file's name."""
+    attribution: Mapped[str] = mapped_column(Text, default="", server_default="")
+    """Credit owed for the map data (e.g. OpenStreetMap's), shown wherever the map is."""
 
 
 class LabelSession(Base):

@@ -77,13 +77,19 @@ def test_upload_a_native_npz_keeps_its_arrays(
     client: TestClient, make_flat_world: Callable[..., World]
 ) -> None:
     w = make_flat_world(
-        12, 10, cells={"tree": [(2, 3)], "building": [(5, 5)]}, heights={"tree": 4.0}, name="yard"
+        12,
+        10,
+        cells={"tree": [(2, 3)], "building": [(5, 5)]},
+        heights={"tree": 4.0},
+        name="yard",
+        attribution="drawn by hand for this test",
     )
     r = _upload(client, "yard.npz", npz_bytes(w))
     assert r.status_code == 201, r.text
     s = r.json()
     assert (s["width"], s["height"], s["name"]) == (10, 12, "yard")
     assert s["lethal"] == ["building"]
+    assert s["attribution"] == "drawn by hand for this test"
     png = client.get(f"/api/scenes/{s['id']}/map.png")
     assert png.status_code == 200 and png.headers["content-type"] == "image/png"
     assert _png_size(png.content) == (10, 12)

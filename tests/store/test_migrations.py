@@ -69,5 +69,10 @@ def test_the_db_upgrade_command(
     monkeypatch.delenv("DATABASE_URL", raising=False)
     assert main(["db", "upgrade", "--data-dir", str(tmp_path)]) == 0
     out = capsys.readouterr().out
-    assert "stealthnav.db" in out and "revision 0001" in out
+    from alembic.script import ScriptDirectory
+
+    from backend.store.migrate import alembic_config
+
+    head = ScriptDirectory.from_config(alembic_config("sqlite://")).get_current_head()
+    assert "stealthnav.db" in out and f"revision {head}" in out
     assert _diffs(f"sqlite:///{tmp_path / 'stealthnav.db'}") == []

@@ -43,6 +43,7 @@ class ScenePublic(BaseModel):
                     "groups": {"tree_bush": ["tree", "bush"], "water": ["water"]},
                     "lethal": ["building"],
                     "source": "demo",
+                    "attribution": "",
                     "created_at": "2026-01-01T12:00:00Z",
                 }
             ]
@@ -59,6 +60,7 @@ class ScenePublic(BaseModel):
     groups: dict[str, list[str]]
     lethal: list[str]
     source: str = Field(description="'demo' or 'upload'.")
+    attribution: str = Field("", description="Credit owed for the map data; show it with the map.")
     created_at: datetime
 
 
