@@ -120,3 +120,14 @@ def test_summary_means_over_missions_then_spreads_over_seeds() -> None:
     assert _spread([15.0, 30.0]) == "22.5 ± 10.6"
     assert _spread([0.25], scale=100, unit="%") == "25.0%"
     assert _spread([]) == "–"
+
+
+def test_evaluate_command_rejects_bad_counts(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from backend.cli import main
+
+    assert main(["evaluate", "--world", "demo", "--seeds", "0", "--out", str(tmp_path)]) == 2
+    assert "--seeds must be at least 1" in capsys.readouterr().err
+    assert main(["evaluate", "--world", "demo", "--missions", "0", "--out", str(tmp_path)]) == 2
+    assert not any(tmp_path.iterdir())
