@@ -19,6 +19,7 @@ from typing import Any
 
 from fastapi import APIRouter, FastAPI
 from fastapi.concurrency import run_in_threadpool
+from fastapi.responses import JSONResponse
 from fastapi.staticfiles import StaticFiles
 
 from backend import __version__
@@ -29,6 +30,9 @@ from backend.services.runtime import Runtime, build_runtime
 from backend.services.startup import prepare, start_live_viewer
 
 access_log = logging.getLogger("stealthnav.access")
+
+UPLOAD_OVERHEAD_BYTES = 1 << 20
+"""Room for multipart headers and form fields on top of the largest scene file."""
 
 DESCRIPTION = """
 Learn how a ground robot should value terrain from an expert's pairwise
@@ -85,6 +89,65 @@ class RequestLog:
             )
 
 
+class BodySizeGuard:
+    """Refuse a request body over ``limit`` bytes with the API's own 413 ``{"detail": ...}``.
+
+    A declared length over the limit is refused before any of the body is read; a
+    body without one (chunked) is cut off as soon as it passes the limit, so a huge
+    upload never fills the disk.
+    """
+
+    def __init__(self, app: Any, limit: int) -> None:
+        self.app = app
+        self.limit = limit
+
+    def _refusal(self) -> JSONResponse:
+        return JSONResponse(
+            {
+                "detail": f"The request body is larger than the {self.limit / 1e6:g} MB this "
+                "server accepts; crop or downsample the scene."
+            },
+            status_code=413,
+        )
+
+    async def __call__(self, scope: dict[str, Any], receive: Any, send: Any) -> None:
+        if scope["type"] != "http":
+            await self.app(scope, receive, send)
+            return
+        declared = dict(scope.get("headers") or []).get(b"content-length", b"")
+        if declared.isdigit() and int(declared) > self.limit:
+            await self._refusal()(scope, receive, send)
+            return
+        received = 0
+        cut_off = False
+        started = False
+
+        async def counted_receive() -> dict[str, Any]:
+            nonlocal received, cut_off
+            message: dict[str, Any] = await receive()
+            if message["type"] == "http.request":
+                received += len(message.get("body", b""))
+                if received > self.limit:
+                    cut_off = True
+                    return {"type": "http.disconnect"}  # the app stops reading here
+            return message
+
+        async def guarded_send(message: dict[str, Any]) -> None:
+            nonlocal started
+            if cut_off:
+                return  # the app's reply to the "disconnect" is replaced by the 413
+            started = started or message["type"] == "http.response.start"
+            await send(message)
+
+        try:
+            await self.app(scope, counted_receive, guarded_send)
+        except Exception:
+            if not cut_off:
+                raise
+        if cut_off and not started:
+            await self._refusal()(scope, receive, send)
+
+
 def _optional_router(module: str) -> APIRouter | None:
     """The ``router`` of ``module`` when that module exists (import errors still surface)."""
     if importlib.util.find_spec(module) is None:
@@ -120,6 +183,7 @@ def create_app(settings: Settings | None = None) -> FastAPI:
     )
     app.state.runtime = runtime
     install_error_handlers(app)
+    app.add_middleware(BodySizeGuard, limit=settings.max_upload_bytes + UPLOAD_OVERHEAD_BYTES)
     if settings.log_requests:
         app.add_middleware(RequestLog)
 

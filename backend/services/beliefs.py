@@ -149,8 +149,11 @@ def _slot_main(high: Any, low: Any, results: Any) -> None:
             return
         task_id, kind, args = task
         try:
-            value = beliefs.step(*args) if kind == "step" else beliefs.forget(*args)
-            results.put((task_id, True, value))
+            if kind == "step":
+                results.put((task_id, True, beliefs.step(*args)))
+            else:
+                beliefs.forget(*args)
+                results.put((task_id, True, None))
         except Exception as exc:  # the caller re-raises it
             results.put((task_id, False, exc))
 
@@ -264,8 +267,8 @@ class BeliefPool:
                 # Answered (or moved on): the other branches will not be asked for.
                 self._speculative.pop(session_id, None)
         if ready is not None and not ready.cancelled():
-            return ready.result()  # type: ignore[no-any-return]
-        return slot.submit("step", args, urgent=True).result()  # type: ignore[no-any-return]
+            return ready.result()
+        return slot.submit("step", args, urgent=True).result()
 
     def speculate(
         self,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import io
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -134,6 +134,27 @@ def test_an_npz_missing_a_key_names_it(client: TestClient) -> None:
 def test_an_upload_over_the_limit_is_a_413_and_leaves_nothing(client: TestClient) -> None:
     before_files = _scene_files(client)
     r = _upload(client, "huge.npz", b"\0" * 2_100_000)
+    assert r.status_code == 413
+    assert "MB" in r.json()["detail"]
+    assert _scene_files(client) == before_files
+
+
+def test_a_body_far_over_the_limit_is_cut_off_with_a_413(client: TestClient) -> None:
+    before_files = _scene_files(client)
+    r = _upload(client, "huge.npz", b"\0" * 3_200_000)
+    assert r.status_code == 413
+    assert "MB" in r.json()["detail"]
+
+    def chunks() -> Iterator[bytes]:  # no declared length: cut off while it streams
+        yield b"--xyz\r\nContent-Disposition: form-data; name=file; filename=big.npz\r\n\r\n"
+        for _ in range(40):
+            yield b"\0" * 100_000
+
+    r = client.post(
+        "/api/scenes/upload",
+        content=chunks(),
+        headers={"content-type": "multipart/form-data; boundary=xyz"},
+    )
     assert r.status_code == 413
     assert "MB" in r.json()["detail"]
     assert _scene_files(client) == before_files

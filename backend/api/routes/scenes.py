@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any
 
-from fastapi import APIRouter, File, Form, Query, Request, Response, UploadFile
+from fastapi import APIRouter, File, Form, Query, Response, UploadFile
 from fastapi.concurrency import run_in_threadpool
 
 from backend.api.deps import AdminDep, DbDep, RuntimeDep
@@ -56,16 +56,14 @@ def create_scene(body: SceneCreate, db: DbDep) -> dict[str, object]:
     responses=error_responses(400, 413),
 )
 async def upload_scene(
-    request: Request,
     db: DbDep,
     runtime: RuntimeDep,
     file: Annotated[UploadFile, File(description="A native .npz or a ROS bundle .zip.")],
     name: Annotated[str, Form(max_length=200)] = "",
 ) -> dict[str, object]:
+    # The app refuses bodies far over the limit before reading them (BodySizeGuard);
+    # this counts the file itself.
     limit = runtime.settings.max_upload_bytes
-    declared = request.headers.get("content-length")
-    if declared is not None and declared.isdigit() and int(declared) > limit + 64 * 1024:
-        raise PayloadTooLargeError(_too_large(limit))
     filename = file.filename or "upload"
 
     def store() -> dict[str, object]:
