@@ -24,7 +24,7 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from backend.config import Settings
 from backend.services.beliefs import BeliefPool
-from backend.store import DataDir, make_engine
+from backend.store import DataDir, make_engine, make_session_factory
 
 T = TypeVar("T")
 
@@ -124,7 +124,7 @@ def build_runtime(settings: Settings) -> Runtime:
     """The runtime for ``settings``: engine, session factory and data dir (made if missing)."""
     data = DataDir(settings.data_dir)
     engine = make_engine(settings.resolved_database_url)
-    factory: sessionmaker[Session] = sessionmaker(engine, expire_on_commit=False)
+    factory = make_session_factory(engine)
     from backend.services.startup import resolve_admin_token
 
     token, made = resolve_admin_token(settings, data.root)

@@ -40,6 +40,10 @@ def make_engine(url: str) -> Engine:
     return create_engine(url, pool_pre_ping=True, pool_size=20, max_overflow=20)
 
 
-def make_session_factory(engine: Engine) -> sessionmaker[Session]:
-    """Sessions that keep loaded rows usable after commit (responses are built after it)."""
-    return sessionmaker(engine, expire_on_commit=False)
+def make_session_factory(engine: Engine, **info: Any) -> sessionmaker[Session]:
+    """Sessions that keep loaded rows usable after commit (responses are built after it).
+
+    ``info`` is copied into every session's ``Session.info`` (the services find their
+    runtime there).
+    """
+    return sessionmaker(engine, expire_on_commit=False, info=info)
