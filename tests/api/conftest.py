@@ -82,6 +82,12 @@ def open_points(world: World, clearance_m: float = 4.0) -> np.ndarray:
 
 
 @pytest.fixture(scope="session")
+def open_ground() -> Callable[[World], np.ndarray]:
+    """The ``open_points`` of a world: cell centres well away from obstacles and water."""
+    return open_points
+
+
+@pytest.fixture(scope="session")
 def mission(world: World) -> dict[str, list[float]]:
     """A start and a goal in open ground, far apart, and an adversary between them."""
     pts = open_points(world)

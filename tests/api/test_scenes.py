@@ -224,14 +224,34 @@ def test_visibility_refusals(
         assert "adversary" in r.json()["detail"] and "off the map" in r.json()["detail"]
 
 
-def test_delete_a_scene_needs_the_admin_token(client: TestClient, admin: dict[str, str]) -> None:
+def test_delete_a_scene_needs_the_admin_token(
+    client: TestClient, admin: dict[str, str], open_ground: Callable[[World], np.ndarray]
+) -> None:
+    from backend.world.demo import demo_world
+
     sid = client.post("/api/scenes", json={"demo": {"size": 64, "seed": 2}}).json()["id"]
+    ground = open_ground(demo_world(seed=2, size=64))
     assert client.delete(f"/api/scenes/{sid}").status_code == 401
     assert (
         client.delete(f"/api/scenes/{sid}", headers={"Authorization": "Bearer wrong"}).status_code
         == 401
     )
+    pts = [
+        ground[np.argmin(ground.sum(axis=1))].tolist(),
+        ground[np.argmax(ground.sum(axis=1))].tolist(),
+    ]
+    made = client.post("/api/sessions", json={"scene_id": sid, "annotator": "x", "mode": "traversability",
+                                              "start": pts[0], "goal": pts[1], "n_candidates": 3})  # fmt: skip
+    assert made.status_code == 201, made.text
+    weights = {g: 1.0 for g in client.get(f"/api/scenes/{sid}").json()["groups"]}
+    cm = client.post(
+        "/api/costmaps", json={"scene_id": sid, "traversability": {"weights": weights}}
+    )
+    assert cm.status_code == 201
     assert client.delete(f"/api/scenes/{sid}", headers=admin).status_code == 204
     assert client.get(f"/api/scenes/{sid}").status_code == 404
+    # Everything made on the scene goes with it.
+    assert client.get(f"/api/costmaps/{cm.json()['id']}").status_code == 404
+    assert client.get(f"/api/sessions/{made.json()['id']}").status_code == 404
     root = client.app.state.runtime.data.root  # type: ignore[attr-defined]
     assert not (root / "scenes" / f"{sid}.npz").exists()
