@@ -136,6 +136,7 @@ def _slot_main(high: Any, low: Any, results: Any) -> None:
     import backend.learning  # noqa: F401  # loaded before the first task, not during it
 
     beliefs = _Beliefs()
+    dropped: set[int] = set()
     results.put((0, True, "ready"))
     while True:
         try:
@@ -148,6 +149,13 @@ def _slot_main(high: Any, low: Any, results: Any) -> None:
         if task is None:
             return
         task_id, kind, args = task
+        if kind == "drop":  # speculation nobody will ask for any more: skip it when it comes
+            dropped.update(args)
+            continue
+        if task_id in dropped:
+            dropped.discard(task_id)
+            results.put((task_id, True, None))
+            continue
         try:
             if kind == "step":
                 results.put((task_id, True, beliefs.step(*args)))
@@ -182,8 +190,15 @@ class _Slot:
             task_id = self._next
             self._next += 1
             self._futures[task_id] = future
+        future.task_id = task_id  # type: ignore[attr-defined]  # for drop()
         (self._high if urgent else self._low).put((task_id, kind, args))
         return future
+
+    def drop(self, futures: Sequence[Future[Any]]) -> None:
+        """Tell the worker to skip these queued speculative tasks (their results go unused)."""
+        ids = [f.task_id for f in futures if not f.done()]  # type: ignore[attr-defined]
+        if ids:
+            self._high.put((0, "drop", ids))
 
     def _read(self) -> None:
         while True:
@@ -262,10 +277,12 @@ class BeliefPool:
         if slot is None:
             return self._local.step(*args)
         with self._spec_lock:
-            ready = self._speculative.get(session_id, {}).get(self._key(answers, select))
+            branches = self._speculative.get(session_id, {})
+            ready = branches.get(self._key(answers, select))
             if ready is not None or select is not None:
                 # Answered (or moved on): the other branches will not be asked for.
                 self._speculative.pop(session_id, None)
+                slot.drop([f for f in branches.values() if f is not ready])
         if ready is not None and not ready.cancelled():
             return ready.result()
         return slot.submit("step", args, urgent=True).result()
@@ -304,7 +321,9 @@ class BeliefPool:
                     list(group_names), select)  # fmt: skip
             futures[self._key(branch, select)] = slot.submit("step", args, urgent=False)
         with self._spec_lock:
+            stale = self._speculative.get(session_id, {})
             self._speculative[session_id] = futures
+        slot.drop(list(stale.values()))
 
     def is_speculating(self, session_id: str) -> bool:
         with self._spec_lock:
