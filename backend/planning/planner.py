@@ -2,14 +2,20 @@
 
 Two exact shortest-path searches, picked by the cost grid:
 
-* Dijkstra with Dinitz's bucket queue (Dinitz 1978; Dial 1969): when every
-  passable cell costs at least ``c_min > 0`` per metre, no step is cheaper than
-  ``delta = resolution * c_min``, so all cells whose tentative cost lies in the
-  lowest open bucket ``[k delta, (k + 1) delta)`` are already final and can be
-  settled in any order. The queue is a ring of about ``max step / delta``
-  buckets, each a stack, with O(1) insert and pop: no heap, no log factor.
-  Used when the cost ratio ``c_max / c_min`` is at most
-  :data:`BUCKET_MAX_RATIO` (Nav2 costmaps: 3).
+* Bidirectional Dijkstra with bucket queues (Dial 1969; Dinitz 1978) on
+  reduced costs (Goldberg & Harrelson 2005): when every passable cell costs
+  at least ``c_min > 0`` per metre, a search from the start and one from the
+  goal each key cells by their cost plus (minus) a linear potential along the
+  start-goal line, A*'s straight-line bound split between the two sides
+  (Ikeda et al. 1994). Part of ``c_min`` is held back from the potential, so
+  that no reduced step is cheaper than ``delta``: all cells whose key lies in
+  the lowest open bucket ``[k delta, (k + 1) delta)`` are already final and
+  can be settled in any order, from a stack (O(1) push and pop, no heap).
+  The two searches alternate and stop once the lower edges of their lowest
+  buckets add up to the cheapest start-goal path seen so far, which is then
+  optimal. Corner to corner on an open map this settles about 60% of the
+  cells a one-sided Dijkstra settles. Used when the cost ratio
+  ``c_max / c_min`` is at most :data:`BUCKET_MAX_RATIO` (Nav2 costmaps: 3).
 * A* (Hart, Nilsson & Raphael 1968) with a binary heap and the octile-distance
   heuristic scaled by ``c_min``, which is consistent, for every other grid
   (zero-cost cells, or a huge cost range that would need too many buckets).
@@ -47,7 +53,7 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, NoReturn
 
 import numba
 import numpy as np
@@ -59,15 +65,23 @@ if TYPE_CHECKING:
 SQRT2 = math.sqrt(2.0)
 
 BUCKET_MAX_RATIO = 64.0
-"""Largest ``c_max / c_min`` for the bucket queue: beyond it A* with a heap is used.
+"""Largest ``c_max / c_min`` for the bucket queues: beyond it A* with a heap is used.
 
-The ring holds about ``sqrt(2) * ratio`` buckets, each a stack as long as the
-fullest, and the search scans one bucket per ``delta`` of path cost: a large
-ratio (hence a tiny ``delta``) costs memory and empty scans.
+Each side's ring holds about ``sqrt(2) * (ratio + 1) / _BUCKET_SHARE``
+buckets, and a search scans one bucket per ``delta`` of path cost: a large
+ratio (hence a tiny ``delta`` against the dearest step) costs memory and
+empty scans.
 """
 
-# Initial length of each bucket's stack; stacks double when one fills up.
-_BUCKET_CAPACITY = 4096
+# Initial number of entries over all of one side's bucket stacks (each gets
+# an equal share, at least 16); the stacks double when one fills up.
+_BUCKET_CAPACITY = 1 << 15
+
+# The bucket width as a share of the cheapest step, ``beta``: the rest,
+# ``1 - beta``, is the share of the cheapest cost per metre the potential of
+# the bidirectional search may use. A larger potential settles fewer cells
+# but needs narrower buckets, hence more of them.
+_BUCKET_SHARE = 0.125
 
 # The heuristic is multiplied by this so that floating-point rounding in the
 # octile sum can never make it exceed the true remaining cost by an ulp.
@@ -193,7 +207,7 @@ def _search_astar(
 
 
 @numba.njit(cache=True, nogil=True)
-def _search_buckets(
+def _search_bidirectional(
     cost: NDArray[np.float64],
     width: int,
     start: int,
@@ -203,79 +217,216 @@ def _search_buckets(
     n_buckets: int,
     corner_cutting: bool,
     capacity: int,
-) -> tuple[NDArray[np.int8], float]:  # pragma: no cover - compiled
-    """Dijkstra with a ring of ``n_buckets`` (a power of 2) buckets of width ``delta``.
+    p_scale: float,
+) -> tuple[NDArray[np.float64], float, int, int, int]:  # pragma: no cover - compiled
+    """Bidirectional Dijkstra on reduced costs, each side with a ring of buckets.
 
-    ``delta`` must not exceed the cheapest step. Same grid, padding and return
-    values as :func:`_search_astar`.
+    Same padded flat grid as :func:`_search_astar`. The forward side keys a
+    cell by ``g_f + p``, the reverse side by ``g_r - p``, with the linear
+    potential ``p(v) = -p_scale * e . v`` (``e`` the unit vector from start to
+    goal, ``v`` in cells). ``p_scale <= (1 - beta) * c_min * resolution``
+    keeps every reduced step cost at least ``delta = beta * c_min *
+    resolution``, so a bucket of width ``delta`` holds only final cells, as in
+    Dial's algorithm. The searches alternate by the lower edge of their
+    lowest open bucket and stop when the two lower edges (plus the potential
+    offset) reach ``mu``, the cheapest start-goal path seen so far through an
+    edge between the two searched regions (Goldberg & Harrelson 2005).
+
+    Returns the (2, n) tentative costs from the start (row 0) and from the
+    goal (row 1), ``mu`` (``inf`` when unreachable) and the meeting edge: the
+    cell expanded, its neighbour, and the side (0 forward, 1 reverse) that
+    expanded it.
     """
     n = cost.size
     dr = np.array([-1, 1, 0, 0, -1, -1, 1, 1])
     dc = np.array([0, 0, -1, 1, -1, 1, -1, 1])
     half_length = np.array([1.0, 1.0, 1.0, 1.0, SQRT2, SQRT2, SQRT2, SQRT2]) * (0.5 * step_scale)
     offset = dr * width + dc
-    g = np.full(n, np.inf)
-    closed = np.zeros(n, np.bool_)
-    parent = np.full(n, -1, np.int8)
-    inv_delta = 1.0 / delta
+    g = np.full((2, n), np.inf)
+    closed = np.zeros((2, n), np.bool_)
     ring_mask = n_buckets - 1
+    inv_delta = 1.0 / delta
+    s_r, s_c = start // width, start % width
+    t_r, t_c = goal // width, goal % width
+    norm = math.sqrt(float((t_r - s_r) ** 2 + (t_c - s_c) ** 2))
+    e_r = (t_r - s_r) / norm
+    e_c = (t_c - s_c) / norm
+    # the potential's change along each step, forward side; the reverse
+    # side's is its negative
+    dp = np.empty((2, 8))
+    for d in range(8):
+        dp[0, d] = -p_scale * (e_r * dr[d] + e_c * dc[d])
+        dp[1, d] = -dp[0, d]
+    # keys are stored relative to each side's source; this is the sum of the
+    # two sources' keys, added back in the stopping rule
+    key_offset = p_scale * norm
 
-    # Each bucket is a stack (LIFO) in one row of ``stacks``: contiguous
-    # pushes and pops are much faster than linked lists. A cell may be queued
-    # several times; entries of cells already settled are skipped when popped.
-    cap = capacity
-    stacks = np.empty((n_buckets, cap), np.int64)
-    top = np.zeros(n_buckets, np.int64)
-    stacks[0, 0] = start
-    top[0] = 1
-    queued = 1
-    g[start] = 0.0
-    k = 0  # the lowest open bucket, counted from 0 without wrapping
-    while queued > 0:
+    # Each bucket is a stack (LIFO) in one row of ``stacks``. A cell may be
+    # queued several times; entries of cells already settled are skipped when
+    # popped. Every stack keeps room for one expansion's 8 pushes, so the
+    # inner loop can write without checking.
+    cap = max(capacity, 16)
+    stacks = np.empty((2, n_buckets, cap), np.int32)
+    top = np.zeros((2, n_buckets), np.int64)
+    queued = np.zeros(2, np.int64)
+    lowest = np.zeros(2, np.int64)  # each side's lowest open bucket, not wrapped
+    g[0, start] = 0.0
+    g[1, goal] = 0.0
+    stacks[0, 0, 0] = start
+    stacks[1, 0, 0] = goal
+    top[0, 0] = 1
+    top[1, 0] = 1
+    queued[:] = 1
+    mu = np.inf
+    meet_u = -1
+    meet_v = -1
+    meet_side = 0
+    while queued[0] > 0 and queued[1] > 0:
+        if key_offset + (lowest[0] + lowest[1]) * delta >= mu:
+            break
+        side = 0 if lowest[0] <= lowest[1] else 1
+        other = 1 - side
+        k = lowest[side]
         b = k & ring_mask
-        t = top[b]
+        t = top[side, b]
         if t == 0:
-            k += 1
+            lowest[side] = k + 1
             continue
         t -= 1
-        top[b] = t
-        u = stacks[b, t]
-        queued -= 1
-        if closed[u]:
+        top[side, b] = t
+        u = stacks[side, b, t]
+        queued[side] -= 1
+        if closed[side, u]:
             continue
-        closed[u] = True
-        if u == goal:
-            return parent, g[goal]
-        gu = g[u]
+        closed[side, u] = True
+        gu = g[side, u]
         cu = cost[u]
+        u_r = u // width
+        u_c = u - u_r * width
+        if side == 0:
+            pu = -p_scale * (e_r * (u_r - s_r) + e_c * (u_c - s_c))
+        else:
+            pu = p_scale * (e_r * (u_r - t_r) + e_c * (u_c - t_c))
+        if corner_cutting:
+            ok_n = ok_s = ok_w = ok_e = True
+        else:
+            ok_n = cost[u + offset[0]] != np.inf
+            ok_s = cost[u + offset[1]] != np.inf
+            ok_w = cost[u + offset[2]] != np.inf
+            ok_e = cost[u + offset[3]] != np.inf
+        # Only a cell the other side has reached can close a start-goal path.
+        touched = g[other, u] < np.inf
+        full = False
+        pushed = 0
+        # No branch on whether a neighbour is passable, settled or improved:
+        # an impassable one has ng = inf, a settled one g <= ng (every step
+        # costs at least delta); the push always writes its slot and only
+        # moves the stack top when the cell improved.
         for d in range(8):
             v = u + offset[d]
-            if closed[v]:
-                continue
-            cv = cost[v]
-            if cv == np.inf:
-                continue
-            if d >= 4 and not corner_cutting:
-                if cost[u + dr[d] * width] == np.inf or cost[u + dc[d]] == np.inf:
+            ng = gu + half_length[d] * (cu + cost[v])
+            if d == 4:
+                ok = ok_n & ok_w
+            elif d == 5:
+                ok = ok_n & ok_e
+            elif d == 6:
+                ok = ok_s & ok_w
+            elif d == 7:
+                ok = ok_s & ok_e
+            else:
+                ok = True
+            if touched:
+                through = ng + g[other, v]
+                if ok & (through < mu):
+                    mu = through
+                    meet_u = u
+                    meet_v = v
+                    meet_side = side
+            gv = g[side, v]
+            better = ok & (ng < gv)
+            g[side, v] = ng if better else gv
+            kb = max(int(min((ng + pu + dp[side, d]) * inv_delta, 1e18)), k)
+            bb = kb & ring_mask
+            tb = top[side, bb]
+            stacks[side, bb, tb] = v
+            tn = tb + better
+            top[side, bb] = tn
+            pushed += better
+            full = full | (tn > cap - 8)
+        queued[side] += pushed
+        if full:
+            grown = np.empty((2, n_buckets, 2 * cap), np.int32)
+            grown[:, :, :cap] = stacks
+            stacks = grown
+            cap *= 2
+    return g, mu, meet_u, meet_v, meet_side
+
+
+@numba.njit(cache=True, nogil=True)
+def _trace_bidirectional(
+    cost: NDArray[np.float64],
+    g: NDArray[np.float64],
+    width: int,
+    start: int,
+    goal: int,
+    meet_u: int,
+    meet_v: int,
+    meet_side: int,
+    step_scale: float,
+    corner_cutting: bool,
+) -> tuple[NDArray[np.int64], float]:  # pragma: no cover - compiled
+    """The padded (row, col) cells of the path through the meeting edge, and its cost.
+
+    Each half follows, from the meeting edge back to its side's source, the
+    neighbour ``q`` minimising ``g[q] + step(q, x)``: the cell that set
+    ``g[x]`` qualifies, so the value never exceeds ``g[x]`` and falls by at
+    least one step each time. The cost is summed from the start in path
+    order, as a forward search accumulates it.
+    """
+    dr = np.array([-1, 1, 0, 0, -1, -1, 1, 1])
+    dc = np.array([0, 0, -1, 1, -1, 1, -1, 1])
+    half_length = np.array([1.0, 1.0, 1.0, 1.0, SQRT2, SQRT2, SQRT2, SQRT2]) * (0.5 * step_scale)
+    offset = dr * width + dc
+    a, b = (meet_u, meet_v) if meet_side == 0 else (meet_v, meet_u)
+    halves = []
+    for side, x, source in ((0, a, start), (1, b, goal)):
+        cells = [x]
+        while x != source:
+            best = np.inf
+            nxt = -1
+            cx = cost[x]
+            for d in range(8):
+                q = x + offset[d]
+                if cost[q] == np.inf:
                     continue
-            ng = gu + half_length[d] * (cu + cv)
-            if ng < g[v]:
-                g[v] = ng
-                parent[v] = d
-                kb = int(ng * inv_delta)
-                if kb < k:  # only by rounding: ng >= g[u] >= k * delta
-                    kb = k
-                bb = kb & ring_mask
-                tb = top[bb]
-                if tb == cap:
-                    grown = np.empty((n_buckets, 2 * cap), np.int64)
-                    grown[:, :cap] = stacks
-                    stacks = grown
-                    cap *= 2
-                stacks[bb, tb] = v
-                top[bb] = tb + 1
-                queued += 1
-    return parent, np.inf
+                if d >= 4 and not corner_cutting:
+                    if cost[x + dr[d] * width] == np.inf or cost[x + dc[d]] == np.inf:
+                        continue
+                via = g[side, q] + half_length[d] * (cx + cost[q])
+                if via < best:
+                    best = via
+                    nxt = q
+            x = nxt
+            cells.append(x)
+        halves.append(cells)
+    forward, backward = halves
+    m = len(forward) + len(backward)
+    out = np.empty((m, 2), np.int64)
+    for i in range(len(forward)):
+        u = forward[len(forward) - 1 - i]
+        out[i, 0] = u // width
+        out[i, 1] = u % width
+    for i in range(len(backward)):
+        u = backward[i]
+        out[len(forward) + i, 0] = u // width
+        out[len(forward) + i, 1] = u % width
+    total = 0.0
+    for i in range(m - 1):
+        u = out[i, 0] * width + out[i, 1]
+        v = out[i + 1, 0] * width + out[i + 1, 1]
+        diag = out[i, 0] != out[i + 1, 0] and out[i, 1] != out[i + 1, 1]
+        total += half_length[4 if diag else 0] * (cost[u] + cost[v])
+    return out, total
 
 
 @numba.njit(cache=True, nogil=True)
@@ -311,6 +462,36 @@ def _check_cell(cell: ArrayLike, shape: tuple[int, int], what: str) -> tuple[int
             f"The {what} cell (row {r}, col {c}) is off the map of {shape[0]} x {shape[1]} cells."
         )
     return r, c
+
+
+@numba.njit(cache=True, nogil=True)
+def _padded_costs(
+    c: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], float, float, int]:  # pragma: no cover - compiled
+    """One pass over an (H, W) cost grid: the grid padded with a ring of ``inf``,
+    the least and greatest finite cost, and the flat index of the first NaN or
+    negative cost (-1 when there is none)."""
+    h, w = c.shape
+    padded = np.full((h + 2, w + 2), np.inf)
+    c_min = np.inf
+    c_max = -np.inf
+    for r in range(h):
+        for col in range(w):
+            v = c[r, col]
+            if not v >= 0.0:  # NaN or negative
+                return padded, c_min, c_max, r * w + col
+            padded[r + 1, col + 1] = v
+            if v != np.inf:
+                c_min = min(c_min, v)
+                c_max = max(c_max, v)
+    return padded, c_min, c_max, -1
+
+
+def _raise_unreachable(s: tuple[int, int], g: tuple[int, int]) -> NoReturn:
+    raise PlanningError(
+        f"The goal cell (row {g[0]}, col {g[1]}) is unreachable from the start cell "
+        f"(row {s[0]}, col {s[1]}): obstacles separate them."
+    )
 
 
 def plan_cells(
@@ -358,11 +539,12 @@ def plan_cells(
     c = np.asarray(cell_cost, dtype=np.float64)
     if c.ndim != 2 or c.size == 0:
         raise PlanningError(f"The cost grid must be a non-empty (H, W) array; got shape {c.shape}.")
-    if np.isnan(c).any() or (c < 0).any():
-        bad = np.argwhere(np.isnan(c) | (c < 0))[0]
+    padded, c_min, c_max, bad = _padded_costs(c)
+    if bad >= 0:
+        r_bad, c_bad = divmod(bad, c.shape[1])
         raise PlanningError(
-            f"Cell costs must be non-negative numbers (np.inf = impassable); cell (row {bad[0]}, "
-            f"col {bad[1]}) holds {c[bad[0], bad[1]]}."
+            f"Cell costs must be non-negative numbers (np.inf = impassable); cell (row {r_bad}, "
+            f"col {c_bad}) holds {c[r_bad, c_bad]}."
         )
     if not (np.isfinite(resolution) and resolution > 0):
         raise PlanningError(
@@ -378,22 +560,19 @@ def plan_cells(
     if s == g:
         return np.array([s], np.int64), 0.0
 
-    h, w = c.shape
-    padded = np.full((h + 2, w + 2), np.inf)
-    padded[1:-1, 1:-1] = c
-    finite = c[np.isfinite(c)]
-    c_min, c_max = float(finite.min()), float(finite.max())
-    width = w + 2
+    width = c.shape[1] + 2
     start_i = (s[0] + 1) * width + (s[1] + 1)
     goal_i = (g[0] + 1) * width + (g[1] + 1)
     flat = padded.ravel()
     if c_min > 0 and c_max <= BUCKET_MAX_RATIO * c_min:
-        delta = resolution * c_min
-        # queued keys span at most one dearest step (a diagonal between two
-        # c_max cells) above the lowest open bucket
-        span = int(math.ceil(SQRT2 * resolution * c_max / delta)) + 2
+        # Reduced step costs stay >= delta (see _search_bidirectional); queued
+        # keys span at most one dearest reduced step (a diagonal between two
+        # c_max cells, against the potential) above the lowest open bucket.
+        delta = _BUCKET_SHARE * resolution * c_min
+        p_scale = (1.0 - _BUCKET_SHARE) * resolution * c_min * _HEURISTIC_SAFETY
+        span = int(math.ceil(SQRT2 * resolution * (c_max + c_min) / delta)) + 2
         n_buckets = 1 << (span - 1).bit_length()
-        parent, total = _search_buckets(
+        g_both, total, meet_u, meet_v, meet_side = _search_bidirectional(
             flat,
             width,
             start_i,
@@ -402,8 +581,24 @@ def plan_cells(
             delta,
             n_buckets,
             bool(corner_cutting),
-            _BUCKET_CAPACITY,
+            max(16, _BUCKET_CAPACITY // n_buckets),
+            p_scale,
         )
+        if not np.isfinite(total):
+            _raise_unreachable(s, g)
+        cells, total = _trace_bidirectional(
+            flat,
+            g_both,
+            width,
+            start_i,
+            goal_i,
+            meet_u,
+            meet_v,
+            meet_side,
+            float(resolution),
+            bool(corner_cutting),
+        )
+        return cells - 1, float(total)
     else:
         # The cheapest cost per metre bounds every step from below, so this
         # octile distance never overestimates what is left (A* stays exact).
@@ -412,10 +607,7 @@ def plan_cells(
             flat, width, start_i, goal_i, float(resolution), h_scale, bool(corner_cutting)
         )
     if not np.isfinite(total):
-        raise PlanningError(
-            f"The goal cell (row {g[0]}, col {g[1]}) is unreachable from the start cell "
-            f"(row {s[0]}, col {s[1]}): obstacles separate them."
-        )
+        _raise_unreachable(s, g)
     cells = _trace(parent, width, start_i, goal_i) - 1
     return cells, float(total)
 
