@@ -5,10 +5,19 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Any
 
+import os
+
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from backend.world import World
+
+# Shared, loaded machines make timings meaningless (no deadlines), and CI must
+# not pass or fail by the luck of the draw: there, examples are derandomised.
+settings.register_profile("dev", deadline=None)
+settings.register_profile("ci", deadline=None, derandomize=True, print_blob=True)
+settings.load_profile("ci" if os.environ.get("CI") else "dev")
 
 SMALL_CLASSES = ("grass", "tree", "building", "water", "sand", "rock", "road")
 SMALL_GROUPS = {

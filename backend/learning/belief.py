@@ -283,10 +283,20 @@ class SamplingBelief:
 
     @property
     def mean(self) -> NDArray[np.float64]:
-        """(G,) the normalised mean of the samples (unit norm; zeros if they cancel exactly)."""
+        """(G,) the normalised mean of the samples (unit norm).
+
+        When the samples cancel (a belief symmetric about the origin, e.g. two
+        candidates judged "about equal"), their mean has no direction; the
+        principal axis of the samples stands in, signed so that its largest
+        component is positive, and ``convergence`` (near 0) says how little it means.
+        """
         m = self.samples.mean(axis=0)
         norm = float(np.linalg.norm(m))
-        return m / norm if norm > 0 else m
+        if norm > 1e-12:
+            return m / norm
+        _, vectors = np.linalg.eigh(self.samples.T @ self.samples)
+        axis = vectors[:, -1]
+        return axis if axis[np.argmax(np.abs(axis))] > 0 else -axis
 
     @property
     def std(self) -> NDArray[np.float64]:

@@ -193,3 +193,13 @@ def test_two_candidates_leave_one_direction() -> None:
     b = SamplingBelief(2, seed=0, n_samples=200).update(phi, [(0, 1, "a")] * 5)
     assert b.rank == 1
     assert b.mean == pytest.approx([np.sqrt(0.5), -np.sqrt(0.5)])
+
+
+def test_a_symmetric_belief_still_reports_a_unit_axis() -> None:
+    # Two candidates judged about equal: the posterior is symmetric about 0 along
+    # their one difference, so the samples' mean can cancel exactly.
+    phi = np.array([[0.7, 0.3], [0.2, 0.8]])
+    for seed in range(40):
+        b = SamplingBelief(2, seed=seed, n_samples=40).update(phi, [(0, 1, "equal")])
+        assert np.linalg.norm(b.mean) == pytest.approx(1.0)
+        assert abs(abs(b.mean[0]) - np.sqrt(0.5)) < 1e-9
