@@ -151,6 +151,7 @@ def test_zero_costs_and_start_equal_goal() -> None:
         ((1, 1), (0, 0), "start cell .row 1, col 1. is impassable"),
         ((0, 0), (1, 1), "goal cell .row 1, col 1. is impassable"),
         ((0, 0), (6, 6), "goal cell .row 6, col 6. is unreachable"),
+        ((6, 6), (0, 0), "goal cell .row 0, col 0. is unreachable"),
     ],
 )
 def test_bad_cells_are_refused_naming_which(start, goal, message) -> None:
@@ -234,6 +235,59 @@ def test_any_small_grid_matches_dijkstra(cost: np.ndarray, data) -> None:
     cells, got = plan_cells(cost, start, goal, corner_cutting=corner_cutting)
     assert got == pytest.approx(expected, rel=1e-9)
     assert_valid_path(cost, cells, start, goal, corner_cutting)
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    arrays(
+        np.float64,
+        st.tuples(st.integers(2, 12), st.integers(2, 12)),
+        elements=st.one_of(st.floats(0.5, 3.0), st.just(np.inf)),
+    ),
+    st.data(),
+)
+def test_any_small_grid_in_the_bucket_range_matches_dijkstra(cost: np.ndarray, data) -> None:
+    # cost ratio <= 6: the bidirectional bucket search, meeting anywhere
+    free = np.argwhere(np.isfinite(cost))
+    assume(len(free) >= 2)
+    i, j = data.draw(st.lists(st.integers(0, len(free) - 1), min_size=2, max_size=2, unique=True))
+    start, goal = tuple(int(v) for v in free[i]), tuple(int(v) for v in free[j])
+    corner_cutting = data.draw(st.booleans())
+    resolution = data.draw(st.sampled_from([0.25, 1.0, 3.0]))
+    expected = reference_cost(cost, start, goal, resolution, corner_cutting)
+    if not np.isfinite(expected):
+        with pytest.raises(PlanningError, match="unreachable"):
+            plan_cells(cost, start, goal, resolution=resolution, corner_cutting=corner_cutting)
+        return
+    cells, got = plan_cells(cost, start, goal, resolution=resolution, corner_cutting=corner_cutting)
+    assert got == pytest.approx(expected, rel=1e-9)
+    assert path_cost(cost, cells, resolution) == pytest.approx(got, rel=1e-9)
+    assert_valid_path(cost, cells, start, goal, corner_cutting)
+
+
+def test_cost_is_summed_from_the_start_along_the_path() -> None:
+    # The two searches meet in the middle, but the cost reported is the sum a
+    # one-sided search from the start accumulates, step after step: equal to
+    # the last bit to any other planner that sums the same way (MCP_Geometric).
+    rng = np.random.default_rng(5)
+    cost = 1.0 + 2.0 * rng.integers(0, 253, (96, 96)) / 252.0
+    cost[rng.random(cost.shape) < 0.1] = np.inf
+    cost[0, 0] = cost[95, 95] = 1.0
+    cells, got = plan_cells(cost, (0, 0), (95, 95), resolution=0.5)
+    total = 0.0
+    for (r0, c0), (r1, c1) in zip(cells[:-1], cells[1:], strict=True):
+        length = SQRT2 if r0 != r1 and c0 != c1 else 1.0
+        total += length * (0.5 * 0.5) * (cost[r0, c0] + cost[r1, c1])
+    assert got == total
+    assert got == pytest.approx(reference_cost(cost, (0, 0), (95, 95), 0.5, False), rel=1e-12)
+
+
+def test_neighbouring_start_and_goal() -> None:
+    cost = np.full((5, 5), 2.0)
+    cells, got = plan_cells(cost, (2, 2), (3, 3))
+    assert cells.tolist() == [[2, 2], [3, 3]] and got == pytest.approx(2 * SQRT2, rel=1e-15)
+    cells, got = plan_cells(cost, (2, 2), (2, 1))
+    assert cells.tolist() == [[2, 2], [2, 1]] and got == 2.0
 
 
 def test_bucket_stacks_grow_when_full(monkeypatch) -> None:
