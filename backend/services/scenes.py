@@ -30,6 +30,8 @@ from backend.world import World
 log = logging.getLogger(__name__)
 
 UPLOAD_SUFFIXES = (".npz", ".zip")
+OSM_RESOLUTION_RANGE = (0.25, 50.0)
+"""Metres per cell an OpenStreetMap upload may be rasterised at."""
 
 
 # ---------------------------------------------------------------------- reading
@@ -156,16 +158,43 @@ def create_demo_scene(
     )
 
 
-def import_scene_file(db: Session, *, path: Path, filename: str, name: str = "") -> SceneRow:
-    """A new scene from an uploaded native ``.npz`` or ROS bundle ``.zip`` at ``path``.
+def import_scene_file(
+    db: Session,
+    *,
+    path: Path,
+    filename: str,
+    name: str = "",
+    resolution: float | None = None,
+) -> SceneRow:
+    """A new scene from an uploaded file at ``path``, its format told by ``filename``.
 
-    Raises ``ValueError`` (the format's own message) when the file is malformed.
+    A native ``.npz``, a ROS bundle ``.zip``, or an OpenStreetMap extract
+    (``.osm.pbf`` / ``.osm``) rasterised at ``resolution`` metres per cell
+    (default 1.0; only OpenStreetMap uploads take one). Raises ``ValueError``
+    (the format's own message, naming ``filename``) when the file is malformed.
     """
+    from backend.world.osm import osm_format
+
+    osm = osm_format(filename)
+    if osm is not None:
+        return _import_osm_file(
+            db,
+            path=path,
+            filename=filename,
+            name=name,
+            fmt=osm,
+            resolution=1.0 if resolution is None else resolution,
+        )
     suffix = Path(filename).suffix.lower()
     if suffix not in UPLOAD_SUFFIXES:
         raise ValueError(
-            f"'{filename}' is neither a native scene (.npz) nor a ROS bundle (.zip); "
-            "upload one of those."
+            f"'{filename}' is neither a native scene (.npz), a ROS bundle (.zip) nor an "
+            "OpenStreetMap extract (.osm.pbf or .osm); upload one of those."
+        )
+    if resolution is not None:
+        raise ValueError(
+            f"'{filename}' carries its own resolution; 'resolution' applies only to "
+            "OpenStreetMap uploads (.osm.pbf or .osm), so leave it out."
         )
     from backend.world.formats import load_npz, load_ros_bundle
 
@@ -178,6 +207,30 @@ def import_scene_file(db: Session, *, path: Path, filename: str, name: str = "")
         name=name or world.name or Path(filename).stem,
         source="upload",
         detail={"filename": filename},
+    )
+
+
+def _import_osm_file(
+    db: Session, *, path: Path, filename: str, name: str, fmt: str, resolution: float
+) -> SceneRow:
+    """A new scene rasterised from the OpenStreetMap extract at ``path`` (named ``filename``)."""
+    low, high = OSM_RESOLUTION_RANGE
+    if not low <= resolution <= high:
+        raise ValueError(
+            f"A resolution of {resolution:g} m per cell is outside {low:g}..{high:g}; "
+            "pick one in that range."
+        )
+    from backend.world.osm import import_osm
+
+    # The upload sits under a temporary name: fmt says what it is, label how to name it.
+    stem = Path(filename).name.split(".")[0] or "OpenStreetMap"
+    world = import_osm(path, fmt=fmt, label=filename, resolution=resolution, name=stem)
+    return add_world(
+        db,
+        world,
+        name=name or stem,
+        source="upload",
+        detail={"filename": filename, "format": f"osm-{fmt}", "resolution": resolution},
     )
 
 

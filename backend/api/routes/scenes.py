@@ -17,6 +17,7 @@ from backend.api.schemas.scenes import (
 )
 from backend.services import scenes
 from backend.services.errors import PayloadTooLargeError
+from backend.services.scenes import OSM_RESOLUTION_RANGE
 
 router = APIRouter(prefix="/scenes", tags=["scenes"])
 
@@ -48,23 +49,70 @@ def create_scene(body: SceneCreate, db: DbDep) -> dict[str, object]:
     return scenes.scene_summary(row)
 
 
+UPLOAD_DESCRIPTION = """
+Multipart, field `file`, one of:
+
+- a native scene `.npz` (the keys API.md lists);
+- a ROS bundle `.zip` (`scene.yaml` plus map_server masks);
+- an OpenStreetMap extract, `.osm.pbf` or `.osm` (XML): its features are
+  rasterised into the terrain classes at `resolution` metres per cell
+  (form field or query parameter, 0.25..50, default 1.0; only OpenStreetMap
+  uploads take it). The scene's `attribution` is then
+  `"© OpenStreetMap contributors"`; show it with the map (ODbL).
+
+An optional form field `name` names the scene (default: the file's name).
+A malformed file -> 400 saying what is wrong with it (naming the uploaded
+file); nothing half-made is kept. A file over the server's limit -> 413.
+"""
+
+
 @router.post(
     "/upload",
     status_code=201,
     response_model=ScenePublic,
-    summary="Upload a native .npz scene or a ROS bundle .zip",
+    summary="Upload a native .npz scene, a ROS bundle .zip or an OpenStreetMap .osm.pbf / .osm",
+    description=UPLOAD_DESCRIPTION,
     responses=error_responses(400, 413),
 )
 async def upload_scene(
     db: DbDep,
     runtime: RuntimeDep,
-    file: Annotated[UploadFile, File(description="A native .npz or a ROS bundle .zip.")],
+    file: Annotated[
+        UploadFile,
+        File(description="A native .npz, a ROS bundle .zip, or an OpenStreetMap .osm.pbf / .osm."),
+    ],
     name: Annotated[str, Form(max_length=200)] = "",
+    resolution: Annotated[
+        float | None,
+        Form(
+            ge=OSM_RESOLUTION_RANGE[0],
+            le=OSM_RESOLUTION_RANGE[1],
+            allow_inf_nan=False,
+            description="Metres per cell for an OpenStreetMap upload (default 1.0).",
+            examples=[2.0],
+        ),
+    ] = None,
+    resolution_query: Annotated[
+        float | None,
+        Query(
+            alias="resolution",
+            ge=OSM_RESOLUTION_RANGE[0],
+            le=OSM_RESOLUTION_RANGE[1],
+            allow_inf_nan=False,
+            description="The same as the form field `resolution`, as a query parameter.",
+        ),
+    ] = None,
 ) -> dict[str, object]:
     # The app refuses bodies far over the limit before reading them (BodySizeGuard);
     # this counts the file itself.
     limit = runtime.settings.max_upload_bytes
     filename = file.filename or "upload"
+    if resolution is not None and resolution_query is not None and resolution != resolution_query:
+        raise ValueError(
+            f"The form says resolution {resolution:g} and the query {resolution_query:g}; "
+            "give it once."
+        )
+    cell_size = resolution if resolution is not None else resolution_query
 
     def store() -> dict[str, object]:
         with runtime.data.temporary(suffix=".upload") as tmp:
@@ -77,9 +125,12 @@ async def upload_scene(
                     out.write(chunk)
             if copied == 0:
                 raise ValueError(
-                    f"'{filename}' is empty; upload a .npz scene or a ROS bundle .zip."
+                    f"'{filename}' is empty; upload a .npz scene, a ROS bundle .zip "
+                    "or an OpenStreetMap .osm.pbf."
                 )
-            row = scenes.import_scene_file(db, path=tmp, filename=filename, name=name)
+            row = scenes.import_scene_file(
+                db, path=tmp, filename=filename, name=name, resolution=cell_size
+            )
         return scenes.scene_summary(row)
 
     return await run_in_threadpool(store)
