@@ -465,7 +465,13 @@ def describe_session(db: Session, session_id: str) -> dict[str, Any]:
 
 
 def list_sessions(db: Session) -> list[dict[str, Any]]:
-    """Every session's summary, newest first."""
+    """Every session's summary, newest first, with its dashboard figures.
+
+    Each item adds ``convergence`` (of the weights snapshot stored with the latest
+    answer; None before the first), ``last_activity`` (the latest answer's time, or
+    the creation time) and ``median_response_ms`` (None when no answer has a
+    response time): all read from stored rows, no belief is rebuilt.
+    """
     n_answers = dict(
         db.execute(select(AnswerRow.session_id, func.count()).group_by(AnswerRow.session_id)).all()
     )
@@ -474,6 +480,39 @@ def list_sessions(db: Session) -> list[dict[str, Any]]:
             select(CandidateRow.session_id, func.count()).group_by(CandidateRow.session_id)
         ).all()
     )
+    last_answer = dict(
+        db.execute(
+            select(AnswerRow.session_id, func.max(AnswerRow.answered_at)).group_by(
+                AnswerRow.session_id
+            )
+        ).all()
+    )
+    # Undo deletes an answer's snapshot with it, so the largest n_answers is the latest.
+    latest = (
+        select(
+            WeightSnapshot.session_id.label("session_id"),
+            func.max(WeightSnapshot.n_answers).label("n_answers"),
+        )
+        .group_by(WeightSnapshot.session_id)
+        .subquery()
+    )
+    convergence = dict(
+        db.execute(
+            select(WeightSnapshot.session_id, WeightSnapshot.convergence).join(
+                latest,
+                (WeightSnapshot.session_id == latest.c.session_id)
+                & (WeightSnapshot.n_answers == latest.c.n_answers),
+            )
+        ).all()
+    )
+    # A portable SQL median needs window functions per dialect; one float column is cheap.
+    times: dict[str, list[float]] = {}
+    for sid, ms in db.execute(
+        select(AnswerRow.session_id, AnswerRow.response_ms).where(
+            AnswerRow.response_ms.is_not(None)
+        )
+    ):
+        times.setdefault(sid, []).append(float(ms))
     rows = db.scalars(
         select(LabelSession).order_by(LabelSession.created_at.desc(), LabelSession.id.desc())
     )
@@ -481,6 +520,12 @@ def list_sessions(db: Session) -> list[dict[str, Any]]:
     for row in rows:
         s = session_summary(row, int(n_answers.get(row.id, 0)))
         s["n_candidates"] = int(n_cands.get(row.id, 0))
+        conv = convergence.get(row.id)
+        s["convergence"] = None if conv is None else float(min(1.0, max(0.0, conv)))
+        last = last_answer.get(row.id)
+        s["last_activity"] = as_utc(last) if last is not None else s["created_at"]
+        own = times.get(row.id)
+        s["median_response_ms"] = float(np.median(own)) if own else None
         out.append(s)
     return out
 

@@ -214,13 +214,19 @@ async function listView() {
 
 const ENRICH_LIMIT = 100;
 
+/** Whether a list item carries the dashboard's figures itself (servers that list them do). */
+export function carriesFigures(s) {
+  return "convergence" in s && "last_activity" in s && "median_response_ms" in s;
+}
+
 /**
  * Convergence, last activity and median response time of the sessions whose summary does not
- * carry them, from each session's export (a few at a time; the table fills in as they come).
+ * carry them (an older server), from each session's export (a few at a time; the table fills
+ * in as they come). A server that lists them costs no export at all.
  */
 async function enrich(sessions, rows, redraw) {
   // The newest first, and not more than a page's worth: each costs one export.
-  const todo = rows.filter((r, i) => sessions[i].convergence === undefined && sessions[i].n_answers > 0).slice(0, ENRICH_LIMIT);
+  const todo = rows.filter((r, i) => !carriesFigures(sessions[i]) && sessions[i].n_answers > 0).slice(0, ENRICH_LIMIT);
   let next = 0;
   let frame = 0;
   const schedule = () => {

@@ -184,6 +184,8 @@ def test_the_dashboard_lists_a_session_and_draws_its_convergence(
 ) -> None:
     made = make_session(api_client, demo_scene, "Grace Admin", ["a", "b", "equal", "a", "skip"])
     other = make_session(api_client, demo_scene, "Hal Second", ["a", "a"])
+    exports: list[str] = []
+    page.on("request", lambda req: exports.append(req.url) if "/export" in req.url else None)
     page.goto("/admin")
     expect(page.locator("#gate")).to_be_visible()
     page.fill("#token", "not the token")
@@ -195,8 +197,10 @@ def test_the_dashboard_lists_a_session_and_draws_its_convergence(
     row = page.locator(f"#sessions-table tr[data-id='{made['id']}']")
     expect(row).to_contain_text("Grace Admin")
     expect(row.locator("td").nth(4)).to_have_text("5")
-    # Filled in from the session's record: convergence and median response time.
+    # Convergence and median response time come with the list: no export per session.
     expect(row.locator(".conv")).to_contain_text("%")
+    expect(row.locator("td").nth(7)).not_to_have_text("—")
+    assert exports == []
     page.fill("#filter", "grace")
     expect(page.locator("#sessions-table tbody tr")).to_have_count(1)
     page.locator("th[data-col='answers'] button").click()

@@ -15,6 +15,7 @@ from backend.api.schemas.sessions import (
     SessionCreate,
     SessionCreated,
     SessionExport,
+    SessionListItem,
     SessionPublic,
     UndoPublic,
     WeightsPublic,
@@ -52,8 +53,11 @@ def create_session(body: SessionCreate, db: DbDep) -> dict[str, Any]:
 
 @router.get(
     "",
-    response_model=list[SessionPublic],
+    response_model=list[SessionListItem],
     summary="Every session, newest first (admin)",
+    description="Each summary also carries `convergence` (after the latest answer, null "
+    "before the first), `last_activity` (ISO time of the latest answer, else of creation) and "
+    "`median_response_ms` (null when no answer has a response time), read from stored rows.",
     responses=error_responses(401),
 )
 def list_sessions(db: DbDep, _admin: AdminDep) -> list[dict[str, Any]]:

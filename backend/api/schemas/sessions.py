@@ -97,6 +97,35 @@ class SessionPublic(BaseModel):
     created_at: datetime
 
 
+class SessionListItem(SessionPublic):
+    """A row of ``GET /api/sessions``: the summary plus what the dashboard shows at a glance."""
+
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {
+                    **_SESSION_EXAMPLE,
+                    "n_answers": 12,
+                    "convergence": 0.71,
+                    "last_activity": "2026-01-01T12:09:41Z",
+                    "median_response_ms": 4210.0,
+                }
+            ]
+        }
+    )
+
+    convergence: float | None = Field(
+        description="0..1, how collapsed the belief is after the last answer (the weights "
+        "snapshot stored with it); null before the first answer."
+    )
+    last_activity: datetime = Field(
+        description="When the latest answer was given, or the session created if none was."
+    )
+    median_response_ms: float | None = Field(
+        description="Median time from showing a pair to its answer; null when no answer has one."
+    )
+
+
 class SessionCreated(SessionPublic):
     model_config = ConfigDict(
         json_schema_extra={"examples": [{**_SESSION_EXAMPLE, "token": "q2cX...session-token"}]}
