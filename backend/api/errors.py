@@ -2,7 +2,8 @@
 
 - ``ValueError`` from the core or a service (a point off the map, a malformed
   file, an unreachable goal) -> 400 with its one-sentence message;
-- :class:`NotFoundError` -> 404, :class:`ConflictError` -> 409,
+- :class:`NotFoundError` -> 404, :class:`ConflictError` -> 409 (with its
+  ``status`` word and a ``Retry-After`` header when it has them),
   :class:`UnauthorizedError` -> 401, :class:`PayloadTooLargeError` -> 413;
 - anything else is our bug: logged with its traceback, answered with a 500
   that says so and leaks nothing.
@@ -42,7 +43,12 @@ def install_error_handlers(app: FastAPI) -> None:
 
     @app.exception_handler(ConflictError)
     async def conflict(_request: Request, exc: ConflictError) -> JSONResponse:
-        return JSONResponse({"detail": _detail(exc, "Conflict.")}, status_code=409)
+        # A client tells "nothing left" from "try again" by status, not by parsing the sentence.
+        body: dict[str, str] = {"detail": _detail(exc, "Conflict.")}
+        if exc.status is not None:
+            body["status"] = exc.status
+        headers = None if exc.retry_after is None else {"Retry-After": str(exc.retry_after)}
+        return JSONResponse(body, status_code=409, headers=headers)
 
     @app.exception_handler(UnauthorizedError)
     async def unauthorized(_request: Request, exc: UnauthorizedError) -> JSONResponse:

@@ -13,7 +13,27 @@ class NotFoundError(Exception):
 
 
 class ConflictError(Exception):
-    """A request that conflicts with what is stored: a stale or repeated answer (409)."""
+    """A request that conflicts with what is stored: a stale or repeated answer (409).
+
+    ``status`` (when set) is a word a client can branch on, sent beside the detail;
+    ``retry_after`` (seconds, when set) says the same request may succeed later.
+    """
+
+    status: str | None = None
+    retry_after: int | None = None
+
+
+class SessionCompleteError(ConflictError):
+    """Every pair of a labelling session's candidates has been asked: nothing left to show."""
+
+    status = "complete"
+
+
+class SessionBusyError(ConflictError):
+    """Other writers kept changing the session meanwhile: the same request again shortly."""
+
+    status = "busy"
+    retry_after = 1
 
 
 class UnauthorizedError(Exception):

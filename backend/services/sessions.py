@@ -33,7 +33,13 @@ from sqlalchemy.orm import Session
 
 from backend.services import scenes
 from backend.services.beliefs import StepResult
-from backend.services.errors import ConflictError, NotFoundError, UnauthorizedError
+from backend.services.errors import (
+    ConflictError,
+    NotFoundError,
+    SessionBusyError,
+    SessionCompleteError,
+    UnauthorizedError,
+)
 from backend.services.runtime import runtime_of
 from backend.store.models import (
     AnswerRow,
@@ -546,7 +552,8 @@ def current_query(db: Session, session_id: str) -> dict[str, Any]:
     """The pair to show now; the same pair until it is answered.
 
     Records when it was first shown (for the answer's response time). Raises
-    :class:`ConflictError` when every pair of the candidates has been asked.
+    :class:`SessionCompleteError` when every pair of the candidates has been asked,
+    :class:`SessionBusyError` when other writers kept changing the session meanwhile.
     """
     state = _load_state(db, session_id)
     q = state.open_query
@@ -596,7 +603,7 @@ def _add_missing_query(db: Session, session_id: str) -> QueryRow:
                 if state.row.status != "complete":
                     state.row.status = "complete"
                     db.commit()
-                raise ConflictError(
+                raise SessionCompleteError(
                     f"Session '{session_id}' is complete: every pair of its {len(cands.ids)} "
                     "candidates has been asked."
                 )
@@ -613,7 +620,7 @@ def _add_missing_query(db: Session, session_id: str) -> QueryRow:
                 return q
             except IntegrityError:
                 db.rollback()  # another process added it first: read it
-    raise ConflictError(f"Session '{session_id}' is busy; try again.")
+    raise SessionBusyError(f"Session '{session_id}' is busy; try again in a second.")
 
 
 # ---------------------------------------------------------------------- answering
@@ -646,7 +653,7 @@ def answer_query(
             except IntegrityError:
                 # Another process answered or changed this session meanwhile: read again.
                 db.rollback()
-    raise ConflictError(f"Session '{session_id}' is busy; try again.")
+    raise SessionBusyError(f"Session '{session_id}' is busy; try again in a second.")
 
 
 def _answer_once(

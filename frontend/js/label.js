@@ -255,9 +255,10 @@ async function fetchQuery() {
       return await api.get(`/api/sessions/${sid}/query`, { keep: true });
     } catch (err) {
       if (!(err instanceof ApiError && err.status === 409)) throw err;
-      // A 409 is either "no pair left" (the session is complete) or "busy, try again".
-      const summary = await api.get(`/api/sessions/${sid}`);
-      if (summary.status === "complete") {
+      // A 409 is either "no pair left" (the session is complete) or "busy, try again". The
+      // body's status says which; an older server's does not, so its summary is asked then.
+      const kind = err.body?.status ?? ((await api.get(`/api/sessions/${sid}`)).status === "complete" ? "complete" : "busy");
+      if (kind === "complete") {
         err.complete = true;
         throw err;
       }

@@ -7,7 +7,7 @@ from typing import Any
 from fastapi import APIRouter, Response
 
 from backend.api.deps import AdminDep, DbDep, SessionTokenDep
-from backend.api.schemas.common import error_responses
+from backend.api.schemas.common import QUERY_CONFLICT, error_responses
 from backend.api.schemas.sessions import (
     AnswerCreate,
     AnswerPublic,
@@ -78,7 +78,10 @@ def get_session(session_id: str, db: DbDep) -> dict[str, Any]:
     "/{session_id}/query",
     response_model=QueryPublic,
     summary="The pair to show now (the same until it is answered)",
-    responses=error_responses(404, 409),
+    description="Asking again before answering returns the same pair. A 409 carries "
+    "`status`: `complete` when every pair has been asked (nothing more to show), `busy` when "
+    "other writers kept changing the session (ask again after `Retry-After` seconds).",
+    responses={**error_responses(404), **QUERY_CONFLICT},
 )
 def get_query(session_id: str, db: DbDep) -> dict[str, Any]:
     return sessions.current_query(db, session_id)

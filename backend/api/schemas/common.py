@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, Field
 
@@ -32,6 +32,54 @@ class ErrorPublic(BaseModel):
     detail: str = Field(
         examples=["The start [900, 12] is off the map, which spans x 0..256 m and y 0..256 m."]
     )
+
+
+class ConflictPublic(ErrorPublic):
+    """A 409 a client may act on by its ``status``: nothing left to do, or try again."""
+
+    status: Literal["complete", "busy"] | None = Field(
+        None,
+        description="'complete': nothing is left (do not retry); 'busy': the same request may "
+        "succeed shortly (see the Retry-After header). Absent for other conflicts.",
+        examples=["busy"],
+    )
+
+
+QUERY_CONFLICT: dict[int | str, dict[str, Any]] = {
+    409: {
+        "model": ConflictPublic,
+        "description": "No pair to show: the session is complete (`status: complete`, do not "
+        "retry), or busy with other writers (`status: busy`, with `Retry-After: 1`; ask again).",
+        "headers": {
+            "Retry-After": {
+                "description": "Seconds to wait before asking again (only when busy).",
+                "schema": {"type": "integer", "example": 1},
+            }
+        },
+        "content": {
+            "application/json": {
+                "examples": {
+                    "complete": {
+                        "summary": "Every pair has been asked",
+                        "value": {
+                            "detail": "Session '9b1c2d3e' is complete: every pair of its 15 "
+                            "candidates has been asked.",
+                            "status": "complete",
+                        },
+                    },
+                    "busy": {
+                        "summary": "Other writers kept changing the session",
+                        "value": {
+                            "detail": "Session '9b1c2d3e' is busy; try again in a second.",
+                            "status": "busy",
+                        },
+                    },
+                }
+            }
+        },
+    }
+}
+"""OpenAPI ``responses`` of the 409 of ``GET /api/sessions/{id}/query``."""
 
 
 def error_responses(*codes: int) -> dict[int | str, dict[str, object]]:
