@@ -21,7 +21,9 @@ def arg(*flags: str, **kwargs: Any) -> tuple[tuple[str, ...], dict[str, Any]]:
     return (flags, kwargs)
 
 
-def command(name: str, help: str, *args: tuple[tuple[str, ...], dict[str, Any]]) -> Callable[[Handler], Handler]:
+def command(
+    name: str, help: str, *args: tuple[tuple[str, ...], dict[str, Any]]
+) -> Callable[[Handler], Handler]:
     """Register ``fn`` as the subcommand ``name``."""
 
     def register(fn: Handler) -> Handler:
@@ -69,7 +71,9 @@ def _world_info(ns: argparse.Namespace) -> None:
     from backend.world.formats import load_world
 
     world = load_world(ns.file, legend=ns.legend)
-    print(f"{world.name or ns.file}: {world.width} x {world.height} cells at {world.resolution:g} m, origin {list(world.origin)}")
+    print(
+        f"{world.name or ns.file}: {world.width} x {world.height} cells at {world.resolution:g} m, origin {list(world.origin)}"
+    )
     print("class shares:")
     for name, share in sorted(world.class_shares().items(), key=lambda kv: -kv[1]):
         if share > 0:
@@ -85,10 +89,20 @@ def _world_info(ns: argparse.Namespace) -> None:
     "Build a world from an OpenStreetMap extract (.osm.pbf) and, optionally, a DEM.",
     arg("file", help="an .osm.pbf or .osm file"),
     arg("--resolution", type=float, default=1.0, help="metres per cell"),
-    arg("--bbox", type=float, nargs=4, metavar=("MIN_LON", "MIN_LAT", "MAX_LON", "MAX_LAT"), default=None,
-        help="the area to import (default: the whole extract)"),
+    arg(
+        "--bbox",
+        type=float,
+        nargs=4,
+        metavar=("MIN_LON", "MIN_LAT", "MAX_LON", "MAX_LAT"),
+        default=None,
+        help="the area to import (default: the whole extract)",
+    ),
     arg("--dem", default=None, help="ground heights: GeoTIFF (.tif), .npy or ESRI ASCII (.asc)"),
-    arg("--dem-stretch", action="store_true", help="stretch the DEM over the map instead of placing it by its coordinates"),
+    arg(
+        "--dem-stretch",
+        action="store_true",
+        help="stretch the DEM over the map instead of placing it by its coordinates",
+    ),
     arg("--rules", default=None, help="YAML tag rules in place of the defaults (docs/osm.md)"),
     arg("--background", default="grass", help="the class of cells no rule covers"),
     arg("--out", required=True, help="output .npz path"),
@@ -122,13 +136,28 @@ def _import_osm(ns: argparse.Namespace) -> None:
 # ---------------------------------------------------------------------- planning
 _COSTMAP_ARGS = (
     arg("world", help="a world file (.npz, ROS bundle .zip)"),
-    arg("--trav-weights", default=None, metavar="G=W,...",
-        help="traversability weight per group, e.g. road=1,grass=0.5,water=-1 (every group)"),
+    arg(
+        "--trav-weights",
+        default=None,
+        metavar="G=W,...",
+        help="traversability weight per group, e.g. road=1,grass=0.5,water=-1 (every group)",
+    ),
     arg("--conc-weights", default=None, metavar="G=W,...", help="concealment weight per group"),
-    arg("--adversary", type=float, nargs=2, metavar=("X", "Y"), default=None,
-        help="adversary position in metres (needed for concealment)"),
-    arg("--context", nargs="+", default=None, metavar="A",
-        help="traverse | conceal | balance, or two factors A_T A_C (default: the layers given)"),
+    arg(
+        "--adversary",
+        type=float,
+        nargs=2,
+        metavar=("X", "Y"),
+        default=None,
+        help="adversary position in metres (needed for concealment)",
+    ),
+    arg(
+        "--context",
+        nargs="+",
+        default=None,
+        metavar="A",
+        help="traverse | conceal | balance, or two factors A_T A_C (default: the layers given)",
+    ),
     arg("--inscribed-radius", type=float, default=None, help="metres (default: Warthog, 0.69)"),
     arg("--inflation-radius", type=float, default=None, help="metres (default 2.5)"),
     arg("--cost-scaling-factor", type=float, default=None, help="per metre (default 3.0)"),
@@ -146,7 +175,9 @@ def _parse_weights(text: str | None, flag: str) -> dict[str, float] | None:
         except ValueError:
             sep = ""
         if not sep or not name.strip():
-            raise CommandError(f"{flag} takes GROUP=WEIGHT pairs separated by commas; got '{item}'.")
+            raise CommandError(
+                f"{flag} takes GROUP=WEIGHT pairs separated by commas; got '{item}'."
+            )
     return weights
 
 
@@ -171,7 +202,9 @@ def _mission_costmap(ns: argparse.Namespace) -> tuple[Any, Any, Any]:
             try:
                 context = (float(ns.context[0]), float(ns.context[1]))
             except ValueError:
-                raise CommandError(f"--context takes a preset name or two numbers; got {ns.context}.") from None
+                raise CommandError(
+                    f"--context takes a preset name or two numbers; got {ns.context}."
+                ) from None
         else:
             raise CommandError(f"--context takes a preset name or two numbers; got {ns.context}.")
     changes = {
@@ -197,7 +230,12 @@ def _mission_costmap(ns: argparse.Namespace) -> tuple[Any, Any, Any]:
     arg("--out-png", default=None, help="coloured preview PNG"),
     arg("--out-npy", default=None, help="Nav2 uint8 values as .npy"),
     arg("--out-ros", default=None, help="map_server YAML + PGM into this directory (or a .zip)"),
-    arg("--ros-mode", choices=("scale", "trinary"), default="scale", help="map_server mode (default scale)"),
+    arg(
+        "--ros-mode",
+        choices=("scale", "trinary"),
+        default="scale",
+        help="map_server mode (default scale)",
+    ),
 )
 def _costmap(ns: argparse.Namespace) -> None:
     from backend.planning import save_costmap_png, save_map_server, save_npy
@@ -241,8 +279,12 @@ def _plan(ns: argparse.Namespace) -> None:
     print(f"path: {len(path.cells)} cells, planned in {path.planning_ms:.1f} ms")
     print(f"  length_m              {metrics['length_m']:.2f}")
     print(f"  cost                  {metrics['cost']:.2f}")
-    print(f"  unconcealed_fraction  {'n/a (no --adversary)' if unconcealed is None else f'{unconcealed:.3f}'}")
-    print(f"  min_clearance_m       {'n/a (no obstacles)' if clearance is None else f'{clearance:.2f}'}")
+    print(
+        f"  unconcealed_fraction  {'n/a (no --adversary)' if unconcealed is None else f'{unconcealed:.3f}'}"
+    )
+    print(
+        f"  min_clearance_m       {'n/a (no obstacles)' if clearance is None else f'{clearance:.2f}'}"
+    )
     print(f"  failure               {metrics['failure'] or 'none'}")
     if ns.out_png:
         from backend.planning import render_costmap
@@ -291,11 +333,25 @@ def _db(ns: argparse.Namespace) -> None:
     arg("--seed", type=int, default=0, help="seed of the demo world and of the candidates"),
     arg("--start", type=float, nargs=2, required=True, metavar=("X", "Y"), help="metres"),
     arg("--goal", type=float, nargs=2, required=True, metavar=("X", "Y"), help="metres"),
-    arg("--adversary", type=float, nargs=2, default=None, metavar=("X", "Y"),
-        help="metres; makes concealment candidates"),
-    arg("--candidates", type=int, default=8, help="candidates to choose the most different pair from"),
-    arg("--drape-visibility", action="store_true",
-        help="tint the ground the adversary sees (needs --adversary)"),
+    arg(
+        "--adversary",
+        type=float,
+        nargs=2,
+        default=None,
+        metavar=("X", "Y"),
+        help="metres; makes concealment candidates",
+    ),
+    arg(
+        "--candidates",
+        type=int,
+        default=8,
+        help="candidates to choose the most different pair from",
+    ),
+    arg(
+        "--drape-visibility",
+        action="store_true",
+        help="tint the ground the adversary sees (needs --adversary)",
+    ),
     arg("--still", action="store_true", help="no replay of the robots driving"),
     arg("--out", required=True, help="output .viser path; play it with viser's client"),
 )
@@ -323,6 +379,8 @@ def _render_query(ns: argparse.Namespace) -> None:
     if ns.drape_visibility:
         from backend.sight import render_visibility
 
+        if pair.visibility is None:
+            raise CommandError("--drape-visibility needs an --adversary whose view to drape.")
         drape = render_visibility(world, pair.visibility)
     query = QueryScene(
         world=world, start=tuple(ns.start), goal=tuple(ns.goal), adversary=adversary,
@@ -330,22 +388,37 @@ def _render_query(ns: argparse.Namespace) -> None:
     )  # fmt: skip
     data = record_query_scene(query, animate=not ns.still)
     Path(ns.out).write_bytes(data)
-    print(f"wrote {ns.out}: {len(data) / 1e6:.2f} MB; {pair.mode} pair of {pair.n_candidates} "
-          f"candidates, {pair.distance_m:.1f} m apart: A (blue) {len(pair.a)} points, "
-          f"B (pink) {len(pair.b)} points")
+    print(
+        f"wrote {ns.out}: {len(data) / 1e6:.2f} MB; {pair.mode} pair of {pair.n_candidates} "
+        f"candidates, {pair.distance_m:.1f} m apart: A (blue) {len(pair.a)} points, "
+        f"B (pink) {len(pair.b)} points"
+    )
 
 
 # ---------------------------------------------------------------------- evaluation
 @command(
     "evaluate",
     "Run the thesis's experiments (PbIRL vs IOC, simulated experts) and write the report.",
-    arg("--world", required=True, help="'demo' or a world file (.npz, ROS bundle .zip, .png with --legend)"),
+    arg(
+        "--world",
+        required=True,
+        help="'demo' or a world file (.npz, ROS bundle .zip, .png with --legend)",
+    ),
     arg("--legend", default=None, help="legend JSON for a semantic colour image"),
     arg("--out", required=True, help="output directory for report.md, results.json and plots"),
-    arg("--quick", action="store_true", help="a small run (256 m demo world, 2 seeds): a few minutes"),
+    arg(
+        "--quick",
+        action="store_true",
+        help="a small run (256 m demo world, 2 seeds): a few minutes",
+    ),
     arg("--seeds", type=int, default=None, help="simulated experts (default 8, or 2 with --quick)"),
     arg("--missions", type=int, default=None, help="missions per seed"),
-    arg("--demo-size", type=int, default=None, help="demo world cells a side (default 1280, 256 with --quick)"),
+    arg(
+        "--demo-size",
+        type=int,
+        default=None,
+        help="demo world cells a side (default 1280, 256 with --quick)",
+    ),
     arg("--demo-seed", type=int, default=0),
 )
 def _evaluate(ns: argparse.Namespace) -> None:
@@ -379,7 +452,11 @@ def _evaluate(ns: argparse.Namespace) -> None:
     def progress(stage: str, done: int, total: int) -> None:
         # One line per step in a log file; a progress bar per stage on a terminal.
         if plain:
-            print(f"[{time.perf_counter() - t0:7.1f} s] {stage} {done}/{total}", file=sys.stderr, flush=True)
+            print(
+                f"[{time.perf_counter() - t0:7.1f} s] {stage} {done}/{total}",
+                file=sys.stderr,
+                flush=True,
+            )
             return
         from tqdm import tqdm
 
@@ -397,7 +474,9 @@ def _evaluate(ns: argparse.Namespace) -> None:
     )
     results = run_evaluation(world, config, progress=progress)
     written = write_report(results, ns.out, world=world)
-    print(f"wrote {written['report']} and {len(written) - 1} more files in {results['seconds'] / 60:.1f} min")
+    print(
+        f"wrote {written['report']} and {len(written) - 1} more files in {results['seconds'] / 60:.1f} min"
+    )
 
 
 # ---------------------------------------------------------------------- sight
@@ -407,9 +486,24 @@ def _evaluate(ns: argparse.Namespace) -> None:
     arg("world", help="a .npz, ROS bundle .zip, or a semantic .png with --legend"),
     arg("--legend", default=None, help="legend JSON for a semantic colour image"),
     arg("--adversary", type=float, nargs=2, metavar=("X", "Y"), required=True, help="metres"),
-    arg("--eye-height", type=float, default=1.5, help="metres above the adversary's surface (default 1.5)"),
-    arg("--target-height", type=float, default=1.0, help="metres above each cell's ground (default 1.0)"),
-    arg("--exclusion-radius", type=float, default=10.0, help="metres; nearer concealers do not count (default 10)"),
+    arg(
+        "--eye-height",
+        type=float,
+        default=1.5,
+        help="metres above the adversary's surface (default 1.5)",
+    ),
+    arg(
+        "--target-height",
+        type=float,
+        default=1.0,
+        help="metres above each cell's ground (default 1.0)",
+    ),
+    arg(
+        "--exclusion-radius",
+        type=float,
+        default=10.0,
+        help="metres; nearer concealers do not count (default 10)",
+    ),
     arg("--out", required=True, help="output PNG: visible cells tinted over the terrain"),
     arg("--npz", default=None, help="also write visible and gamma (H x W x G) to this .npz"),
 )
@@ -425,7 +519,9 @@ def _visibility(ns: argparse.Namespace) -> None:
         target_height=ns.target_height,
         exclusion_radius=ns.exclusion_radius,
     )
-    print(f"visible fraction {vis.visible_fraction:.4f} from [{vis.adversary[0]:g}, {vis.adversary[1]:g}]")
+    print(
+        f"visible fraction {vis.visible_fraction:.4f} from [{vis.adversary[0]:g}, {vis.adversary[1]:g}]"
+    )
     concealed = vis.gamma.reshape(-1, world.n_groups).mean(axis=0)
     for name, share in zip(world.group_names, concealed, strict=True):
         print(f"  concealed by {name:<30} {100 * share:6.2f}%")
@@ -524,11 +620,17 @@ def _simulate(ns: argparse.Namespace) -> None:
     bar.close()
     final = record.belief
     assert final is not None
-    print("learned weights: " + ", ".join(f"{g}={w:+.3f}" for g, w in zip(names, final.mean, strict=True)))
+    print(
+        "learned weights: "
+        + ", ".join(f"{g}={w:+.3f}" for g, w in zip(names, final.mean, strict=True))
+    )
     notes = ["centred (sum zero)" if final.centred else "not centred"]
     if final.uninformed_groups:
         notes.append("uninformed: " + ", ".join(names[k] for k in final.uninformed_groups))
-    print(f"alignment {record.alignment[-1]:.4f} after {len(record.answers)} answers; " + "; ".join(notes))
+    print(
+        f"alignment {record.alignment[-1]:.4f} after {len(record.answers)} answers; "
+        + "; ".join(notes)
+    )
 
 
 # ---------------------------------------------------------------------- entry

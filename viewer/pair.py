@@ -19,6 +19,7 @@ from numpy.typing import NDArray
 
 from backend.learning import make_candidates
 from backend.planning import modified_hausdorff
+from backend.sight import Visibility
 from backend.world import World
 
 
@@ -36,7 +37,7 @@ class CandidatePair:
     """Modified Hausdorff distance between A and B in metres."""
     n_candidates: int
     """How many candidates the pair was chosen from."""
-    visibility: object | None = None
+    visibility: Visibility | None = None
     """The adversary's :class:`backend.sight.Visibility` (concealment), else None."""
 
 

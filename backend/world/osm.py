@@ -297,6 +297,7 @@ def read_osm(
         processor = (
             osmium.FileProcessor(osmium.io.File(str(path), fmt)).with_areas().with_locations()
         )
+        obj: Any  # pyosmium yields nodes, ways, relations and areas; each branch asks which
         for obj in processor:
             tags = {t.k: t.v for t in obj.tags}
             if obj.is_node():
@@ -613,7 +614,7 @@ def import_osm(
     labels, heights, proj, grid = rasterise(
         extract, bbox=bbox, resolution=resolution, background=background
     )
-    elevation = None
+    elevation = np.zeros(grid.shape, np.float32)
     if dem is not None:
         dem = dem if isinstance(dem, Dem) else load_dem(dem)
         elevation = dem_to_grid(dem, grid, projection=proj, stretch=dem_stretch)
