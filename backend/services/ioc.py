@@ -3,14 +3,16 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from datetime import UTC
 from typing import Any
 
 import numpy as np
+from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from backend.services import scenes
 from backend.services.errors import NotFoundError
-from backend.store.models import IocFitRow
+from backend.store.models import IocFitRow, SceneRow, as_utc
 
 # A request waits for its fit; this bounds the wait (the fit then stops, not converged).
 FIT_TIME_LIMIT_S = 60.0
@@ -24,6 +26,8 @@ def fit_summary(row: IocFitRow, group_names: Sequence[str]) -> dict[str, Any]:
         "weights": dict(zip(group_names, row.weights, strict=True)),
         "iterations": row.iterations,
         "log_likelihood": row.log_likelihood,
+        # In UTC whatever the database session's zone, so a fit reads back the same.
+        "created_at": None if row.created_at is None else as_utc(row.created_at).astimezone(UTC),
     }
 
 
@@ -85,3 +89,22 @@ def get_fit(db: Session, fit_id: str) -> dict[str, Any]:
     if row is None:
         raise NotFoundError(f"There is no IOC fit '{fit_id}'.")
     return fit_summary(row, scenes.get_world(db, row.scene_id).group_names)
+
+
+def list_fits(db: Session, scene_id: str | None = None) -> list[dict[str, Any]]:
+    """Every IOC fit (of ``scene_id`` when given), newest first.
+
+    The weights are named by the scene row's groups (the order every weight vector
+    of that scene uses), so no world is loaded. An unknown ``scene_id`` is a
+    :class:`NotFoundError`, not an empty list, so that a typo is not mistaken for
+    "no fit yet".
+    """
+    query = (
+        select(IocFitRow, SceneRow.groups)
+        .join(SceneRow, SceneRow.id == IocFitRow.scene_id)
+        .order_by(IocFitRow.created_at.desc(), IocFitRow.id.desc())
+    )
+    if scene_id is not None:
+        scenes.get_scene(db, scene_id)
+        query = query.where(IocFitRow.scene_id == scene_id)
+    return [fit_summary(row, list(groups)) for row, groups in db.execute(query)]

@@ -23,7 +23,7 @@ const page = {
   scene: null,
   scenes: [],
   sessions: null, // from the admin listing, when this tab holds the admin token
-  fits: [], // IOC fits made on this page: {id, mode, weights, label}
+  fits: [], // IOC fits of the scenes shown (stored ones and those made here): {id, scene_id, mode, weights, label}
   plans: [],
   picker: null,
   demo: null, // the demonstration being drawn: {mode, points}
@@ -92,7 +92,7 @@ class PlanSettings {
   setFits() {
     for (const layer of LAYERS) {
       const { ioc } = this.layerEls[layer];
-      const fits = page.fits.filter((f) => f.mode === layer);
+      const fits = page.fits.filter((f) => f.mode === layer && String(f.scene_id) === String(page.scene?.id));
       const keep = ioc.value;
       replace(ioc, fits.length ? fits.map((f) => h("option", { value: f.id }, f.label)) : h("option", { value: "" }, "no fit yet — draw one"));
       if (fits.some((f) => f.id === keep)) ioc.value = keep;
@@ -272,8 +272,8 @@ async function fitDemo() {
   $("#demo-fit").disabled = true;
   try {
     const fit = await api.post("/api/ioc", body);
-    const label = `IOC ${demo.mode} fit ${page.fits.filter((f) => f.mode === demo.mode).length + 1} (${demo.points.length - 1} waypoints)`;
-    page.fits.push({ id: fit.id, mode: demo.mode, weights: fit.weights, label });
+    const label = `IOC ${demo.mode} fit ${page.fits.filter((f) => f.mode === demo.mode && String(f.scene_id) === String(page.scene.id)).length + 1} (${demo.points.length - 1} waypoints)`;
+    page.fits.push({ id: fit.id, scene_id: page.scene.id, mode: demo.mode, weights: fit.weights, label });
     for (const p of page.plans) {
       p.settings.setFits();
       p.settings.layerEls[demo.mode].source.value = "ioc";
@@ -402,8 +402,25 @@ function sessionLists() {
   }
 }
 
+/** The IOC fits stored for a scene (GET /api/ioc), oldest first, so the newest is preselected. */
+async function loadFits(sceneId) {
+  try {
+    const stored = await api.get(`/api/ioc?scene_id=${encodeURIComponent(sceneId)}`);
+    const known = new Set(page.fits.map((f) => String(f.id)));
+    for (const f of [...stored].reverse()) {
+      if (known.has(String(f.id))) continue;
+      const when = f.created_at ? new Date(f.created_at).toLocaleString() : `${f.iterations} iterations`;
+      page.fits.push({ id: f.id, scene_id: f.scene_id, mode: f.mode, weights: f.weights, label: `IOC ${f.mode} fit of ${when}` });
+    }
+  } catch (err) {
+    // An older server lists no fits: the page's own fits are still offered.
+    if (!(err instanceof ApiError && (err.status === 404 || err.status === 405))) notices.show("fits", "warn", `IOC fits could not be listed: ${err.message}`, { timeoutMs: 6000 });
+  }
+}
+
 async function setScene(summary) {
   page.scene = summary;
+  await loadFits(summary.id);
   replace($("#attribution"), attributionLine(summary));
   for (const p of page.plans) {
     p.path = null;

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Annotated, Any
 
-from fastapi import APIRouter
+from fastapi import APIRouter, Query
 
 from backend.api.deps import DbDep
 from backend.api.schemas.common import error_responses
@@ -29,6 +29,29 @@ def create_fit(body: IocCreate, db: DbDep) -> dict[str, Any]:
         demonstrations=body.demonstrations,
         adversary=body.adversary,
     )
+
+
+@router.get(
+    "",
+    response_model=list[IocPublic],
+    summary="Every IOC fit, newest first (optionally of one scene)",
+    description="No token needed, like `GET /api/ioc/{id}`. Each item: `id`, `scene_id`, "
+    "`mode`, `weights` by group, `iterations`, `log_likelihood`, `created_at`. "
+    "`?scene_id=` keeps that scene's fits (404 when the scene is unknown).",
+    responses=error_responses(404),
+)
+def list_fits(
+    db: DbDep,
+    scene_id: Annotated[
+        str | None,
+        Query(
+            max_length=64,
+            description="Only the fits made on this scene.",
+            examples=["3f2a9c0e5b7d4e1f8a6b2c3d4e5f6a7b"],
+        ),
+    ] = None,
+) -> list[dict[str, Any]]:
+    return ioc.list_fits(db, scene_id)
 
 
 @router.get(

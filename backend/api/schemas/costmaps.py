@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from datetime import datetime
 from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -191,6 +192,7 @@ class IocPublic(BaseModel):
                     "weights": {"tree_bush": -0.3, "water": -0.8, "road": 0.5},
                     "iterations": 120,
                     "log_likelihood": -412.7,
+                    "created_at": "2026-01-01T12:00:00Z",
                 }
             ]
         }
@@ -202,3 +204,4 @@ class IocPublic(BaseModel):
     weights: dict[str, float]
     iterations: int
     log_likelihood: float
+    created_at: datetime | None = Field(None, description="When the fit was made (UTC).")
