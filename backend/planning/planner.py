@@ -50,6 +50,7 @@ first run after an install pays the compile time.
 from __future__ import annotations
 
 import math
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -218,6 +219,8 @@ def _search_bidirectional(
     corner_cutting: bool,
     capacity: int,
     p_scale: float,
+    g: NDArray[np.float64],
+    closed: NDArray[np.bool_],
 ) -> tuple[NDArray[np.float64], float, int, int, int]:  # pragma: no cover - compiled
     """Bidirectional Dijkstra on reduced costs, each side with a ring of buckets.
 
@@ -232,18 +235,18 @@ def _search_bidirectional(
     offset) reach ``mu``, the cheapest start-goal path seen so far through an
     edge between the two searched regions (Goldberg & Harrelson 2005).
 
-    Returns the (2, n) tentative costs from the start (row 0) and from the
-    goal (row 1), ``mu`` (``inf`` when unreachable) and the meeting edge: the
+    ``g`` and ``closed`` are (2, n) work arrays, overwritten: the search
+    leaves in ``g`` the tentative costs from the start (row 0) and from the
+    goal (row 1). Returns ``g``, ``mu`` (``inf`` when unreachable) and the meeting edge: the
     cell expanded, its neighbour, and the side (0 forward, 1 reverse) that
     expanded it.
     """
-    n = cost.size
     dr = np.array([-1, 1, 0, 0, -1, -1, 1, 1])
     dc = np.array([0, 0, -1, 1, -1, 1, -1, 1])
     half_length = np.array([1.0, 1.0, 1.0, 1.0, SQRT2, SQRT2, SQRT2, SQRT2]) * (0.5 * step_scale)
     offset = dr * width + dc
-    g = np.full((2, n), np.inf)
-    closed = np.zeros((2, n), np.bool_)
+    g[:] = np.inf
+    closed[:] = False
     ring_mask = n_buckets - 1
     inv_delta = 1.0 / delta
     s_r, s_c = start // width, start % width
@@ -466,13 +469,17 @@ def _check_cell(cell: ArrayLike, shape: tuple[int, int], what: str) -> tuple[int
 
 @numba.njit(cache=True, nogil=True)
 def _padded_costs(
-    c: NDArray[np.float64],
+    c: NDArray[np.float64], padded: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], float, float, int]:  # pragma: no cover - compiled
-    """One pass over an (H, W) cost grid: the grid padded with a ring of ``inf``,
-    the least and greatest finite cost, and the flat index of the first NaN or
-    negative cost (-1 when there is none)."""
+    """One pass over an (H, W) cost grid: the grid padded with a ring of ``inf``
+    (written into the (H + 2, W + 2) ``padded``), the least and greatest finite
+    cost, and the flat index of the first NaN or negative cost (-1 when there
+    is none)."""
     h, w = c.shape
-    padded = np.full((h + 2, w + 2), np.inf)
+    padded[0, :] = np.inf
+    padded[h + 1, :] = np.inf
+    padded[:, 0] = np.inf
+    padded[:, w + 1] = np.inf
     c_min = np.inf
     c_max = -np.inf
     for r in range(h):
@@ -485,6 +492,39 @@ def _padded_costs(
                 c_min = min(c_min, v)
                 c_max = max(c_max, v)
     return padded, c_min, c_max, -1
+
+
+@dataclass
+class _WorkArrays:
+    """The large arrays of one search, kept for the next search on the same shape."""
+
+    padded: NDArray[np.float64]
+    """(H + 2, W + 2) the cost grid with its ring of impassable cells."""
+    g: NDArray[np.float64]
+    """(2, n) tentative costs from the start and from the goal."""
+    closed: NDArray[np.bool_]
+    """(2, n) cells settled by each side."""
+
+
+# Each thread keeps the work arrays of its last search: allocating ~40 MB
+# afresh for a 1280 x 1280 grid costs tens of thousands of page faults a
+# plan once the allocator has handed the memory back to the system.
+_work = threading.local()
+
+
+def _work_arrays(shape: tuple[int, int]) -> _WorkArrays:
+    """This thread's work arrays for an (H, W) grid (reallocated when the shape changes)."""
+    h, w = shape
+    arrays: _WorkArrays | None = getattr(_work, "arrays", None)
+    if arrays is None or arrays.padded.shape != (h + 2, w + 2):
+        n = (h + 2) * (w + 2)
+        arrays = _WorkArrays(
+            padded=np.empty((h + 2, w + 2)),
+            g=np.empty((2, n)),
+            closed=np.empty((2, n), np.bool_),
+        )
+        _work.arrays = arrays
+    return arrays
 
 
 def _raise_unreachable(s: tuple[int, int], g: tuple[int, int]) -> NoReturn:
@@ -539,7 +579,8 @@ def plan_cells(
     c = np.asarray(cell_cost, dtype=np.float64)
     if c.ndim != 2 or c.size == 0:
         raise PlanningError(f"The cost grid must be a non-empty (H, W) array; got shape {c.shape}.")
-    padded, c_min, c_max, bad = _padded_costs(c)
+    work = _work_arrays(c.shape)
+    padded, c_min, c_max, bad = _padded_costs(c, work.padded)
     if bad >= 0:
         r_bad, c_bad = divmod(bad, c.shape[1])
         raise PlanningError(
@@ -583,6 +624,8 @@ def plan_cells(
             bool(corner_cutting),
             max(16, _BUCKET_CAPACITY // n_buckets),
             p_scale,
+            work.g,
+            work.closed,
         )
         if not np.isfinite(total):
             _raise_unreachable(s, g)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -288,6 +289,22 @@ def test_neighbouring_start_and_goal() -> None:
     assert cells.tolist() == [[2, 2], [3, 3]] and got == pytest.approx(2 * SQRT2, rel=1e-15)
     cells, got = plan_cells(cost, (2, 2), (2, 1))
     assert cells.tolist() == [[2, 2], [2, 1]] and got == 2.0
+
+
+def test_threads_plan_at_once_without_mixing_their_work() -> None:
+    # Each thread keeps its own work arrays; the searches release the GIL.
+    rng = np.random.default_rng(11)
+    grids = [rng.uniform(1.0, 3.0, shape) for shape in [(120, 90), (120, 90), (60, 200)]]
+    for grid in grids:
+        grid[rng.random(grid.shape) < 0.15] = np.inf
+        grid[0, 0] = grid[-1, -1] = 1.0
+    jobs = [(grid, (0, 0), (grid.shape[0] - 1, grid.shape[1] - 1)) for grid in grids] * 4
+    expected = [plan_cells(*job) for job in jobs]
+    with ThreadPoolExecutor(max_workers=4) as pool:
+        got = list(pool.map(lambda job: plan_cells(*job), jobs))
+    for (cells, cost), (want_cells, want_cost) in zip(got, expected, strict=True):
+        assert cost == want_cost
+        assert np.array_equal(cells, want_cells)
 
 
 def test_bucket_stacks_grow_when_full(monkeypatch) -> None:
