@@ -1,4 +1,8 @@
-"""Missions: the optimal path between a start and a goal over a costmap, and its metrics."""
+"""Missions: the optimal path between a start and a goal over a costmap, and its metrics.
+
+Also the question asked before planning: may the robot stand at these points?
+(:func:`check_points`, the same checks planning makes on its start and goal.)
+"""
 
 from __future__ import annotations
 
@@ -9,6 +13,7 @@ import numpy as np
 from sqlalchemy.orm import Session
 
 from backend.services import costmaps, scenes
+from backend.services.runtime import runtime_of
 from backend.store.models import MissionRow
 
 
@@ -77,3 +82,36 @@ def plan_mission(
         "mission_id": mission.id,
         "costmap_id": row.id,
     }
+
+
+def check_points(
+    db: Session,
+    *,
+    scene_id: str,
+    points: Mapping[str, Sequence[float]],
+    inflation: Mapping[str, float] | None = None,
+) -> dict[str, Any]:
+    """Whether the robot may stand at each named [x, y]: ``{"ok", "problems": {name: sentence}}``.
+
+    The checks are planning's own (:meth:`backend.planning.Costmap.check_point`) on
+    the scene's obstacles-only costmap with ``inflation`` (default: the Warthog's):
+    off the map, inside an obstacle, within the inscribed radius of one. The
+    costmap is kept per world and inflation, so repeated questions cost a lookup.
+    Raises ``NotFoundError`` for an unknown scene and ``ValueError`` for inflation
+    parameters that do not fit together.
+    """
+    from backend.planning import InflationParams, PlanningError, build_costmap
+
+    world = scenes.get_world(db, scene_id)
+    params = InflationParams(**{k: float(v) for k, v in (inflation or {}).items()})
+    key = ("passability", world.fingerprint, params)
+    costmap = runtime_of(db).costmaps.get_or_make(
+        key, lambda: build_costmap(world, inflation=params)
+    )
+    problems: dict[str, str] = {}
+    for name, point in points.items():
+        try:
+            costmap.check_point(list(point), name)
+        except PlanningError as exc:
+            problems[name] = str(exc)
+    return {"ok": not problems, "problems": problems}

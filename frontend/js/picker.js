@@ -3,7 +3,7 @@
 // A click on the map places the point selected in the "Place" toolbar and moves on to the next;
 // the same points can be typed as x / y in metres, so nothing needs a mouse.
 
-import { api } from "./api.js";
+import { ApiError, api } from "./api.js";
 import { h } from "./dom.js";
 import { MapFrame, MapView, mapLegend } from "./mapview.js";
 
@@ -128,20 +128,35 @@ export class PointPicker {
   }
 
   /**
-   * Move the untouched default points to the first trial placement the server can plan
-   * (neutral weights), so that a new user can start at once whatever the scene looks like.
+   * Move the untouched default points to the first trial placement whose start and goal the
+   * robot may stand on (POST /api/scenes/{id}/check: a question, answered 200 either way), so
+   * that a new user can start at once whatever the scene looks like.
    */
   async suggest(summary) {
     delete document.body.dataset.pointsReady;
     const neutral = Object.fromEntries(Object.keys(summary.groups || {}).map((g) => [g, 0]));
+    const sid = encodeURIComponent(summary.id);
+    let canCheck = true;
     for (const [s, g, a] of SUGGESTIONS) {
       const trial = { start: this.frame.at(...s), goal: this.frame.at(...g), adversary: this.frame.at(...a) };
       try {
-        await api.post("/api/plan", {
-          scene_id: summary.id, ...trial,
-          traversability: { weights: neutral }, concealment: { weights: neutral },
-          context: { traversability: 0.5, concealment: 0.5 },
-        });
+        if (canCheck) {
+          try {
+            const answer = await api.post(`/api/scenes/${sid}/check`, { points: { start: trial.start, goal: trial.goal } });
+            if (!answer.ok) continue;
+          } catch (err) {
+            // A server without the check: probe by planning, as before.
+            if (!(err instanceof ApiError && (err.status === 404 || err.status === 405))) throw err;
+            canCheck = false;
+          }
+        }
+        if (!canCheck) {
+          await api.post("/api/plan", {
+            scene_id: summary.id, ...trial,
+            traversability: { weights: neutral }, concealment: { weights: neutral },
+            context: { traversability: 0.5, concealment: 0.5 },
+          });
+        }
       } catch {
         continue;
       }

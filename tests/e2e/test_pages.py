@@ -249,8 +249,17 @@ def test_the_dashboard_lists_a_session_and_draws_its_convergence(
 def test_the_planner_draws_a_path_with_its_metrics(
     page: Any, demo_scene: dict[str, Any], page_errors: list[str]
 ) -> None:
+    refused: list[str] = []
+    page.on(
+        "response", lambda r: refused.append(f"{r.status} {r.url}") if r.status >= 400 else None
+    )
+    plans: list[str] = []
+    page.on("request", lambda r: plans.append(r.url) if r.url.endswith("/api/plan") else None)
     page.goto("/plan")
     page.wait_for_selector("body[data-ready='true']")
+    page.wait_for_selector("body[data-points-ready='true']")
+    # The default points were placed by asking the passability check, not by probing plans.
+    assert plans == [] and refused == []
     # A click on the map places the start there: two cells east of the suggested start.
     w, hgt, res = demo_scene["width"], demo_scene["height"], demo_scene["resolution"]
     ox, oy = demo_scene["origin"]

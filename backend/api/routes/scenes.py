@@ -10,12 +10,14 @@ from fastapi.concurrency import run_in_threadpool
 from backend.api.deps import AdminDep, DbDep, RuntimeDep
 from backend.api.schemas.common import error_responses
 from backend.api.schemas.scenes import (
+    PassabilityPublic,
+    PassabilityRequest,
     SceneCreate,
     ScenePublic,
     VisibilityPublic,
     VisibilityRequest,
 )
-from backend.services import scenes
+from backend.services import missions, scenes
 from backend.services.errors import PayloadTooLargeError
 from backend.services.scenes import OSM_RESOLUTION_RANGE
 
@@ -178,6 +180,26 @@ def post_visibility(scene_id: str, body: VisibilityRequest, db: DbDep) -> Visibi
     return VisibilityPublic(
         visible_fraction=scenes.visible_fraction(vis.visible),
         image=f"/api/scenes/{scene_id}/visibility.png?{params.query_string()}",
+    )
+
+
+@router.post(
+    "/{scene_id}/check",
+    response_model=PassabilityPublic,
+    summary="May the robot stand at these points? (a question: 200 either way)",
+    description="The checks session creation and planning make on a start and a goal: "
+    "off the map, inside an obstacle, within the robot's inscribed radius of one. "
+    "`ok` is true when every point passes; `problems` names each point that does not, "
+    "with the sentence planning would refuse it with. Ask before `POST /api/plan` or "
+    "`POST /api/sessions` to place default points without provoking a 400.",
+    responses=error_responses(404),
+)
+def check_points(scene_id: str, body: PassabilityRequest, db: DbDep) -> dict[str, object]:
+    return missions.check_points(
+        db,
+        scene_id=scene_id,
+        points=body.points,
+        inflation=None if body.inflation is None else body.inflation.model_dump(),
     )
 
 

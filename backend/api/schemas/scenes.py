@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 from datetime import datetime
+from typing import Annotated
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, StringConstraints
 
 from backend.api.schemas.common import Metres, Point
+from backend.api.schemas.costmaps import Inflation
 
 
 class DemoSpec(BaseModel):
@@ -107,3 +109,47 @@ class VisibilityPublic(BaseModel):
 
     visible_fraction: float = Field(description="Share of the map's cells the adversary sees.")
     image: str = Field(description="URL of a PNG: the visible cells tinted over the terrain.")
+
+
+PointName = Annotated[str, StringConstraints(pattern=r"^[A-Za-z0-9_. -]{1,40}$")]
+
+
+class PassabilityRequest(BaseModel):
+    """Named points to check before planning or labelling (e.g. start, goal)."""
+
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [{"points": {"start": [20.5, 30.5], "goal": [220.5, 200.5]}}]
+        }
+    )
+
+    points: dict[PointName, Point] = Field(
+        min_length=1,
+        max_length=32,
+        description="Name -> [x, y]; the names come back in `problems`.",
+    )
+    inflation: Inflation | None = Field(
+        None, description="The robot's inflation (default: a Clearpath Warthog's)."
+    )
+
+
+class PassabilityPublic(BaseModel):
+    model_config = ConfigDict(
+        json_schema_extra={
+            "examples": [
+                {"ok": True, "problems": {}},
+                {
+                    "ok": False,
+                    "problems": {
+                        "goal": "The goal [40.5, 12.5] (cell row 243, col 40) is inside an "
+                        "obstacle (building); move it onto free ground."
+                    },
+                },
+            ]
+        }
+    )
+
+    ok: bool = Field(description="True when the robot may stand at every point.")
+    problems: dict[str, str] = Field(
+        description="Name -> one sentence saying what is wrong there; empty when ok."
+    )
