@@ -527,6 +527,30 @@ def _work_arrays(shape: tuple[int, int]) -> _WorkArrays:
     return arrays
 
 
+@numba.njit(cache=True, nogil=True)
+def _padded_values(
+    values: NDArray[np.uint8], table: NDArray[np.float64], padded: NDArray[np.float64]
+) -> tuple[float, float]:  # pragma: no cover - compiled
+    """Write the costs ``table[values]`` of an (H, W) uint8 grid into the
+    (H + 2, W + 2) ``padded`` inside a ring of ``inf``; the least and greatest
+    finite cost."""
+    h, w = values.shape
+    padded[0, :] = np.inf
+    padded[h + 1, :] = np.inf
+    padded[:, 0] = np.inf
+    padded[:, w + 1] = np.inf
+    c_min = np.inf
+    c_max = -np.inf
+    for r in range(h):
+        for col in range(w):
+            x = table[values[r, col]]
+            padded[r + 1, col + 1] = x
+            if x != np.inf:
+                c_min = min(c_min, x)
+                c_max = max(c_max, x)
+    return c_min, c_max
+
+
 def _raise_unreachable(s: tuple[int, int], g: tuple[int, int]) -> NoReturn:
     raise PlanningError(
         f"The goal cell (row {g[0]}, col {g[1]}) is unreachable from the start cell "
@@ -601,10 +625,27 @@ def plan_cells(
     if s == g:
         return np.array([s], np.int64), 0.0
 
-    width = c.shape[1] + 2
+    return _plan_padded(work, s, g, float(resolution), bool(corner_cutting), c_min, c_max)
+
+
+def _plan_padded(
+    work: _WorkArrays,
+    s: tuple[int, int],
+    g: tuple[int, int],
+    resolution: float,
+    corner_cutting: bool,
+    c_min: float,
+    c_max: float,
+) -> tuple[NDArray[np.int64], float]:
+    """:func:`plan_cells` on the checked, padded grid in ``work.padded``.
+
+    ``c_min`` and ``c_max`` are its least and greatest finite cost; ``s`` and
+    ``g`` are distinct passable (row, col) cells of the unpadded grid.
+    """
+    width = work.padded.shape[1]
     start_i = (s[0] + 1) * width + (s[1] + 1)
     goal_i = (g[0] + 1) * width + (g[1] + 1)
-    flat = padded.ravel()
+    flat = work.padded.ravel()
     if c_min > 0 and c_max <= BUCKET_MAX_RATIO * c_min:
         # Reduced step costs stay >= delta (see _search_bidirectional); queued
         # keys span at most one dearest reduced step (a diagonal between two
@@ -618,10 +659,10 @@ def plan_cells(
             width,
             start_i,
             goal_i,
-            float(resolution),
+            resolution,
             delta,
             n_buckets,
-            bool(corner_cutting),
+            corner_cutting,
             max(16, _BUCKET_CAPACITY // n_buckets),
             p_scale,
             work.g,
@@ -638,8 +679,8 @@ def plan_cells(
             meet_u,
             meet_v,
             meet_side,
-            float(resolution),
-            bool(corner_cutting),
+            resolution,
+            corner_cutting,
         )
         return cells - 1, float(total)
     else:
@@ -647,7 +688,7 @@ def plan_cells(
         # octile distance never overestimates what is left (A* stays exact).
         h_scale = c_min * resolution * _HEURISTIC_SAFETY
         parent, total = _search_astar(
-            flat, width, start_i, goal_i, float(resolution), h_scale, bool(corner_cutting)
+            flat, width, start_i, goal_i, resolution, h_scale, corner_cutting
         )
     if not np.isfinite(total):
         _raise_unreachable(s, g)
@@ -656,16 +697,20 @@ def plan_cells(
 
 
 def warm_up() -> None:
-    """Load (or, on the first run after an install, compile) both searches now.
+    """Load (or, on the first run after an install, compile) the searches now.
 
     numba compiles on the first call and caches the machine code on disk; a
     later process still spends a moment loading it on its first plan. A
     server calls this at start so that no request pays for it.
     """
+    from backend.planning.costs import travel_cost
+
     grid = np.ones((3, 3))
     plan_cells(grid, (0, 0), (2, 2))
     grid[1, 1] = 0.0  # a zero-cost cell takes the A* search
     plan_cells(grid, (0, 0), (2, 2))
+    # plan_path's reading of the Nav2 values
+    _padded_values(np.zeros((3, 3), np.uint8), travel_cost(np.arange(256)), np.empty((5, 5)))
 
 
 @dataclass(frozen=True)
@@ -711,16 +756,19 @@ def plan_path(
 
     s = costmap.check_point(start, "start")
     g = costmap.check_point(goal, "goal")
-    per_metre = travel_cost(costmap.values)
+    # The costs per metre, from the one value -> cost mapping, go straight
+    # into this thread's padded grid: no full-size temporary per plan.
+    table = travel_cost(np.arange(256, dtype=np.uint8))
     t0 = time.perf_counter()
     try:
-        cells, cost = plan_cells(
-            per_metre,
-            s,
-            g,
-            resolution=costmap.grid.resolution,
-            corner_cutting=corner_cutting,
-        )
+        if s == g:
+            cells, cost = np.array([s], np.int64), 0.0
+        else:
+            work = _work_arrays(costmap.values.shape)
+            c_min, c_max = _padded_values(costmap.values, table, work.padded)
+            cells, cost = _plan_padded(
+                work, s, g, float(costmap.grid.resolution), bool(corner_cutting), c_min, c_max
+            )
     except PlanningError:
         gp = np.asarray(goal, dtype=np.float64).reshape(-1)
         sp = np.asarray(start, dtype=np.float64).reshape(-1)
