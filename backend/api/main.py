@@ -169,6 +169,8 @@ def create_app(settings: Settings | None = None) -> FastAPI:
         try:
             yield
         finally:
+            runtime.live_viewer = None
+            runtime.viewer_pushes.shutdown()  # a push in flight ends before its viewer stops
             stop = getattr(viewer, "stop", None)
             if callable(stop):
                 stop()

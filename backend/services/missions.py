@@ -7,14 +7,19 @@ Also the question asked before planning: may the robot stand at these points?
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from concurrent.futures import Future
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from sqlalchemy.orm import Session
 
 from backend.services import costmaps, scenes
-from backend.services.runtime import runtime_of
+from backend.services.runtime import Runtime, runtime_of
 from backend.store.models import MissionRow
+from backend.world import World
+
+if TYPE_CHECKING:
+    from backend.planning import Costmap
 
 
 def plan_mission(
@@ -72,6 +77,17 @@ def plan_mission(
     )
     db.add(mission)
     db.commit()
+    adversary = None if row.adversary_x is None else (row.adversary_x, row.adversary_y)
+    push_to_live_viewer(
+        runtime_of(db),
+        world,
+        costmap,
+        points,
+        start=(float(start[0]), float(start[1])),
+        goal=(float(goal[0]), float(goal[1])),
+        adversary=adversary,  # type: ignore[arg-type]
+        title=f"mission {mission.id}",
+    )
     return {
         "path": points,
         "length_m": mission.length_m,
@@ -115,3 +131,45 @@ def check_points(
         except PlanningError as exc:
             problems[name] = str(exc)
     return {"ok": not problems, "problems": problems}
+
+
+def push_to_live_viewer(
+    runtime: Runtime,
+    world: World,
+    costmap: Costmap,
+    path: Sequence[Sequence[float]],
+    *,
+    start: tuple[float, float],
+    goal: tuple[float, float],
+    adversary: tuple[float, float] | None,
+    title: str,
+) -> Future[None] | None:
+    """Show a planned mission in the app's live viewer, if one runs; its future, or None.
+
+    The costmap image is rendered and sent on the viewer's own thread
+    (:class:`backend.services.runtime.ViewerPushes`), never on the request's; a
+    failure there is logged, not raised. A path of one point (start = goal) is
+    shown as a two-point path on the spot.
+    """
+    viewer = runtime.live_viewer
+    show = getattr(viewer, "show_path", None)
+    if not callable(show):
+        return None
+    points = [list(p) for p in path] or [list(start)]
+    if len(points) == 1:
+        points = points * 2
+
+    def work() -> None:
+        from backend.planning.export import render_costmap
+
+        show(
+            world,
+            np.asarray(points, np.float64),
+            start=start,
+            goal=goal,
+            adversary=adversary,
+            costmap=render_costmap(costmap),
+            title=title,
+        )
+
+    return runtime.viewer_pushes.submit(work)

@@ -12,9 +12,11 @@ costmaps; the beliefs live in their worker processes
 
 from __future__ import annotations
 
+import logging
 import threading
 from collections import OrderedDict
 from collections.abc import Callable, Hashable, Iterator
+from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any, Generic, TypeVar
@@ -27,6 +29,7 @@ from backend.services.beliefs import BeliefPool
 from backend.store import DataDir, make_engine, make_session_factory
 
 T = TypeVar("T")
+log = logging.getLogger(__name__)
 
 
 class LruCache(Generic[T]):
@@ -91,6 +94,49 @@ class KeyedLocks:
             yield
 
 
+class ViewerPushes:
+    """Work sent to the live viewer off the request path: one thread, only the newest counts.
+
+    A push made while an older one waits makes the older one moot (the viewer shows
+    one thing at a time), so a burst of plans renders once, not once each. A push
+    that fails is logged and forgotten: the viewer is a convenience, never a reason
+    for a request to fail.
+    """
+
+    def __init__(self) -> None:
+        self._executor: ThreadPoolExecutor | None = None
+        self._latest = 0
+        self._lock = threading.Lock()
+
+    def submit(self, work: Callable[[], None]) -> Future[None] | None:
+        """Run ``work`` on the viewer thread unless a newer push comes first; its future."""
+        with self._lock:
+            if self._executor is None:
+                self._executor = ThreadPoolExecutor(1, thread_name_prefix="live-viewer")
+            self._latest += 1
+            ticket = self._latest
+            executor = self._executor
+
+        def run() -> None:
+            if ticket != self._latest:
+                return  # a newer push replaces this one
+            try:
+                work()
+            except Exception:
+                log.warning("the live viewer could not show a push", exc_info=True)
+
+        try:
+            return executor.submit(run)
+        except RuntimeError:  # shut down meanwhile
+            return None
+
+    def shutdown(self) -> None:
+        with self._lock:
+            executor, self._executor = self._executor, None
+        if executor is not None:
+            executor.shutdown(wait=True, cancel_futures=True)
+
+
 @dataclass
 class Runtime:
     """The process-wide state of one app."""
@@ -108,6 +154,9 @@ class Runtime:
     candidates: LruCache[Any] = field(default_factory=lambda: LruCache(512))
     beliefs: BeliefPool = field(default_factory=lambda: BeliefPool(0))
     session_locks: KeyedLocks = field(default_factory=KeyedLocks)
+    live_viewer: Any = None
+    """The running live 3D viewer (``viewer.live.LiveViewer``), or None."""
+    viewer_pushes: ViewerPushes = field(default_factory=lambda: ViewerPushes())
 
     def clear_caches(self) -> None:
         """Forget everything held in memory (as a restart would)."""
@@ -116,6 +165,8 @@ class Runtime:
         self.beliefs.forget()
 
     def dispose(self) -> None:
+        self.live_viewer = None
+        self.viewer_pushes.shutdown()
         self.beliefs.shutdown()
         self.engine.dispose()
 

@@ -88,5 +88,10 @@ def start_live_viewer(runtime: Runtime) -> Any:
         session_factory=runtime.session_factory,
         data_dir=runtime.data.root,
     )
-    log.info("live 3D viewer on http://127.0.0.1:%d", runtime.settings.viewer_port)
+    runtime.live_viewer = handle  # missions planned from now on are pushed to it
+    # The port it really listens on (viser moves on when the asked one is taken; 0 = any).
+    url = getattr(handle, "url", None) or (
+        f"http://127.0.0.1:{getattr(handle, 'port', runtime.settings.viewer_port)}"
+    )
+    log.info("live 3D viewer on %s", url)
     return handle
