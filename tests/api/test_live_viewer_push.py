@@ -10,7 +10,7 @@ from __future__ import annotations
 import logging
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -39,11 +39,21 @@ def _settings(data_dir: Any, database_url: str | None) -> Settings:
     )
 
 
+@pytest.fixture(
+    scope="module", params=["sqlite", pytest.param("postgres", marks=pytest.mark.postgres)]
+)
+def viewer_database_url(
+    request: pytest.FixtureRequest, postgres_schema_factory: Callable[[], str]
+) -> str | None:
+    """A database of this app's own: the shared test app's holds scenes of another data dir."""
+    return None if request.param == "sqlite" else postgres_schema_factory()
+
+
 @pytest.fixture(scope="module")
 def viewer_client(
-    tmp_path_factory: pytest.TempPathFactory, database_url: str | None
+    tmp_path_factory: pytest.TempPathFactory, viewer_database_url: str | None
 ) -> Iterator[TestClient]:
-    settings = _settings(tmp_path_factory.mktemp("viewer-data"), database_url)
+    settings = _settings(tmp_path_factory.mktemp("viewer-data"), viewer_database_url)
     with TestClient(create_app(settings)) as c:
         yield c
 
