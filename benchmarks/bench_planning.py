@@ -3,10 +3,10 @@
 Figures, all in one run on the same grid and costs:
 
 * ``plan_path`` end to end (Nav2 values -> per-metre costs -> padded grid ->
-  search -> path), median of 7 runs; target <= 0.3 s.
+  search -> path), median of 15 runs; target <= 0.3 s.
 * scikit-image's ``MCP_Geometric`` on the same per-metre costs (it uses the
   same step cost: length x mean of the two cells' costs), ``find_costs`` from
-  the start until the goal is reached plus ``traceback``, median of 3; the
+  the start until the goal is reached plus ``traceback``, median of 5; the
   ratio is its time over ours (target >= 5x). Its path cost must equal ours on
   the same graph (``corner_cutting=True``, as MCP has no corner rule) to 1e-9.
 * the search alone on costs prepared once (the per-costmap state a caller may
@@ -121,9 +121,9 @@ def main() -> int:
     start_xy = world.grid.cell_to_world(*start)
     goal_xy = world.grid.cell_to_world(*goal)
 
-    ours_s = median_seconds(lambda: plan_path(costmap, start_xy, goal_xy), repeat=7)
+    ours_s = median_seconds(lambda: plan_path(costmap, start_xy, goal_xy), repeat=15)
     path = plan_path(costmap, start_xy, goal_xy)
-    search_s = median_seconds(lambda: plan_cells(per_metre, start, goal), repeat=7)
+    search_s = median_seconds(lambda: plan_cells(per_metre, start, goal), repeat=15)
     _, same_graph_cost = plan_cells(per_metre, start, goal, corner_cutting=True)
 
     def mcp() -> float:
@@ -133,9 +133,9 @@ def main() -> int:
         return float(costs[goal])
 
     mcp_cost = mcp()
-    mcp_s = median_seconds(mcp, repeat=3, warmup=0)
-    ours_cpu = median_cpu_seconds(lambda: plan_path(costmap, start_xy, goal_xy), repeat=7)
-    mcp_cpu = median_cpu_seconds(mcp, repeat=3, warmup=0)
+    mcp_s = median_seconds(mcp, repeat=5, warmup=0)
+    ours_cpu = median_cpu_seconds(lambda: plan_path(costmap, start_xy, goal_xy), repeat=15)
+    mcp_cpu = median_cpu_seconds(mcp, repeat=5, warmup=0)
     rel = abs(mcp_cost - same_graph_cost) / mcp_cost
 
     print(
