@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from datetime import UTC
+from datetime import UTC, datetime
 from typing import Any
 
 import numpy as np
@@ -26,9 +26,14 @@ def fit_summary(row: IocFitRow, group_names: Sequence[str]) -> dict[str, Any]:
         "weights": dict(zip(group_names, row.weights, strict=True)),
         "iterations": row.iterations,
         "log_likelihood": row.log_likelihood,
-        # In UTC whatever the database session's zone, so a fit reads back the same.
-        "created_at": None if row.created_at is None else as_utc(row.created_at).astimezone(UTC),
+        "created_at": _in_utc(row.created_at),
     }
+
+
+def _in_utc(value: datetime | None) -> datetime | None:
+    """A stored time in UTC whatever the database session's zone, so a fit reads back the same."""
+    aware = as_utc(value)
+    return None if aware is None else aware.astimezone(UTC)
 
 
 def create_fit(

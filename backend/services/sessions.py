@@ -518,7 +518,8 @@ def list_sessions(db: Session) -> list[dict[str, Any]]:
             AnswerRow.response_ms.is_not(None)
         )
     ):
-        times.setdefault(sid, []).append(float(ms))
+        if ms is not None:  # the query leaves these out; the check tells the type checker
+            times.setdefault(sid, []).append(float(ms))
     rows = db.scalars(
         select(LabelSession).order_by(LabelSession.created_at.desc(), LabelSession.id.desc())
     )
