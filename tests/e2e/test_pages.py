@@ -297,6 +297,31 @@ def test_the_planner_draws_a_path_with_its_metrics(
     assert page_errors == []
 
 
+def test_the_planner_offers_the_stored_ioc_fits_of_the_scene(
+    page: Any, api_client: httpx.Client, demo_scene: dict[str, Any], page_errors: list[str]
+) -> None:
+    # A demonstration along a path the server planned, fitted through the API (not this page).
+    mission = passable_mission(api_client, demo_scene)
+    neutral = {g: 0.0 for g in demo_scene["groups"]}
+    planned = api_client.post(
+        "/api/plan",
+        json={"scene_id": demo_scene["id"], "start": mission["start"], "goal": mission["goal"],
+              "traversability": {"weights": neutral}},
+    ).raise_for_status().json()  # fmt: skip
+    fit = api_client.post(
+        "/api/ioc",
+        json={"scene_id": demo_scene["id"], "mode": "traversability",
+              "demonstrations": [planned["path"]]},
+        timeout=120,
+    ).raise_for_status().json()  # fmt: skip
+    page.goto("/plan")
+    page.wait_for_selector("body[data-ready='true']")
+    page.select_option("#a-traversability-source", "ioc")
+    # The newest stored fit of the scene is offered and chosen.
+    expect(page.locator("#a-traversability-ioc")).to_have_value(fit["id"])
+    assert page_errors == []
+
+
 # ---------------------------------------------------------------------- layout
 def test_pages_fit_a_phone_and_show_keyboard_focus(
     browser: Any, live_server: LiveServer, api_client: httpx.Client, demo_scene: dict[str, Any]
