@@ -283,6 +283,16 @@ def test_cost_is_summed_from_the_start_along_the_path() -> None:
     assert got == pytest.approx(reference_cost(cost, (0, 0), (95, 95), 0.5, False), rel=1e-12)
 
 
+def test_path_found_when_one_side_runs_out_first() -> None:
+    # The start's side holds fewer cells, so it searches alone and settles
+    # the whole grid (goal included) before the goal's side takes a turn.
+    cost = np.array([[np.inf, 1.0], [1.0, 1.0]])
+    cells, got = plan_cells(cost, (0, 1), (1, 0))
+    assert cells.tolist() == [[0, 1], [1, 1], [1, 0]] and got == 2.0
+    cells, got = plan_cells(np.array([[1.0, 3.0, 5.0]]), (0, 2), (0, 0))
+    assert cells.tolist() == [[0, 2], [0, 1], [0, 0]] and got == 6.0
+
+
 def test_neighbouring_start_and_goal() -> None:
     cost = np.full((5, 5), 2.0)
     cells, got = plan_cells(cost, (2, 2), (3, 3))
