@@ -106,18 +106,28 @@ def check_points(
     scene_id: str,
     points: Mapping[str, Sequence[float]],
     inflation: Mapping[str, float] | None = None,
+    connect: Sequence[tuple[str, str]] = (),
 ) -> dict[str, Any]:
     """Whether the robot may stand at each named [x, y]: ``{"ok", "problems": {name: sentence}}``.
 
     The checks are planning's own (:meth:`backend.planning.Costmap.check_point`) on
     the scene's obstacles-only costmap with ``inflation`` (default: the Warthog's):
-    off the map, inside an obstacle, within the inscribed radius of one. The
-    costmap is kept per world and inflation, so repeated questions cost a lookup.
-    Raises ``NotFoundError`` for an unknown scene and ``ValueError`` for inflation
-    parameters that do not fit together.
+    off the map, inside an obstacle, within the inscribed radius of one. Each pair
+    ``(a, b)`` of ``connect`` whose points both pass is also planned from a to b on
+    that costmap; an unreachable one is a problem named ``"a->b"``. The costmap is
+    kept per world and inflation, so repeated questions cost a lookup. Raises
+    ``NotFoundError`` for an unknown scene and ``ValueError`` for inflation
+    parameters that do not fit together or a pair naming no given point.
     """
-    from backend.planning import InflationParams, PlanningError, build_costmap
+    from backend.planning import InflationParams, PlanningError, build_costmap, plan_path
 
+    for pair in connect:
+        for name in pair:
+            if name not in points:
+                raise ValueError(
+                    f"connect names '{name}', which is not one of the points "
+                    f"({', '.join(points)}); name only points you give."
+                )
     world = scenes.get_world(db, scene_id)
     params = InflationParams(**{k: float(v) for k, v in (inflation or {}).items()})
     key = ("passability", world.fingerprint, params)
@@ -130,6 +140,13 @@ def check_points(
             costmap.check_point(list(point), name)
         except PlanningError as exc:
             problems[name] = str(exc)
+    for a, b in connect:
+        if a in problems or b in problems:
+            continue  # already said why; a path from or to there means nothing
+        try:
+            plan_path(costmap, list(points[a]), list(points[b]))
+        except PlanningError as exc:
+            problems[f"{a}->{b}"] = str(exc)
     return {"ok": not problems, "problems": problems}
 
 

@@ -129,8 +129,8 @@ export class PointPicker {
 
   /**
    * Move the untouched default points to the first trial placement whose start and goal the
-   * robot may stand on (POST /api/scenes/{id}/check: a question, answered 200 either way), so
-   * that a new user can start at once whatever the scene looks like.
+   * robot may stand on, joined by a path (POST /api/scenes/{id}/check: a question, answered
+   * 200 either way), so that a new user can start at once whatever the scene looks like.
    */
   async suggest(summary) {
     delete document.body.dataset.pointsReady;
@@ -142,7 +142,7 @@ export class PointPicker {
       try {
         if (canCheck) {
           try {
-            const answer = await api.post(`/api/scenes/${sid}/check`, { points: { start: trial.start, goal: trial.goal } });
+            const answer = await api.post(`/api/scenes/${sid}/check`, { points: { start: trial.start, goal: trial.goal }, connect: [["start", "goal"]] });
             if (!answer.ok) continue;
           } catch (err) {
             // A server without the check: probe by planning, as before.

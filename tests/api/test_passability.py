@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from scipy.ndimage import distance_transform_edt
 
 from backend.world import World
+from backend.world.formats import npz_bytes
 
 
 def _check(client: TestClient, scene_id: str, body: dict[str, Any]) -> Any:
@@ -80,6 +81,30 @@ def test_the_inscribed_radius_follows_the_given_inflation(
     assert plan.status_code == 400 and plan.json()["detail"] == body["problems"]["start"]
 
 
+def test_connect_asks_for_a_path_between_points_that_pass(
+    client: TestClient, make_flat_world: Any
+) -> None:
+    # 12 x 12 cells of grass with a building wall down column 6: left and right are apart.
+    w = make_flat_world(12, 12, cells={"building": [(r, 6) for r in range(12)]}, name="walled")
+    r = client.post("/api/scenes/upload", files={"file": ("walled.npz", npz_bytes(w))})
+    assert r.status_code == 201, r.text
+    sid = r.json()["id"]
+    left, left2 = w.grid.cell_to_world(5, 1), w.grid.cell_to_world(9, 3)
+    right, wall = w.grid.cell_to_world(5, 10), w.grid.cell_to_world(2, 6)
+    points = {"a": list(left), "b": list(right), "c": list(left2), "w": list(wall)}
+    body = {"points": points, "connect": [["a", "c"], ["a", "b"], ["a", "w"]]}
+    got = _check(client, sid, body).json()
+    assert got["ok"] is False
+    assert set(got["problems"]) == {"w", "a->b"}  # b itself passes; a->w is not planned
+    assert "unreachable" in got["problems"]["a->b"]
+    assert "inside an obstacle (building)" in got["problems"]["w"]
+    ok = _check(client, sid, {"points": {"a": list(left), "c": list(left2)},
+                              "connect": [["a", "c"]]}).json()  # fmt: skip
+    assert ok == {"ok": True, "problems": {}}
+    r = _check(client, sid, {"points": {"a": list(left)}, "connect": [["a", "z"]]})
+    assert r.status_code == 400 and "'z'" in r.json()["detail"]
+
+
 @pytest.mark.parametrize(
     "body",
     [
@@ -91,6 +116,7 @@ def test_the_inscribed_radius_follows_the_given_inflation(
         {"points": {"": [1.0, 2.0]}},
         {"points": {f"p{k}": [1.0, 2.0] for k in range(33)}},
         {"points": {"start": [1.0, 2.0]}, "inflation": {"inscribed_radius": -1}},
+        {"points": {"start": [1.0, 2.0]}, "connect": [["start"]]},
     ],
 )
 def test_a_malformed_body_is_a_422(client: TestClient, scene_id: str, body: dict[str, Any]) -> None:

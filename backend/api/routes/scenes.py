@@ -190,7 +190,9 @@ def post_visibility(scene_id: str, body: VisibilityRequest, db: DbDep) -> Visibi
     description="The checks session creation and planning make on a start and a goal: "
     "off the map, inside an obstacle, within the robot's inscribed radius of one. "
     "`ok` is true when every point passes; `problems` names each point that does not, "
-    "with the sentence planning would refuse it with. Ask before `POST /api/plan` or "
+    "with the sentence planning would refuse it with. `connect` pairs are also planned over "
+    "the obstacles alone (an unreachable pair is a problem named `from->to`). "
+    "Ask before `POST /api/plan` or "
     "`POST /api/sessions` to place default points without provoking a 400.",
     responses=error_responses(404),
 )
@@ -200,6 +202,7 @@ def check_points(scene_id: str, body: PassabilityRequest, db: DbDep) -> dict[str
         scene_id=scene_id,
         points=body.points,
         inflation=None if body.inflation is None else body.inflation.model_dump(),
+        connect=body.connect,
     )
 
 

@@ -119,7 +119,12 @@ class PassabilityRequest(BaseModel):
 
     model_config = ConfigDict(
         json_schema_extra={
-            "examples": [{"points": {"start": [20.5, 30.5], "goal": [220.5, 200.5]}}]
+            "examples": [
+                {
+                    "points": {"start": [20.5, 30.5], "goal": [220.5, 200.5]},
+                    "connect": [["start", "goal"]],
+                }
+            ]
         }
     )
 
@@ -130,6 +135,13 @@ class PassabilityRequest(BaseModel):
     )
     inflation: Inflation | None = Field(
         None, description="The robot's inflation (default: a Clearpath Warthog's)."
+    )
+    connect: list[tuple[PointName, PointName]] = Field(
+        default_factory=list,
+        max_length=8,
+        description="Pairs [from, to] of point names that a path must also join (planned over "
+        "the obstacles alone); an unreachable pair is a problem named 'from->to'.",
+        examples=[[["start", "goal"]]],
     )
 
 
