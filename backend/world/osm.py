@@ -400,7 +400,7 @@ def rasterise(
     if max(width, height) > MAX_CELLS_A_SIDE:
         raise ValueError(
             f"The area is {width} x {height} cells at {resolution:g} m; at most {MAX_CELLS_A_SIDE} a side: "
-            "choose a coarser --resolution or a smaller --bbox."
+            "choose a coarser resolution or a smaller bounding box."
         )
     grid = Grid(height, width, resolution, (float(x0), float(y0)))
     index = {c: i for i, c in enumerate(classes)}
