@@ -20,17 +20,6 @@ from backend.planning import (
     weight_vector,
 )
 
-# group order of the small test world: tree, building, water, sand, rock, grass, road
-WEIGHTS = {
-    "tree": 0.2,
-    "building": -1.0,
-    "water": -0.6,
-    "sand": 0.0,
-    "rock": 0.2,
-    "grass": 0.6,
-    "road": 1.0,
-}
-
 
 def test_normalize_weights_min_max() -> None:
     assert normalize_weights([-1.0, 0.0, 3.0]).tolist() == [0.0, 0.25, 1.0]
@@ -63,26 +52,28 @@ def test_normalize_weights_is_monotone_and_affine_invariant(w, scale, shift) -> 
         np.testing.assert_allclose(normalize_weights(w * scale + shift), n, atol=1e-7)
 
 
-def test_weight_vector_accepts_a_mapping_or_an_array_in_group_order(make_flat_world) -> None:
+def test_weight_vector_accepts_a_mapping_or_an_array_in_group_order(
+    make_flat_world, weights
+) -> None:
     world = make_flat_world()
-    v = weight_vector(world, WEIGHTS)
-    assert v.tolist() == [WEIGHTS[g] for g in world.group_names]
+    v = weight_vector(world, weights)
+    assert v.tolist() == [weights[g] for g in world.group_names]
     assert weight_vector(world, v).tolist() == v.tolist()
 
 
-def test_weight_vector_names_what_is_wrong(make_flat_world) -> None:
+def test_weight_vector_names_what_is_wrong(make_flat_world, weights) -> None:
     world = make_flat_world()
     with pytest.raises(ValueError, match="'lava'"):
-        weight_vector(world, {**WEIGHTS, "lava": 1.0})
+        weight_vector(world, {**weights, "lava": 1.0})
     with pytest.raises(ValueError, match="missing group.* road"):
-        weight_vector(world, {k: v for k, v in WEIGHTS.items() if k != "road"})
+        weight_vector(world, {k: v for k, v in weights.items() if k != "road"})
     with pytest.raises(ValueError, match="Expected 7 weights"):
         weight_vector(world, [1.0, 2.0])
 
 
-def test_traversability_cost_is_one_minus_the_normalised_weight(make_flat_world) -> None:
+def test_traversability_cost_is_one_minus_the_normalised_weight(make_flat_world, weights) -> None:
     world = make_flat_world(cells={"road": [(0, 0)], "water": [(0, 1)], "tree": [(0, 2)]})
-    cost = traversability_cost(world, WEIGHTS)
+    cost = traversability_cost(world, weights)
     assert cost.shape == (8, 8) and cost.dtype == np.float64
     assert cost[0, 0] == 0.0  # road: the best group
     assert cost[0, 1] == pytest.approx(1 - 0.4 / 2.0)  # water: (-0.6 + 1) / 2
@@ -98,14 +89,16 @@ def test_ungrouped_cells_get_the_documented_neutral_cost(make_flat_world) -> Non
     assert cost[4, 4] == UNGROUPED_COST == 0.5  # grass is in no group
 
 
-def test_traversability_cost_decreases_when_a_group_weight_rises(make_flat_world) -> None:
+def test_traversability_cost_decreases_when_a_group_weight_rises(make_flat_world, weights) -> None:
     world = make_flat_world(cells={"sand": [(1, 1)]})
-    before = traversability_cost(world, WEIGHTS)[1, 1]
-    after = traversability_cost(world, {**WEIGHTS, "sand": 0.8})[1, 1]
+    before = traversability_cost(world, weights)[1, 1]
+    after = traversability_cost(world, {**weights, "sand": 0.8})[1, 1]
     assert after < before
 
 
-def test_concealment_cost_adds_hiding_groups_up_to_full_concealment(make_flat_world) -> None:
+def test_concealment_cost_adds_hiding_groups_up_to_full_concealment(
+    make_flat_world, weights
+) -> None:
     world = make_flat_world(height=1, width=6)
     # normalised: building 0, water 0.2, tree 0.6, rock 0.6, sand 0.5, grass 0.8, road 1
     gamma = np.zeros((1, 6, 7), np.uint8)
@@ -115,22 +108,22 @@ def test_concealment_cost_adds_hiding_groups_up_to_full_concealment(make_flat_wo
     gamma[0, 3, [names.index("water"), names.index("tree")]] = 1  # by two: 0.2 + 0.6
     gamma[0, 4, [names.index("tree"), names.index("grass")]] = 1  # 0.6 + 0.8 > 1
     gamma[0, 5, names.index("building")] = 1  # the worst concealer hides nothing
-    cost = concealment_cost(world, gamma, WEIGHTS)
+    cost = concealment_cost(world, gamma, weights)
     np.testing.assert_allclose(cost[0], [1.0, 0.0, 0.8, 0.2, 0.0, 1.0], atol=1e-12)
 
 
-def test_concealment_cost_takes_expected_gamma(make_flat_world) -> None:
+def test_concealment_cost_takes_expected_gamma(make_flat_world, weights) -> None:
     world = make_flat_world(height=1, width=2)
     gamma = np.zeros((1, 2, 7), np.float32)
     gamma[0, 1, world.group_names.index("road")] = 0.25
-    cost = concealment_cost(world, gamma, WEIGHTS)
+    cost = concealment_cost(world, gamma, weights)
     np.testing.assert_allclose(cost[0], [1.0, 0.75])
 
 
-def test_concealment_cost_refuses_a_gamma_of_the_wrong_shape(make_flat_world) -> None:
+def test_concealment_cost_refuses_a_gamma_of_the_wrong_shape(make_flat_world, weights) -> None:
     world = make_flat_world()
     with pytest.raises(ValueError, match=r"\(H, W, G\) = \(8, 8, 7\)"):
-        concealment_cost(world, np.zeros((8, 8, 3)), WEIGHTS)
+        concealment_cost(world, np.zeros((8, 8, 3)), weights)
 
 
 def test_costs_map_to_the_graded_nav2_range() -> None:

@@ -14,24 +14,14 @@ from backend.planning import (
     travel_cost,
 )
 
-WEIGHTS = {
-    "tree": 0.2,
-    "building": -1.0,
-    "water": -0.6,
-    "sand": 0.0,
-    "rock": 0.2,
-    "grass": 0.6,
-    "road": 1.0,
-}
-
 
 @pytest.fixture
-def walled(make_flat_world):
+def walled(make_flat_world, weights):
     # a building wall across rows 0..11 of column 8 at 0.5 m per cell, a gap below
     world = make_flat_world(
         16, 16, cells={"building": [(r, 8) for r in range(12)]}, resolution=0.5, origin=(-4.0, 10.0)
     )
-    return world, build_costmap(world, traversability=WEIGHTS)
+    return world, build_costmap(world, traversability=weights)
 
 
 def test_plan_path_is_plan_cells_on_the_travel_cost(walled) -> None:
@@ -77,10 +67,10 @@ def test_bad_starts_and_goals_name_which_where_and_why(
         plan_path(cm, world.grid.cell_to_world(*start_cell), world.grid.cell_to_world(*goal_cell))
 
 
-def test_off_the_map_and_unreachable(make_flat_world) -> None:
+def test_off_the_map_and_unreachable(make_flat_world, weights) -> None:
     wall = [(r, 8) for r in range(16)]
     world = make_flat_world(16, 16, cells={"building": wall})
-    cm = build_costmap(world, traversability=WEIGHTS)
+    cm = build_costmap(world, traversability=weights)
     with pytest.raises(PlanningError, match=r"start \[-3, 2\] is off the map"):
         plan_path(cm, [-3.0, 2.0], [14.5, 2.5])
     with pytest.raises(
@@ -89,11 +79,11 @@ def test_off_the_map_and_unreachable(make_flat_world) -> None:
         plan_path(cm, [1.5, 2.5], [14.5, 2.5])
 
 
-def test_cheap_terrain_attracts_the_path(make_flat_world) -> None:
+def test_cheap_terrain_attracts_the_path(make_flat_world, weights) -> None:
     # a road detour along the bottom row is cheaper than the straight grass line
     road = [(3, c) for c in range(16)] + [(r, 0) for r in range(4)] + [(r, 15) for r in range(4)]
     world = make_flat_world(4, 16, cells={"road": road}, lethal=())
-    cm = build_costmap(world, traversability={**WEIGHTS, "grass": -1.0})
+    cm = build_costmap(world, traversability={**weights, "grass": -1.0})
     path = plan_path(cm, world.grid.cell_to_world(0, 0), world.grid.cell_to_world(0, 15))
     assert world.labels[path.cells[:, 0], path.cells[:, 1]].tolist() == [
         world.class_index("road")
