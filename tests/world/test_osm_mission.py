@@ -10,20 +10,19 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_osm import HELSINKI, needs_helsinki
 
 from backend.learning import SimulatedExpert, alignment, make_candidates, simulate_session
 from backend.planning import build_costmap, path_metrics, plan_path
 from backend.sight import visibility
 from backend.world.osm import import_osm
 
-pytestmark = [needs_helsinki, pytest.mark.slow]
+pytestmark = pytest.mark.slow
 
 
 @pytest.fixture(scope="module")
-def city():
+def city(helsinki_pbf):
     # 2 m cells keep the session quick; the extract is about 1 km x 1.7 km.
-    return import_osm(HELSINKI, resolution=2.0)
+    return import_osm(helsinki_pbf, resolution=2.0)
 
 
 def _nearest(world, point, classes):
