@@ -226,13 +226,6 @@ def exact_visibility(
     vis, gamma = exact_cells(
         world, adversary, cells, eye_height, target_height, exclusion_radius, step=step
     )
-    return Visibility(
-        visible=vis.reshape(h, w),
-        gamma=gamma.reshape(h, w, world.n_groups),
-        adversary=obs.point,
-        eye_height=params.eye_height,
-        target_height=params.target_height,
-        exclusion_radius=params.exclusion_radius,
-        group_names=world.group_names,
-        world_fingerprint=world.fingerprint,
+    return Visibility.from_observer(
+        world, obs, vis.reshape(h, w), gamma.reshape(h, w, world.n_groups)
     )

@@ -136,6 +136,34 @@ class Visibility:
             f"exclusion {self.exclusion_radius:g} m, groups {list(self.group_names)})"
         )
 
+    @classmethod
+    def from_observer(
+        cls,
+        world: World,
+        obs: Observer,
+        visible: NDArray[np.bool_],
+        gamma: NDArray[np.uint8],
+    ) -> Visibility:
+        """What one adversary placed as ``obs`` on ``world`` sees, from a caster's arrays.
+
+        Parameters
+        ----------
+        world : World
+        obs : Observer
+        visible : (H, W) bool
+        gamma : (H, W, G) uint8
+        """
+        return cls(
+            visible=visible,
+            gamma=gamma,
+            adversary=obs.point,
+            eye_height=obs.params.eye_height,
+            target_height=obs.params.target_height,
+            exclusion_radius=obs.params.exclusion_radius,
+            group_names=world.group_names,
+            world_fingerprint=world.fingerprint,
+        )
+
     @property
     def shape(self) -> tuple[int, int]:
         """(H, W)."""

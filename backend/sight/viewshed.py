@@ -331,16 +331,7 @@ def visibility(
 
     def compute() -> Visibility:
         visible, gamma = sweep(world, obs)
-        return Visibility(
-            visible=visible,
-            gamma=gamma,
-            adversary=obs.point,
-            eye_height=params.eye_height,
-            target_height=params.target_height,
-            exclusion_radius=params.exclusion_radius,
-            group_names=world.group_names,
-            world_fingerprint=world.fingerprint,
-        )
+        return Visibility.from_observer(world, obs, visible, gamma)
 
     if cache is None:
         return compute()
