@@ -10,14 +10,17 @@ from typing import Any
 
 import numpy as np
 import pytest
-from hypothesis import settings
+from hypothesis import HealthCheck, settings
 
 from backend.world import World
 
 # Shared, loaded machines make timings meaningless (no deadlines), and CI must
 # not pass or fail by the luck of the draw: there, examples are derandomised.
-settings.register_profile("dev", deadline=None)
-settings.register_profile("ci", deadline=None, derandomize=True, print_blob=True)
+_SLOW_IS_FINE = [HealthCheck.too_slow]
+settings.register_profile("dev", deadline=None, suppress_health_check=_SLOW_IS_FINE)
+settings.register_profile(
+    "ci", deadline=None, derandomize=True, print_blob=True, suppress_health_check=_SLOW_IS_FINE
+)
 settings.load_profile("ci" if os.environ.get("CI") else "dev")
 
 SMALL_CLASSES = ("grass", "tree", "building", "water", "sand", "rock", "road")
