@@ -18,6 +18,15 @@ def _file(media_type: str, what: str) -> dict[int | str, dict[str, Any]]:
     return {200: {"content": {media_type: {}}, "description": what}, **error_responses(404)}
 
 
+def _download(content: bytes, media_type: str, filename: str) -> Response:
+    """``content`` sent as a file the browser saves under ``filename``."""
+    return Response(
+        content,
+        media_type=media_type,
+        headers={"Content-Disposition": f'attachment; filename="{filename}"'},
+    )
+
+
 @router.post(
     "",
     status_code=201,
@@ -49,10 +58,10 @@ def costmap_png(costmap_id: str, db: DbDep) -> Response:
     responses=_file("application/octet-stream", "A .npy file."),
 )
 def costmap_npy(costmap_id: str, db: DbDep) -> Response:
-    return Response(
+    return _download(
         costmaps.costmap_npy(db, costmap_id),
-        media_type="application/octet-stream",
-        headers={"Content-Disposition": f'attachment; filename="costmap-{costmap_id}.npy"'},
+        "application/octet-stream",
+        f"costmap-{costmap_id}.npy",
     )
 
 
@@ -63,10 +72,8 @@ def costmap_npy(costmap_id: str, db: DbDep) -> Response:
     responses=_file("application/zip", "A zip file."),
 )
 def costmap_ros_zip(costmap_id: str, db: DbDep) -> Response:
-    return Response(
-        costmaps.costmap_ros_zip(db, costmap_id),
-        media_type="application/zip",
-        headers={"Content-Disposition": f'attachment; filename="costmap-{costmap_id}.zip"'},
+    return _download(
+        costmaps.costmap_ros_zip(db, costmap_id), "application/zip", f"costmap-{costmap_id}.zip"
     )
 
 
