@@ -180,14 +180,7 @@ def session_pairs(session_factory: Callable[[], Any]) -> PairForSession:
             if not queries:
                 raise ValueError(f"Session '{session_id}' has no query yet.")
             pair = sessions.get_query_pair(db, queries[-1]["query_id"])
-        return QueryScene(
-            world=pair.world,
-            start=pair.start,
-            goal=pair.goal,
-            adversary=pair.adversary,
-            a=pair.a_points,
-            b=pair.b_points,
-        )
+        return QueryScene.of_pair(pair)
 
     return pair_for_session
 

@@ -21,6 +21,7 @@ import threading
 from collections import OrderedDict
 from collections.abc import Iterator
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 import viser
@@ -82,6 +83,41 @@ class QueryScene:
                 f"The drape has shape {np.shape(self.drape)}; it must be an (H, W, 3) image of "
                 f"the world, {self.world.height} x {self.world.width}."
             )
+
+    @classmethod
+    def of_pair(cls, pair: StoredPair) -> QueryScene:
+        """The scene of a stored query's pair (``backend.services.sessions.QueryPair``)."""
+        return cls(
+            world=pair.world,
+            start=pair.start,
+            goal=pair.goal,
+            adversary=pair.adversary,
+            a=pair.a_points,
+            b=pair.b_points,
+        )
+
+
+class StoredPair(Protocol):
+    """What :meth:`QueryScene.of_pair` reads of a stored query's pair."""
+
+    # Read-only properties, so that a frozen dataclass fits.
+    @property
+    def world(self) -> World: ...
+    @property
+    def start(self) -> tuple[float, float]: ...
+    @property
+    def goal(self) -> tuple[float, float]: ...
+    @property
+    def adversary(self) -> tuple[float, float] | None: ...
+    @property
+    def a_points(self) -> NDArray[np.float64]:
+        """(N, 2) [x, y] metres of trajectory A."""
+        ...
+
+    @property
+    def b_points(self) -> NDArray[np.float64]:
+        """(M, 2) [x, y] metres of trajectory B."""
+        ...
 
 
 @dataclass

@@ -65,16 +65,7 @@ def query_scene(query_id: str, db: DbDep, runtime: RuntimeDep) -> FileResponse:
 
     def build() -> bytes:
         pair = sessions.get_query_pair(db, query_id)
-        return record_query_scene(
-            QueryScene(
-                world=pair.world,
-                start=pair.start,
-                goal=pair.goal,
-                adversary=pair.adversary,
-                a=pair.a_points,
-                b=pair.b_points,
-            )
-        )
+        return record_query_scene(QueryScene.of_pair(pair))
 
     path = cache.get(query_id, build)
     return FileResponse(
