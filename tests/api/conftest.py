@@ -52,6 +52,12 @@ def api_settings(data_dir: Any, database_url: str | None, **changes: Any) -> Set
 
 
 @pytest.fixture(scope="session")
+def make_settings() -> Callable[..., Settings]:
+    """``api_settings``: the API tests' settings for a data dir and database, with changes."""
+    return api_settings
+
+
+@pytest.fixture(scope="session")
 def client(
     tmp_path_factory: pytest.TempPathFactory, database_url: str | None
 ) -> Iterator[TestClient]:

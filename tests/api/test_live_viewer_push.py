@@ -24,19 +24,8 @@ from backend.services.runtime import ViewerPushes
 pytestmark = pytest.mark.slow
 
 
-def _settings(data_dir: Any, database_url: str | None) -> Settings:
-    """The API tests' settings (the same 64 x 64 demo world) with the live viewer on any port."""
-    return Settings(
-        data_dir=data_dir,
-        database_url=database_url,
-        admin_token="test-admin-token",
-        demo_seed=1,
-        demo_size=64,
-        log_requests=False,
-        belief_workers=0,
-        live_viewer=True,
-        viewer_port=0,
-    )
+# The live viewer on any free port.
+VIEWER = {"live_viewer": True, "viewer_port": 0}
 
 
 @pytest.fixture(
@@ -51,9 +40,11 @@ def viewer_database_url(
 
 @pytest.fixture(scope="module")
 def viewer_client(
-    tmp_path_factory: pytest.TempPathFactory, viewer_database_url: str | None
+    tmp_path_factory: pytest.TempPathFactory,
+    viewer_database_url: str | None,
+    make_settings: Callable[..., Settings],
 ) -> Iterator[TestClient]:
-    settings = _settings(tmp_path_factory.mktemp("viewer-data"), viewer_database_url)
+    settings = make_settings(tmp_path_factory.mktemp("viewer-data"), viewer_database_url, **VIEWER)
     with TestClient(create_app(settings)) as c:
         yield c
 
@@ -146,9 +137,11 @@ def test_only_the_newest_of_waiting_pushes_is_shown() -> None:
 
 
 def test_the_log_names_the_port_the_viewer_really_listens_on(
-    tmp_path_factory: pytest.TempPathFactory, caplog: pytest.LogCaptureFixture
+    tmp_path_factory: pytest.TempPathFactory,
+    caplog: pytest.LogCaptureFixture,
+    make_settings: Callable[..., Settings],
 ) -> None:
-    settings = _settings(tmp_path_factory.mktemp("viewer-log"), None)
+    settings = make_settings(tmp_path_factory.mktemp("viewer-log"), None, **VIEWER)
     with caplog.at_level(logging.INFO, logger="backend.services.startup"):
         with TestClient(create_app(settings)) as c:
             port = _live(c).port
