@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from typing import Any
 
+import httpx
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
@@ -132,6 +133,30 @@ def make_session(
         return dict(r.json())
 
     return make
+
+
+def label_session(client: httpx.Client, s: dict[str, Any], choices: list[str]) -> list[Any]:
+    """Answer session ``s``'s current query with each of ``choices`` in turn (each a 201).
+
+    Returns the answer replies, oldest first.
+    """
+    replies = []
+    for choice in choices:
+        q = client.get(f"/api/sessions/{s['id']}/query").json()
+        r = client.post(
+            f"/api/sessions/{s['id']}/answers",
+            json={"query_id": q["query_id"], "choice": choice},
+            headers={"X-Session-Token": s["token"]},
+        )
+        assert r.status_code == 201, r.text
+        replies.append(r.json())
+    return replies
+
+
+@pytest.fixture(scope="session")
+def label() -> Callable[[httpx.Client, dict[str, Any], list[str]], list[Any]]:
+    """``label_session``: answer a session's queries through a client, checking each is taken."""
+    return label_session
 
 
 @pytest.fixture(scope="session")

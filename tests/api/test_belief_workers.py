@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -69,7 +71,9 @@ def test_a_speculated_step_is_the_step() -> None:
 
 
 @pytest.mark.slow
-def test_labelling_through_worker_processes_gives_the_in_process_weights(tmp_path: Path) -> None:
+def test_labelling_through_worker_processes_gives_the_in_process_weights(
+    tmp_path: Path, label: Callable[..., list[Any]]
+) -> None:
     """The whole answer path with speculation on, against the same answers computed in-process."""
     from fastapi.testclient import TestClient
 
@@ -83,16 +87,7 @@ def test_labelling_through_worker_processes_gives_the_in_process_weights(tmp_pat
         s = c.post("/api/sessions", json={"scene_id": scene, "annotator": "w", "mode": "traversability",
                                           "start": [4.5, 4.5], "goal": [59.5, 59.5], "n_candidates": 5}).json()  # fmt: skip
         h = {"X-Session-Token": s["token"]}
-        replies = []
-        for choice in ("a", "equal", "b", "skip", "a"):
-            q = c.get(f"/api/sessions/{s['id']}/query").json()
-            r = c.post(
-                f"/api/sessions/{s['id']}/answers",
-                json={"query_id": q["query_id"], "choice": choice},
-                headers=h,
-            )
-            assert r.status_code == 201, r.text
-            replies.append(r.json())
+        replies = label(c, s, ["a", "equal", "b", "skip", "a"])
         undone = c.delete(f"/api/sessions/{s['id']}/answers/last", headers=h).json()
         assert undone["weights"] == replies[-2]["weights"]
         runtime = c.app.state.runtime  # type: ignore[attr-defined]

@@ -8,7 +8,9 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import httpx
 import pytest
@@ -67,7 +69,9 @@ def _token_printed(log: Path) -> str | None:
 
 
 @pytest.mark.slow
-def test_a_labelled_session_survives_a_restart(tmp_path: Path) -> None:
+def test_a_labelled_session_survives_a_restart(
+    tmp_path: Path, label: Callable[..., list[Any]]
+) -> None:
     data = tmp_path / "data"
     first = Served(data, tmp_path / "first.log")
     try:
@@ -80,15 +84,7 @@ def test_a_labelled_session_survives_a_restart(tmp_path: Path) -> None:
                 "scene_id": scene[0]["id"], "annotator": "restart", "mode": "traversability",
                 "start": [4.5, 4.5], "goal": [59.5, 59.5], "n_candidates": 5, "seed": 2,
             }).json()  # fmt: skip
-            h = {"X-Session-Token": s["token"]}
-            for choice in ("a", "b", "equal"):
-                q = c.get(f"/api/sessions/{s['id']}/query").json()
-                r = c.post(
-                    f"/api/sessions/{s['id']}/answers",
-                    json={"query_id": q["query_id"], "choice": choice},
-                    headers=h,
-                )
-                assert r.status_code == 201, r.text
+            label(c, s, ["a", "b", "equal"])
             weights = c.get(f"/api/sessions/{s['id']}/weights").json()
             pending = c.get(f"/api/sessions/{s['id']}/query").json()
             export = c.get(

@@ -17,15 +17,7 @@ from backend.store.models import AnswerRow
 Session = dict[str, Any]
 
 
-def _label(client: TestClient, s: Session, choices: list[str]) -> None:
-    for choice in choices:
-        q = client.get(f"/api/sessions/{s['id']}/query").json()
-        r = client.post(
-            f"/api/sessions/{s['id']}/answers",
-            json={"query_id": q["query_id"], "choice": choice},
-            headers={"X-Session-Token": s["token"]},
-        )
-        assert r.status_code == 201, r.text
+Label = Callable[[TestClient, Session, list[str]], list[Any]]
 
 
 def _listed(client: TestClient, admin: dict[str, str], session_id: str) -> dict[str, Any]:
@@ -49,10 +41,13 @@ def test_a_session_without_answers_has_no_convergence_nor_median(
 
 
 def test_the_figures_match_the_stored_answers_and_the_weights(
-    client: TestClient, admin: dict[str, str], make_session: Callable[..., Session]
+    client: TestClient,
+    admin: dict[str, str],
+    make_session: Callable[..., Session],
+    label: Label,
 ) -> None:
     s = make_session(seed=11)
-    _label(client, s, ["a", "b", "skip"])
+    label(client, s, ["a", "b", "skip"])
     item = _listed(client, admin, s["id"])
     export = client.get(f"/api/sessions/{s['id']}/export", headers=admin).json()
     weights = client.get(f"/api/sessions/{s['id']}/weights").json()
@@ -65,10 +60,13 @@ def test_the_figures_match_the_stored_answers_and_the_weights(
 
 
 def test_the_median_skips_answers_without_a_response_time(
-    client: TestClient, admin: dict[str, str], make_session: Callable[..., Session]
+    client: TestClient,
+    admin: dict[str, str],
+    make_session: Callable[..., Session],
+    label: Label,
 ) -> None:
     s = make_session(seed=12)
-    _label(client, s, ["a", "a", "b", "equal"])
+    label(client, s, ["a", "a", "b", "equal"])
     factory = client.app.state.runtime.session_factory  # type: ignore[attr-defined]
     with factory() as db:
         ids = list(
@@ -91,12 +89,15 @@ def test_the_median_skips_answers_without_a_response_time(
 
 
 def test_undo_takes_the_convergence_back_to_the_answer_before(
-    client: TestClient, admin: dict[str, str], make_session: Callable[..., Session]
+    client: TestClient,
+    admin: dict[str, str],
+    make_session: Callable[..., Session],
+    label: Label,
 ) -> None:
     s = make_session(seed=13)
-    _label(client, s, ["a"])
+    label(client, s, ["a"])
     after_one = _listed(client, admin, s["id"])
-    _label(client, s, ["b"])
+    label(client, s, ["b"])
     assert _listed(client, admin, s["id"])["n_answers"] == 2
     r = client.delete(
         f"/api/sessions/{s['id']}/answers/last", headers={"X-Session-Token": s["token"]}
