@@ -1,5 +1,7 @@
 """How refusals become HTTP responses: always ``{"detail": "..."}``, never a traceback.
 
+- a body that does not fit the schema -> FastAPI's 422 list of fields (with a NaN or
+  Infinity the client sent echoed as text, since JSON cannot carry it);
 - ``ValueError`` from the core or a service (a point off the map, a malformed
   file, an unreachable goal) -> 400 with its one-sentence message;
 - :class:`NotFoundError` -> 404, :class:`ConflictError` -> 409 (with its
@@ -12,9 +14,13 @@
 from __future__ import annotations
 
 import logging
+import math
+from typing import Any
 
 import pydantic
 from fastapi import FastAPI, Request
+from fastapi.encoders import jsonable_encoder
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
 from backend.services.errors import (
@@ -62,6 +68,13 @@ def install_error_handlers(app: FastAPI) -> None:
     async def too_large(_request: Request, exc: PayloadTooLargeError) -> JSONResponse:
         return JSONResponse({"detail": _detail(exc, "Too large.")}, status_code=413)
 
+    @app.exception_handler(RequestValidationError)
+    async def unfit_body(_request: Request, exc: RequestValidationError) -> JSONResponse:
+        # FastAPI's own 422 list, except that a NaN or Infinity the client sent is echoed back
+        # as text: JSON cannot carry it, and failing to render it turned the 422 into a 400
+        # that named no field.
+        return JSONResponse({"detail": _json_safe(jsonable_encoder(exc.errors()))}, 422)
+
     @app.exception_handler(pydantic.ValidationError)
     async def our_validation_bug(request: Request, exc: pydantic.ValidationError) -> JSONResponse:
         # A pydantic error outside request parsing is a model we built wrongly, not the client's.
@@ -74,6 +87,17 @@ def install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(Exception)
     async def internal(request: Request, exc: Exception) -> JSONResponse:
         return _internal(request, exc)
+
+
+def _json_safe(value: Any) -> Any:
+    """``value`` with every non-finite float replaced by its JSON5 spelling ("NaN", "Infinity")."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return "NaN" if math.isnan(value) else ("Infinity" if value > 0 else "-Infinity")
+    if isinstance(value, dict):
+        return {k: _json_safe(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_safe(v) for v in value]
+    return value
 
 
 def _internal(request: Request, exc: BaseException) -> JSONResponse:
