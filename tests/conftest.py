@@ -70,6 +70,37 @@ def make_flat_world() -> Callable[..., World]:
     return flat_world
 
 
+def nudged_session_query(
+    client: Any, scene: dict[str, Any], body: dict[str, Any]
+) -> dict[str, Any]:
+    """The current query of a labelling session opened with ``body`` on ``scene``.
+
+    ``client`` is an ``httpx.Client`` of the API. The demo world may put a building on any
+    one spot, so ``body``'s start and goal are nudged (by a few percent of the map's
+    extent, in opposite directions) until the server takes both; ``body`` keeps the last
+    ones tried.
+    """
+    extent = (scene["width"] * scene["resolution"], scene["height"] * scene["resolution"])
+    session = None
+    start, goal = list(body["start"]), list(body["goal"])
+    for shift in (0.0, 0.03, -0.03, 0.06, -0.06):
+        body["start"] = [x + shift * span for x, span in zip(start, extent, strict=True)]
+        body["goal"] = [x - shift * span for x, span in zip(goal, extent, strict=True)]
+        r = client.post("/api/sessions", json=body)
+        if r.status_code == 201:
+            session = r.json()
+            break
+        assert r.status_code == 400, r.text
+    assert session is not None, f"no free start and goal near the requested ones: {r.text}"
+    return client.get(f"/api/sessions/{session['id']}/query").raise_for_status().json()  # type: ignore[no-any-return]
+
+
+@pytest.fixture(scope="session")
+def open_query() -> Callable[[Any, dict[str, Any], dict[str, Any]], dict[str, Any]]:
+    """``nudged_session_query``: a session's first query, its start and goal moved onto free ground."""
+    return nudged_session_query
+
+
 @pytest.fixture(scope="session")
 def demo_world_64() -> World:
     from backend.world.demo import demo_world

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import time
+from collections.abc import Callable
 from typing import Any
 
 import httpx
@@ -36,10 +37,11 @@ def ground_share(image: NDArray[np.uint8]) -> float:
 
 
 @pytest.fixture(scope="module")
-def concealment_query(api_client: httpx.Client, demo_scene: dict[str, Any]) -> dict[str, Any]:
+def concealment_query(
+    api_client: httpx.Client, demo_scene: dict[str, Any], open_query: Callable[..., dict[str, Any]]
+) -> dict[str, Any]:
     w, h, res = demo_scene["width"], demo_scene["height"], demo_scene["resolution"]
     ox, oy = demo_scene["origin"]
-    extent = (w * res, h * res)
     body = {
         "scene_id": demo_scene["id"],
         "annotator": "viewer-browser",
@@ -49,19 +51,7 @@ def concealment_query(api_client: httpx.Client, demo_scene: dict[str, Any]) -> d
         "adversary": [ox + 0.5 * w * res, oy + 0.55 * h * res],
         "n_candidates": 6,
     }
-    session = None
-    # The demo world may put a building on any one spot: nudge the endpoints until both are free.
-    start, goal = list(body["start"]), list(body["goal"])
-    for shift in (0.0, 0.03, -0.03, 0.06, -0.06):
-        body["start"] = [x + shift * span for x, span in zip(start, extent, strict=True)]
-        body["goal"] = [x - shift * span for x, span in zip(goal, extent, strict=True)]
-        r = api_client.post("/api/sessions", json=body)
-        if r.status_code == 201:
-            session = r.json()
-            break
-        assert r.status_code == 400, r.text
-    assert session is not None, f"no free start and goal near the requested ones: {r.text}"
-    return api_client.get(f"/api/sessions/{session['id']}/query").raise_for_status().json()
+    return open_query(api_client, demo_scene, body)
 
 
 def test_the_viewer_plays_a_query_scene_with_terrain_and_both_trajectories(

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -54,10 +54,9 @@ def client(server: tuple[str, Path]) -> Iterator[httpx.Client]:
 
 
 @pytest.fixture(scope="module")
-def query(client: httpx.Client) -> dict[str, Any]:
+def query(client: httpx.Client, open_query: Callable[..., dict[str, Any]]) -> dict[str, Any]:
     scene = client.get("/api/scenes").raise_for_status().json()[0]
     w, h = scene["width"], scene["height"]
-    extent = (w * scene["resolution"], h * scene["resolution"])
     body = {
         "scene_id": scene["id"],
         "annotator": "viewer-test",
@@ -67,19 +66,7 @@ def query(client: httpx.Client) -> dict[str, Any]:
         "adversary": [0.5 * w, 0.55 * h],
         "n_candidates": 4,
     }
-    session = None
-    # The demo world may put a building on any one spot: nudge the endpoints until both are free.
-    start, goal = list(body["start"]), list(body["goal"])
-    for shift in (0.0, 0.03, -0.03, 0.06, -0.06):
-        body["start"] = [x + shift * span for x, span in zip(start, extent, strict=True)]
-        body["goal"] = [x - shift * span for x, span in zip(goal, extent, strict=True)]
-        r = client.post("/api/sessions", json=body)
-        if r.status_code == 201:
-            session = r.json()
-            break
-        assert r.status_code == 400, r.text
-    assert session is not None, f"no free start and goal near the requested ones: {r.text}"
-    return client.get(f"/api/sessions/{session['id']}/query").raise_for_status().json()
+    return open_query(client, scene, body)
 
 
 def test_the_scene_of_a_query_is_its_recording_built_once(
