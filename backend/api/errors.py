@@ -7,6 +7,8 @@
 - :class:`NotFoundError` -> 404, :class:`ConflictError` -> 409 (with its
   ``status`` word and a ``Retry-After`` header when it has them),
   :class:`UnauthorizedError` -> 401, :class:`PayloadTooLargeError` -> 413;
+- a value the database cannot store (``DataError``: a NUL in a text on PostgreSQL, a
+  number out of a column's range) -> 400;
 - anything else is our bug: logged with its traceback, answered with a 500
   that says so and leaks nothing.
 """
@@ -22,6 +24,7 @@ from fastapi import FastAPI, Request
 from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
+from sqlalchemy.exc import DataError
 
 from backend.services.errors import (
     ConflictError,
@@ -74,6 +77,17 @@ def install_error_handlers(app: FastAPI) -> None:
         # as text: JSON cannot carry it, and failing to render it turned the 422 into a 400
         # that named no field.
         return JSONResponse({"detail": _json_safe(jsonable_encoder(exc.errors()))}, 422)
+
+    @app.exception_handler(DataError)
+    async def unstorable(_request: Request, exc: DataError) -> JSONResponse:
+        # The database refused a value the client sent (a NUL character in a text on
+        # PostgreSQL, a number out of a column's range); the transaction is rolled back.
+        reason = str(exc.orig).strip().splitlines()[0].rstrip(".") if exc.orig else "refused"
+        return JSONResponse(
+            {"detail": f"The database cannot store a value of this request ({reason}); "
+                       "remove NUL characters from texts and keep numbers in range."},
+            status_code=400,
+        )  # fmt: skip
 
     @app.exception_handler(pydantic.ValidationError)
     async def our_validation_bug(request: Request, exc: pydantic.ValidationError) -> JSONResponse:

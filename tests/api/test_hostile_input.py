@@ -55,3 +55,73 @@ def test_a_non_finite_inflation_is_a_422(client: TestClient, scene_id: str) -> N
     assert set(field_errors(post_raw(client, "/api/costmaps", body))) == {
         ("body", "inflation", "inflation_radius")
     }
+
+
+@pytest.mark.parametrize("seed", [-1, 2**31, 2**63, 10**30])
+def test_a_seed_the_database_cannot_hold_is_a_422_and_stores_nothing(
+    client: TestClient,
+    scene_id: str,
+    admin: dict[str, str],
+    mission: dict[str, list[float]],
+    seed: int,
+) -> None:
+    before = len(client.get("/api/sessions", headers=admin).json())
+    r = client.post(
+        "/api/sessions",
+        json={"scene_id": scene_id, "annotator": "fuzz", "mode": "traversability",
+              "start": mission["start"], "goal": mission["goal"], "n_candidates": 3,
+              "seed": seed},
+    )  # fmt: skip
+    assert set(field_errors(r)) == {("body", "seed")}
+    assert len(client.get("/api/sessions", headers=admin).json()) == before
+
+
+def test_the_largest_seed_is_kept(
+    make_session: Any, client: TestClient, admin: dict[str, str]
+) -> None:
+    s = make_session(seed=2**31 - 1, n_candidates=3)
+    assert s["seed"] == 2**31 - 1
+    assert client.get(f"/api/sessions/{s['id']}").json()["seed"] == 2**31 - 1
+
+
+@pytest.mark.parametrize("field", ["annotator", "scene_id"])
+def test_a_nul_character_is_refused_on_every_database(
+    client: TestClient,
+    scene_id: str,
+    admin: dict[str, str],
+    mission: dict[str, list[float]],
+    field: str,
+) -> None:
+    before = len(client.get("/api/sessions", headers=admin).json())
+    body = {"scene_id": scene_id, "annotator": "fuzz", "mode": "traversability",
+            "start": mission["start"], "goal": mission["goal"], "n_candidates": 3}  # fmt: skip
+    body[field] = body[field] + "\x00"
+    r = client.post("/api/sessions", json=body)
+    assert r.status_code in (400, 404, 422), r.text
+    assert isinstance(r.json()["detail"], str if r.status_code != 422 else list)
+    assert len(client.get("/api/sessions", headers=admin).json()) == before
+
+
+def test_a_nul_character_in_an_id_is_a_refusal(
+    client: TestClient, scene_id: str, admin: dict[str, str]
+) -> None:
+    # SQLite looks the id up and finds nothing (404); PostgreSQL cannot even compare it (400).
+    for url in ("/api/scenes/a%00b", "/api/sessions/a%00b", "/api/costmaps/a%00b",
+                "/api/ioc/a%00b", "/api/queries/a%00b"):  # fmt: skip
+        r = client.get(url, headers=admin)
+        assert r.status_code in (400, 404), (url, r.text)
+        assert r.json()["detail"].endswith(".")
+    r = client.post("/api/costmaps", json={"scene_id": scene_id,
+                                           "traversability": {"session_id": "a\x00"}})  # fmt: skip
+    assert r.status_code in (400, 404), r.text
+    # The refused request left the database usable.
+    assert client.get(f"/api/scenes/{scene_id}").status_code == 200
+
+
+def test_a_nul_character_in_a_scene_name_is_a_422(
+    client: TestClient, admin: dict[str, str]
+) -> None:
+    before = len(client.get("/api/scenes").json())
+    r = client.post("/api/scenes", json={"name": "a\x00b", "demo": {"seed": 1, "size": 64}})
+    assert set(field_errors(r)) == {("body", "name")}
+    assert len(client.get("/api/scenes").json()) == before

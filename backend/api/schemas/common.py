@@ -16,6 +16,8 @@ Point = Annotated[
         examples=[[40.5, 200.5]],
     ),
 ]
+NoNul = Field(pattern="^[^\\x00]*$")
+"""A text a database can store: PostgreSQL refuses the NUL character in text columns."""
 Mode = Annotated[
     str,
     Field(

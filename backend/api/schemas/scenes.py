@@ -7,7 +7,7 @@ from typing import Annotated
 
 from pydantic import BaseModel, ConfigDict, Field, StringConstraints
 
-from backend.api.schemas.common import Metres, Point
+from backend.api.schemas.common import Metres, NoNul, Point
 from backend.api.schemas.costmaps import Inflation
 
 
@@ -26,7 +26,7 @@ class SceneCreate(BaseModel):
         json_schema_extra={"examples": [{"name": "demo", "demo": {"seed": 7, "size": 256}}]}
     )
 
-    name: str = Field("", max_length=200)
+    name: Annotated[str, NoNul] = Field("", max_length=200)
     demo: DemoSpec
 
 

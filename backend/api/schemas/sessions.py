@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 from datetime import datetime
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-from backend.api.schemas.common import Point
+from backend.api.schemas.common import NoNul, Point
 
 Choice = Literal["a", "b", "equal", "skip"]
 Acquisition = Literal[
@@ -62,14 +62,19 @@ class SessionCreate(BaseModel):
     )
 
     scene_id: str
-    annotator: str = Field(min_length=1, max_length=200)
+    annotator: Annotated[str, NoNul] = Field(min_length=1, max_length=200)
     mode: Literal["traversability", "concealment"]
     start: Point
     goal: Point
     adversary: Point | None = Field(None, description="Required for concealment.")
     n_candidates: int = Field(15, ge=2, le=200, description="Candidate trajectories to compare.")
     acquisition: Acquisition = "mutual_information"
-    seed: int = Field(0, description="Makes candidates, belief and queries reproducible.")
+    seed: int = Field(
+        0,
+        ge=0,
+        le=2**31 - 1,  # a 32-bit database integer; numpy refuses negative seeds
+        description="Makes candidates, belief and queries reproducible.",
+    )
 
 
 class SessionPublic(BaseModel):
