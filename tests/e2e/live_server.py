@@ -79,6 +79,18 @@ def passable_mission(api: httpx.Client, scene: dict[str, Any]) -> dict[str, list
     )
 
 
+def post_answer(api: httpx.Client, session: dict[str, Any], query_id: str, choice: str) -> None:
+    """Answer query ``query_id`` of ``session`` (a ``POST /api/sessions`` body) with ``choice``.
+
+    Raises ``httpx.HTTPStatusError`` when the server refuses the answer.
+    """
+    api.post(
+        f"/api/sessions/{session['id']}/answers",
+        json={"query_id": query_id, "choice": choice},
+        headers={"X-Session-Token": session["token"]},
+    ).raise_for_status()
+
+
 def free_port() -> int:
     """A TCP port on 127.0.0.1 that nothing listens on right now."""
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:

@@ -15,7 +15,14 @@ from typing import Any
 
 import httpx
 
-from .live_server import CHROMIUM, CHROMIUM_ARGS, ROOT, LiveServer, passable_mission
+from .live_server import (
+    CHROMIUM,
+    CHROMIUM_ARGS,
+    ROOT,
+    LiveServer,
+    passable_mission,
+    post_answer,
+)
 
 TASTES = {
     "traversability": {
@@ -65,11 +72,7 @@ def labelled(
             for s in ("a", "b")
         )
         choice = "equal" if abs(ra - rb) < 0.02 else "a" if ra > rb else "b"
-        api.post(
-            f"/api/sessions/{made['id']}/answers",
-            json={"query_id": q["query_id"], "choice": choice},
-            headers={"X-Session-Token": made["token"]},
-        ).raise_for_status()
+        post_answer(api, made, q["query_id"], choice)
     return made  # type: ignore[no-any-return]
 
 

@@ -17,7 +17,7 @@ import pytest
 
 from backend.world.grid import Grid
 
-from .live_server import LiveServer, passable_mission
+from .live_server import LiveServer, passable_mission, post_answer
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.xdist_group("browser")]
 
@@ -45,11 +45,7 @@ def make_session(
     made = api.post("/api/sessions", json=body).raise_for_status().json()
     for choice in choices:
         q = api.get(f"/api/sessions/{made['id']}/query").raise_for_status().json()
-        api.post(
-            f"/api/sessions/{made['id']}/answers",
-            json={"query_id": q["query_id"], "choice": choice},
-            headers={"X-Session-Token": made["token"]},
-        ).raise_for_status()
+        post_answer(api, made, q["query_id"], choice)
     return made  # type: ignore[no-any-return]
 
 
