@@ -255,6 +255,24 @@ class BeliefPool:
     def _key(answers: Sequence[tuple[int, int, str]], select: dict[str, Any] | None) -> str:
         return json.dumps([[list(a) for a in answers], select], sort_keys=True, default=str)
 
+    @staticmethod
+    def _answers(answers: Sequence[tuple[int, int, str]]) -> list[tuple[int, int, str]]:
+        """``answers`` as plain (int, int, str) triples, as a worker process receives them."""
+        return [(int(i), int(j), str(c)) for i, j, c in answers]
+
+    @staticmethod
+    def _step_args(
+        session_id: str,
+        features: NDArray[np.float64],
+        answers: list[tuple[int, int, str]],
+        seed: int,
+        group_names: Sequence[str],
+        select: dict[str, Any] | None,
+    ) -> tuple[Any, ...]:
+        """The arguments of a ``step``, in the order both the local and the worker step take."""
+        return (session_id, np.asarray(features, np.float64), answers, int(seed),
+                list(group_names), select)  # fmt: skip
+
     def step(
         self,
         session_id: str,
@@ -270,9 +288,8 @@ class BeliefPool:
         ``select`` is ``{"acquisition", "asked": [[i, j], ...], "index"}`` (``index`` is
         the query's position, which seeds the acquisition's randomness).
         """
-        answers = [(int(i), int(j), str(c)) for i, j, c in answers]
-        args = (session_id, np.asarray(features, np.float64), answers, int(seed),
-                list(group_names), select)  # fmt: skip
+        answers = self._answers(answers)
+        args = self._step_args(session_id, features, answers, seed, group_names, select)
         slot = self._slot(session_id)
         if slot is None:
             return self._local.step(*args)
@@ -313,12 +330,11 @@ class BeliefPool:
             "asked": sorted(sorted(int(x) for x in p) for p in asked),
             "index": index + 1,
         }
-        base = [(int(i), int(j), str(c)) for i, j, c in answers]
+        base = self._answers(answers)
         futures = {}
         for choice in SPECULATED:
             branch = [*base, (int(pair[0]), int(pair[1]), choice)]
-            args = (session_id, np.asarray(features, np.float64), branch, int(seed),
-                    list(group_names), select)  # fmt: skip
+            args = self._step_args(session_id, features, branch, seed, group_names, select)
             futures[self._key(branch, select)] = slot.submit("step", args, urgent=False)
         with self._spec_lock:
             stale = self._speculative.get(session_id, {})
