@@ -18,6 +18,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+MIN_RESOLUTION = 0.001
+"""The finest cell side a grid accepts, metres."""
+
 
 @dataclass(frozen=True)
 class Grid:
@@ -42,9 +45,11 @@ class Grid:
             raise ValueError(
                 f"A grid needs at least one cell a side; got {self.height} x {self.width}."
             )
-        if not np.isfinite(self.resolution) or self.resolution <= 0:
+        # Below a millimetre a cell is no map, and the sight lines' steps underflow to 0 m.
+        if not np.isfinite(self.resolution) or self.resolution < MIN_RESOLUTION:
             raise ValueError(
-                f"The resolution must be a positive number of metres per cell; got {self.resolution}."
+                "The resolution must be a positive number of metres per cell, at least "
+                f"{MIN_RESOLUTION}; got {self.resolution}."
             )
         if len(self.origin) != 2 or not all(np.isfinite(v) for v in self.origin):
             raise ValueError(f"The origin must be two finite numbers (x, y); got {self.origin}.")

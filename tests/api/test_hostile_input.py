@@ -8,10 +8,15 @@ so small that the sight lines divided by zero. Every refusal is ``{"detail": "<s
 
 from __future__ import annotations
 
+import io
 from typing import Any
 
+import numpy as np
 import pytest
 from fastapi.testclient import TestClient
+
+from backend.world import World
+from backend.world.formats import npz_bytes
 
 
 def post_raw(client: TestClient, url: str, text: str) -> Any:
@@ -125,3 +130,37 @@ def test_a_nul_character_in_a_scene_name_is_a_422(
     r = client.post("/api/scenes", json={"name": "a\x00b", "demo": {"seed": 1, "size": 64}})
     assert set(field_errors(r)) == {("body", "name")}
     assert len(client.get("/api/scenes").json()) == before
+
+
+@pytest.mark.parametrize("resolution", [5e-324, 1e-300, 0.0009])
+def test_a_demo_finer_than_a_millimetre_is_a_422(client: TestClient, resolution: float) -> None:
+    before = len(client.get("/api/scenes").json())
+    r = client.post("/api/scenes", json={"demo": {"seed": 1, "size": 64, "resolution": resolution}})
+    assert set(field_errors(r)) == {("body", "demo", "resolution")}
+    assert len(client.get("/api/scenes").json()) == before
+
+
+def test_an_uploaded_map_finer_than_a_millimetre_is_a_400_and_leaves_nothing(
+    client: TestClient, world: World
+) -> None:
+    # A denormal resolution once made the sight lines' step 0 m: a ZeroDivisionError (500).
+    arrays = dict(np.load(io.BytesIO(npz_bytes(world)), allow_pickle=False))
+    arrays["resolution"] = np.float64(5e-324)
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    before = len(client.get("/api/scenes").json())
+    r = client.post("/api/scenes/upload", files={"file": ("tiny.npz", buf.getvalue())})
+    assert r.status_code == 400, r.text
+    assert "metres per cell, at least 0.001" in r.json()["detail"]
+    assert len(client.get("/api/scenes").json()) == before
+
+
+def test_the_finest_demo_still_answers_visibility(client: TestClient) -> None:
+    r = client.post("/api/scenes", json={"demo": {"seed": 1, "size": 64, "resolution": 0.001}})
+    assert r.status_code == 201, r.text
+    sid = r.json()["id"]
+    v = client.post(
+        f"/api/scenes/{sid}/visibility", json={"adversary": [0.0005, 0.0005], "eye_height": 0}
+    )
+    assert v.status_code == 200, v.text
+    assert 0.0 < v.json()["visible_fraction"] <= 1.0

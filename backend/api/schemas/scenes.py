@@ -9,6 +9,7 @@ from pydantic import BaseModel, ConfigDict, Field, StringConstraints
 
 from backend.api.schemas.common import Metres, NoNul, Point
 from backend.api.schemas.costmaps import Inflation
+from backend.world.grid import MIN_RESOLUTION
 
 
 class DemoSpec(BaseModel):
@@ -17,7 +18,7 @@ class DemoSpec(BaseModel):
     seed: int = Field(0, examples=[7])
     size: int = Field(256, ge=64, le=2048, description="Cells a side.", examples=[256])
     resolution: float = Field(
-        1.0, gt=0, le=100, allow_inf_nan=False, description="Metres per cell."
+        1.0, ge=MIN_RESOLUTION, le=100, allow_inf_nan=False, description="Metres per cell."
     )
 
 
