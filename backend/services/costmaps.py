@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from sqlalchemy.orm import Session
 
 from backend.services import scenes, sessions
-from backend.services.errors import NotFoundError
+from backend.services.errors import stored_row
 from backend.services.runtime import runtime_of
 from backend.store.models import CostmapRow, IocFitRow
 from backend.world import World
@@ -59,9 +59,7 @@ def _layer_weights(
         return mean
     if source.get("ioc_id") is not None:
         fid = str(source["ioc_id"])
-        fit = db.get(IocFitRow, fid)
-        if fit is None:
-            raise NotFoundError(f"There is no IOC fit '{fid}'.")
+        fit = stored_row(db, IocFitRow, fid, f"There is no IOC fit '{fid}'.")
         if fit.scene_id != scene_id:
             raise ValueError(
                 f"IOC fit '{fid}' was made on scene '{fit.scene_id}', not on scene '{scene_id}'."
@@ -211,10 +209,7 @@ def _jsonable(value: Any) -> Any:
 
 def get_costmap_row(db: Session, costmap_id: str) -> CostmapRow:
     """The costmap row ``costmap_id``, or :class:`NotFoundError`."""
-    row = db.get(CostmapRow, costmap_id)
-    if row is None:
-        raise NotFoundError(f"There is no costmap '{costmap_id}'.")
-    return row
+    return stored_row(db, CostmapRow, costmap_id, f"There is no costmap '{costmap_id}'.")
 
 
 def load_costmap(db: Session, row: CostmapRow) -> Any:

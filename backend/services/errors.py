@@ -7,6 +7,13 @@ the other outcomes a client can cause.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any, TypeVar
+
+if TYPE_CHECKING:
+    from sqlalchemy.orm import Session
+
+Row = TypeVar("Row")
+
 
 class NotFoundError(Exception):
     """An id that names nothing (404)."""
@@ -42,3 +49,14 @@ class UnauthorizedError(Exception):
 
 class PayloadTooLargeError(ValueError):
     """An upload over the configured size limit (413)."""
+
+
+def stored_row(db: Session, model: type[Row], key: str, missing: str, **options: Any) -> Row:
+    """The ``model`` row whose primary key is ``key``, or :class:`NotFoundError` saying ``missing``.
+
+    ``options`` go to ``Session.get`` (``populate_existing=True`` to re-read a cached row).
+    """
+    row = db.get(model, key, **options)
+    if row is None:
+        raise NotFoundError(missing)
+    return row

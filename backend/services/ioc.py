@@ -11,7 +11,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session
 
 from backend.services import scenes
-from backend.services.errors import NotFoundError
+from backend.services.errors import stored_row
 from backend.store.models import IocFitRow, SceneRow, as_utc
 
 # A request waits for its fit; this bounds the wait (the fit then stops, not converged).
@@ -90,9 +90,7 @@ def create_fit(
 
 
 def get_fit(db: Session, fit_id: str) -> dict[str, Any]:
-    row = db.get(IocFitRow, fit_id)
-    if row is None:
-        raise NotFoundError(f"There is no IOC fit '{fit_id}'.")
+    row = stored_row(db, IocFitRow, fit_id, f"There is no IOC fit '{fit_id}'.")
     return fit_summary(row, scenes.get_world(db, row.scene_id).group_names)
 
 

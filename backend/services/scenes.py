@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from sqlalchemy import delete, func, select
 from sqlalchemy.orm import Session
 
-from backend.services.errors import NotFoundError
+from backend.services.errors import NotFoundError, stored_row
 from backend.services.runtime import runtime_of
 from backend.store.models import CostmapRow, SceneRow
 from backend.world import World
@@ -64,10 +64,9 @@ def count_scenes(db: Session) -> int:
 
 def get_scene(db: Session, scene_id: str) -> SceneRow:
     """The scene row ``scene_id``, or :class:`NotFoundError`."""
-    row = db.get(SceneRow, scene_id)
-    if row is None:
-        raise NotFoundError(f"There is no scene '{scene_id}'; GET /api/scenes lists them.")
-    return row
+    return stored_row(
+        db, SceneRow, scene_id, f"There is no scene '{scene_id}'; GET /api/scenes lists them."
+    )
 
 
 def get_world(db: Session, scene_id: str) -> World:

@@ -35,10 +35,10 @@ from backend.services import scenes
 from backend.services.beliefs import StepResult
 from backend.services.errors import (
     ConflictError,
-    NotFoundError,
     SessionBusyError,
     SessionCompleteError,
     UnauthorizedError,
+    stored_row,
 )
 from backend.services.runtime import runtime_of
 from backend.store.models import (
@@ -201,16 +201,19 @@ class _State:
 
 def get_session(db: Session, session_id: str) -> LabelSession:
     """The session row ``session_id``, or :class:`NotFoundError`."""
-    row = db.get(LabelSession, session_id)
-    if row is None:
-        raise NotFoundError(f"There is no labelling session '{session_id}'.")
-    return row
+    return stored_row(
+        db, LabelSession, session_id, f"There is no labelling session '{session_id}'."
+    )
 
 
 def _load_state(db: Session, session_id: str) -> _State:
-    row = db.get(LabelSession, session_id, populate_existing=True)
-    if row is None:
-        raise NotFoundError(f"There is no labelling session '{session_id}'.")
+    row = stored_row(
+        db,
+        LabelSession,
+        session_id,
+        f"There is no labelling session '{session_id}'.",
+        populate_existing=True,
+    )
     queries = list(
         db.scalars(
             select(QueryRow)
@@ -879,9 +882,7 @@ def get_query_pair(db: Session, query_id: str) -> QueryPair:
 
     Raises :class:`NotFoundError` for an unknown query id.
     """
-    q = db.get(QueryRow, query_id)
-    if q is None:
-        raise NotFoundError(f"There is no query '{query_id}'.")
+    q = stored_row(db, QueryRow, query_id, f"There is no query '{query_id}'.")
     row = get_session(db, q.session_id)
     world = scenes.get_world(db, row.scene_id)
     cands = session_candidates(db, row.id)
@@ -905,9 +906,7 @@ def get_query_pair(db: Session, query_id: str) -> QueryPair:
 
 def describe_query(db: Session, query_id: str) -> dict[str, Any]:
     """One query with its answer, if any (for the dashboard and the viewer page)."""
-    q = db.get(QueryRow, query_id)
-    if q is None:
-        raise NotFoundError(f"There is no query '{query_id}'.")
+    q = stored_row(db, QueryRow, query_id, f"There is no query '{query_id}'.")
     view = _query_view(db, q)
     answer = db.scalar(select(AnswerRow).where(AnswerRow.query_id == query_id))
     view["answer"] = (
