@@ -164,3 +164,14 @@ def test_the_finest_demo_still_answers_visibility(client: TestClient) -> None:
     )
     assert v.status_code == 200, v.text
     assert 0.0 < v.json()["visible_fraction"] <= 1.0
+
+
+def test_an_upload_named_with_a_nul_is_a_422_and_leaves_nothing(
+    client: TestClient, world: World
+) -> None:
+    before = len(client.get("/api/scenes").json())
+    r = client.post(
+        "/api/scenes/upload", data={"name": "yard\x00"}, files={"file": ("y.npz", npz_bytes(world))}
+    )
+    assert set(field_errors(r)) == {("body", "name")}
+    assert len(client.get("/api/scenes").json()) == before

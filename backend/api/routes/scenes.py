@@ -8,7 +8,7 @@ from fastapi import APIRouter, File, Form, Query, Response, UploadFile
 from fastapi.concurrency import run_in_threadpool
 
 from backend.api.deps import AdminDep, DbDep, RuntimeDep
-from backend.api.schemas.common import error_responses
+from backend.api.schemas.common import NO_NUL, error_responses
 from backend.api.schemas.scenes import (
     PassabilityPublic,
     PassabilityRequest,
@@ -83,7 +83,7 @@ async def upload_scene(
         UploadFile,
         File(description="A native .npz, a ROS bundle .zip, or an OpenStreetMap .osm.pbf / .osm."),
     ],
-    name: Annotated[str, Form(max_length=200)] = "",
+    name: Annotated[str, Form(max_length=200, pattern=NO_NUL)] = "",
     resolution: Annotated[
         float | None,
         Form(

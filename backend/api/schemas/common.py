@@ -16,8 +16,9 @@ Point = Annotated[
         examples=[[40.5, 200.5]],
     ),
 ]
-NoNul = Field(pattern="^[^\\x00]*$")
-"""A text a database can store: PostgreSQL refuses the NUL character in text columns."""
+NO_NUL = "^[^\\x00]*$"
+"""The pattern of a text a database can store: PostgreSQL refuses NUL in text columns."""
+NoNul = Field(pattern=NO_NUL)
 Mode = Annotated[
     str,
     Field(
