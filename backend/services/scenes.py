@@ -24,7 +24,7 @@ from sqlalchemy.orm import Session
 
 from backend.services.errors import NotFoundError, stored_row
 from backend.services.runtime import runtime_of
-from backend.store.models import CostmapRow, SceneRow
+from backend.store.models import CostmapRow, SceneRow, as_utc
 from backend.world import World
 
 log = logging.getLogger(__name__)
@@ -49,7 +49,7 @@ def scene_summary(row: SceneRow) -> dict[str, Any]:
         "lethal": list(row.lethal),
         "source": row.source,
         "attribution": row.attribution,
-        "created_at": row.created_at,
+        "created_at": as_utc(row.created_at),  # SQLite hands it back without its zone
     }
 
 

@@ -9,6 +9,7 @@ so small that the sight lines divided by zero. Every refusal is ``{"detail": "<s
 from __future__ import annotations
 
 import io
+from datetime import datetime, timedelta
 from typing import Any
 
 import numpy as np
@@ -175,3 +176,15 @@ def test_an_upload_named_with_a_nul_is_a_422_and_leaves_nothing(
     )
     assert set(field_errors(r)) == {("body", "name")}
     assert len(client.get("/api/scenes").json()) == before
+
+
+def test_a_scene_says_when_it_was_made_with_its_time_zone(
+    client: TestClient, scene_id: str
+) -> None:
+    # An RFC 3339 date-time, as the schema promises: a naive one is not (SQLite drops the zone).
+    for summary in (
+        client.get(f"/api/scenes/{scene_id}").json(),
+        client.get("/api/scenes").json()[0],
+    ):
+        made = datetime.fromisoformat(summary["created_at"].replace("Z", "+00:00"))
+        assert made.utcoffset() == timedelta(0), summary["created_at"]
