@@ -22,9 +22,11 @@ from typing import Any
 import pydantic
 from fastapi import FastAPI, Request
 from fastapi.encoders import jsonable_encoder
+from fastapi.exception_handlers import http_exception_handler
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
+from fastapi.responses import JSONResponse, Response
 from sqlalchemy.exc import DataError
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from backend.services.errors import (
     ConflictError,
@@ -71,6 +73,14 @@ def install_error_handlers(app: FastAPI) -> None:
     async def too_large(_request: Request, exc: PayloadTooLargeError) -> JSONResponse:
         return JSONResponse({"detail": _detail(exc, "Too large.")}, status_code=413)
 
+    @app.exception_handler(StarletteHTTPException)
+    async def http_refusal(request: Request, exc: StarletteHTTPException) -> Response:
+        if exc.status_code == 400 and exc.detail == _FASTAPI_UNPARSABLE:
+            # Not a JSON syntax error (that is a 422): bytes that are not UTF-8, or an
+            # integer too long for Python to read.
+            exc = StarletteHTTPException(400, _UNPARSABLE, exc.headers)
+        return await http_exception_handler(request, exc)
+
     @app.exception_handler(RequestValidationError)
     async def unfit_body(_request: Request, exc: RequestValidationError) -> JSONResponse:
         # FastAPI's own 422 list, except that a NaN or Infinity the client sent is echoed back
@@ -101,6 +111,12 @@ def install_error_handlers(app: FastAPI) -> None:
     @app.exception_handler(Exception)
     async def internal(request: Request, exc: Exception) -> JSONResponse:
         return _internal(request, exc)
+
+
+_FASTAPI_UNPARSABLE = "There was an error parsing the body"
+_UNPARSABLE = (
+    "The body could not be read as JSON: send UTF-8 text, with numbers of at most 4300 digits."
+)
 
 
 def _json_safe(value: Any) -> Any:

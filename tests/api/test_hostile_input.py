@@ -188,3 +188,29 @@ def test_a_scene_says_when_it_was_made_with_its_time_zone(
     ):
         made = datetime.fromisoformat(summary["created_at"].replace("Z", "+00:00"))
         assert made.utcoffset() == timedelta(0), summary["created_at"]
+
+
+@pytest.mark.parametrize(
+    "body",
+    [b'{"adversary": [3, 3], "note": "\xff\xfe"}', b'{"adversary": [' + b"9" * 5000 + b", 3]}"],
+)
+def test_a_body_that_cannot_be_read_says_what_to_send(
+    client: TestClient, scene_id: str, body: bytes
+) -> None:
+    r = client.post(
+        f"/api/scenes/{scene_id}/visibility",
+        content=body,
+        headers={"Content-Type": "application/json"},
+    )
+    assert r.status_code == 400, r.text
+    assert r.json() == {
+        "detail": "The body could not be read as JSON: send UTF-8 text, "
+        "with numbers of at most 4300 digits."
+    }
+
+
+def test_other_http_refusals_keep_their_detail(client: TestClient) -> None:
+    r = client.get("/api/no-such-endpoint")
+    assert r.status_code == 404
+    assert r.json() == {"detail": "Not Found"}
+    assert client.put("/api/health").status_code == 405
