@@ -572,7 +572,11 @@ def current_query(db: Session, session_id: str) -> dict[str, Any]:
             .values(shown_at=now)
         )
         db.commit()
-        db.refresh(q)
+        # Re-read rather than refresh: the session may have been deleted meanwhile.
+        q = stored_row(
+            db, QueryRow, q.id, f"There is no labelling session '{session_id}'.",
+            populate_existing=True,
+        )  # fmt: skip
     if runtime_of(db).beliefs.workers and not runtime_of(db).beliefs.is_speculating(session_id):
         # A server that has not seen this query yet (a restart, another process) gets ready too.
         if state.open_query is None or state.open_query.id != q.id:

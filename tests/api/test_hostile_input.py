@@ -15,7 +15,9 @@ from typing import Any
 import numpy as np
 import pytest
 from fastapi.testclient import TestClient
+from sqlalchemy import event
 
+from backend.services import sessions as sessions_service
 from backend.world import World
 from backend.world.formats import npz_bytes
 
@@ -214,3 +216,27 @@ def test_other_http_refusals_keep_their_detail(client: TestClient) -> None:
     assert r.status_code == 404
     assert r.json() == {"detail": "Not Found"}
     assert client.put("/api/health").status_code == 405
+
+
+def test_a_query_asked_while_its_session_is_deleted_is_a_404(
+    client: TestClient, make_session: Any
+) -> None:
+    # The race a fuzzer found: DELETE lands between showing the pair and re-reading it.
+    s = make_session(n_candidates=3, seed=5)
+    factory = client.app.state.runtime.session_factory  # type: ignore[attr-defined]
+    deleted: list[bool] = []
+
+    def delete_once(_db: Any) -> None:
+        if not deleted:
+            deleted.append(True)
+            with factory() as other:
+                sessions_service.delete_session(other, s["id"])
+
+    event.listen(factory, "after_commit", delete_once)
+    try:
+        r = client.get(f"/api/sessions/{s['id']}/query")
+    finally:
+        event.remove(factory, "after_commit", delete_once)
+    assert deleted
+    assert r.status_code == 404, r.text
+    assert r.json() == {"detail": f"There is no labelling session '{s['id']}'."}
