@@ -240,3 +240,16 @@ def test_a_query_asked_while_its_session_is_deleted_is_a_404(
     assert deleted
     assert r.status_code == 404, r.text
     assert r.json() == {"detail": f"There is no labelling session '{s['id']}'."}
+
+
+def test_weights_leaving_a_group_out_are_a_400_naming_it_as_documented(
+    client: TestClient, scene_id: str, world: World
+) -> None:
+    weights = {g: 1.0 for g in world.group_names[1:]}
+    r = client.post(
+        "/api/costmaps", json={"scene_id": scene_id, "traversability": {"weights": weights}}
+    )
+    assert r.status_code == 400, r.text
+    assert world.group_names[0] in r.json()["detail"]
+    doc = client.get("/openapi.json").json()["components"]["schemas"]["LayerSource"]
+    assert "none left out" in doc["properties"]["weights"]["description"]

@@ -18,7 +18,9 @@ class LayerSource(BaseModel):
     )
     ioc_id: str | None = Field(None, description="Use the weights of this IOC fit.")
     weights: dict[str, float] | None = Field(
-        None, description="Reward weight per group (higher = preferred); groups left out weigh 0."
+        None,
+        description="Reward weight for every group of the scene, none left out "
+        "(higher = preferred); a missing or unknown group is a 400 naming it.",
     )
 
     @model_validator(mode="after")
