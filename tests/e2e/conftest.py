@@ -51,7 +51,23 @@ def browser() -> Iterator[Any]:
 
 
 class PageErrors(list[str]):
-    """Uncaught JavaScript errors of a page; a test fails if any happened."""
+    """Uncaught JavaScript errors of our pages; a test fails if any happened.
+
+    Errors raised inside viser's own client (the 3D view's iframe, served under
+    ``/viewer/``) are kept apart in ``foreign``: a recording still loading when a
+    test takes the browser offline fails there, outside our code.
+    """
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.foreign: list[str] = []
+
+    def record(self, exc: Any) -> None:
+        stack = str(getattr(exc, "stack", "") or "")
+        if "/viewer/" in stack and "/static/" not in stack:
+            self.foreign.append(f"{exc}\n{stack}")
+        else:
+            self.append(f"{exc}\n{stack}" if stack else str(exc))
 
 
 @pytest.fixture
@@ -65,6 +81,6 @@ def page(browser: Any, live_server: LiveServer, page_errors: PageErrors) -> Iter
     context = browser.new_context(viewport={"width": 1280, "height": 800}, base_url=live_server.url)
     context.set_default_timeout(30_000)
     pg = context.new_page()
-    pg.on("pageerror", lambda exc: page_errors.append(str(exc)))
+    pg.on("pageerror", page_errors.record)
     yield pg
     context.close()
