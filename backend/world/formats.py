@@ -150,6 +150,11 @@ def load_npz(src: Source, *, name: str | None = None) -> World:
     """
     data, fname = _read_source(src, "native .npz world file")
     where = _where("The native world file", fname)
+    if not data.startswith((b"PK", b"\x93NUMPY")):
+        # numpy would take anything else for a pickle and say so, which misleads.
+        raise WorldFormatError(
+            f"{where} is not a .npz archive (a zip of arrays, as `stealthnav demo-world --out` writes)."
+        )
     try:
         npz = np.load(io.BytesIO(data), allow_pickle=False)
     except (ValueError, OSError, EOFError, zipfile.BadZipFile) as exc:

@@ -173,8 +173,11 @@ def test_truncated_npz_is_refused(cut: float) -> None:
 
 
 def test_not_an_npz_and_missing_files_are_refused(tmp_path: Path) -> None:
-    with pytest.raises(WorldFormatError, match="not a readable .npz"):
+    with pytest.raises(WorldFormatError, match=r"not a \.npz archive \(a zip of arrays") as err:
         load_npz(b"hello world")
+    assert "pickle" not in str(err.value)
+    with pytest.raises(WorldFormatError, match="not a readable .npz"):
+        load_npz(b"PK\x03\x04 a broken zip")
     with pytest.raises(WorldFormatError, match="There is no native .npz world file at"):
         load_npz(tmp_path / "missing.npz")
     one = io.BytesIO()
