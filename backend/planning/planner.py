@@ -480,6 +480,15 @@ def _check_cell(cell: ArrayLike, shape: tuple[int, int], what: str) -> tuple[int
 
 
 @numba.njit(cache=True, nogil=True)
+def _inf_ring(padded: NDArray[np.float64], h: int, w: int) -> None:  # pragma: no cover - compiled
+    """Make the border of an (h + 2, w + 2) grid impassable, so searches need no bounds checks."""
+    padded[0, :] = np.inf
+    padded[h + 1, :] = np.inf
+    padded[:, 0] = np.inf
+    padded[:, w + 1] = np.inf
+
+
+@numba.njit(cache=True, nogil=True)
 def _padded_costs(
     c: NDArray[np.float64], padded: NDArray[np.float64]
 ) -> tuple[NDArray[np.float64], float, float, int]:  # pragma: no cover - compiled
@@ -488,10 +497,7 @@ def _padded_costs(
     cost, and the flat index of the first NaN or negative cost (-1 when there
     is none)."""
     h, w = c.shape
-    padded[0, :] = np.inf
-    padded[h + 1, :] = np.inf
-    padded[:, 0] = np.inf
-    padded[:, w + 1] = np.inf
+    _inf_ring(padded, h, w)
     c_min = np.inf
     c_max = -np.inf
     for r in range(h):
@@ -547,10 +553,7 @@ def _padded_values(
     (H + 2, W + 2) ``padded`` inside a ring of ``inf``; the least and greatest
     finite cost."""
     h, w = values.shape
-    padded[0, :] = np.inf
-    padded[h + 1, :] = np.inf
-    padded[:, 0] = np.inf
-    padded[:, w + 1] = np.inf
+    _inf_ring(padded, h, w)
     c_min = np.inf
     c_max = -np.inf
     for r in range(h):
