@@ -65,6 +65,6 @@ def test_world_info_on_a_broken_file_says_what_is_wrong(
     bad.write_bytes(b"not a zip at all")
     assert main(["world-info", str(bad)]) == 2
     err = capsys.readouterr().err
-    assert "not a readable .npz" in err and "Traceback" not in err
+    assert "is not a .npz archive" in err and "Traceback" not in err
     assert main(["world-info", str(tmp_path / "s.png")]) == 2
     assert "needs its legend" in capsys.readouterr().err
