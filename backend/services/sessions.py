@@ -31,6 +31,9 @@ from sqlalchemy import delete, func, select, update
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
+from backend.learning.acquisition import ACQUISITIONS
+from backend.learning.alignment import MODES
+from backend.learning.user_model import CHOICES
 from backend.services import scenes
 from backend.services.beliefs import StepResult
 from backend.services.errors import (
@@ -55,16 +58,6 @@ from backend.world import World
 
 log = logging.getLogger(__name__)
 
-MODES = ("traversability", "concealment")
-CHOICES = ("a", "b", "equal", "skip")
-ACQUISITIONS = (
-    "mutual_information",
-    "volume_removal",
-    "disagreement",
-    "regret",
-    "thompson",
-    "random",
-)
 _RETRIES = 5
 
 
