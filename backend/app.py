@@ -25,9 +25,11 @@ from sqlalchemy.orm import Session
 
 from backend.api.main import create_api
 from backend.config import Settings, get_settings
-from backend.services import sessions
+from backend.services import scenes, sessions
 from backend.services.runtime import Runtime, build_runtime
 from backend.services.startup import prepare
+from backend.store import DataDir, make_engine, make_session_factory
+from backend.store.blobs import CachedFileStore, DatabaseFileStore
 from backend.store.migrate import current_revision, upgrade_database
 from viewer.live import LiveViewer, PairForSession, start_live_viewer
 from viewer.scene import QueryScene
@@ -132,12 +134,23 @@ def serve(
 
 
 def upgrade(*, data_dir: str | Path | None = None) -> str:
-    """Migrate the configured database to the newest revision; return a line saying so."""
+    """Migrate the configured database to the newest revision and store in it the scene files
+    only the data dir holds; return a line saying so."""
     settings = settings_with(data_dir=None if data_dir is None else Path(data_dir))
     settings.data_dir.mkdir(parents=True, exist_ok=True)
     url = settings.resolved_database_url
     upgrade_database(url)
-    return f"{_redacted(url)} is at revision {current_revision(url)}"
+    engine = make_engine(url)
+    try:
+        files = CachedFileStore(
+            DatabaseFileStore(make_session_factory(engine)), DataDir(settings.data_dir)
+        )
+        with make_session_factory(engine)() as db:
+            adopted = scenes.adopt_data_dir_files(db, files)
+    finally:
+        engine.dispose()
+    stored = f"; {len(adopted)} scene files of the data dir now stored in it" if adopted else ""
+    return f"{_redacted(url)} is at revision {current_revision(url)}{stored}"
 
 
 def _redacted(url: str) -> str:

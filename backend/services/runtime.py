@@ -4,10 +4,12 @@ A :class:`Runtime` is made once per app. Every database session made by its
 ``session_factory`` carries it in ``Session.info``, so a service function needs
 only the ``db`` argument (``runtime_of(db)``) to reach files and caches.
 
-The caches here only ever hold what can be rebuilt from the database and the
-scene files: worlds loaded from scene files, candidate sets, visibility layers
+The scene files are stored in the database (:mod:`backend.store.blobs`), with
+copies in the data dir. The caches here only ever hold what can be rebuilt from
+the database: worlds loaded from scene files, candidate sets, visibility layers
 and costmaps; the beliefs live in their worker processes
-(:mod:`backend.services.beliefs`). Another server process keeps its own.
+(:mod:`backend.services.beliefs`), which share chain states with other server
+processes through Redis or the database when configured to.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from backend.services.beliefs import BeliefPool
 from backend.services.live import LiveView, ViewerPushes
 from backend.sight import VisibilityCache
 from backend.store import DataDir, make_engine, make_session_factory
-from backend.store.storage import FileStore
+from backend.store.blobs import CachedFileStore, DatabaseFileStore
 from backend.world import World
 
 
@@ -59,9 +61,9 @@ class Runtime:
     engine: Engine
     session_factory: sessionmaker[Session]
     data: DataDir
-    """The data dir: caches, uploads in progress, and (as ``files``, today) the scene files."""
-    files: FileStore
-    """Where the scene files live (:mod:`backend.store.storage`)."""
+    """The data dir: caches (copies of the scene files among them) and uploads in progress."""
+    files: CachedFileStore
+    """The scene files: in the database, with copies in the data dir (:mod:`backend.store.blobs`)."""
     admin_token: str = ""
     admin_token_made: bool = False
     """The token was made at this start (and is printed once)."""
@@ -105,7 +107,7 @@ def build_runtime(settings: Settings) -> Runtime:
         engine=engine,
         session_factory=factory,
         data=data,
-        files=data,
+        files=CachedFileStore(DatabaseFileStore(factory), data),
         admin_token=token,
         admin_token_made=made,
         beliefs=BeliefPool(settings.belief_workers),

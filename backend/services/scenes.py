@@ -1,9 +1,10 @@
 """Scenes: the worlds the service knows, their files and their map images.
 
 A scene row describes a world; its arrays are one native ``.npz`` file in the
-runtime's :class:`~backend.store.storage.FileStore` (the data dir today), under
-the name the row keeps. A new scene's file is stored before its row commits,
-and deleted again if the commit fails, so no committed row lacks its file.
+runtime's file store (:mod:`backend.store.blobs`: the database, with a copy in
+the data dir), under the name the row keeps, so every server process serves
+every scene. A new scene's file is stored before its row is written, and
+deleted again if the commit fails, so no committed row lacks its file.
 """
 
 from __future__ import annotations
@@ -18,7 +19,8 @@ from sqlalchemy.orm import Session
 
 from backend.services.errors import NotFoundError, found
 from backend.services.runtime import runtime_of
-from backend.store.models import SceneRow, SceneSource, as_utc
+from backend.store.blobs import CachedFileStore
+from backend.store.models import SceneRow, SceneSource, as_utc, new_id
 from backend.store.repositories import SceneRepository
 from backend.world import World
 from backend.world.demo import demo_world
@@ -103,8 +105,8 @@ def world_of(db: Session, row: SceneRow) -> World:
             data = runtime.files.read(row.array_file)
         except FileNotFoundError:
             raise NotFoundError(
-                f"The arrays of scene '{row.id}' are missing ({row.array_file}); "
-                "upload the scene again."
+                f"The arrays of scene '{row.id}' are stored neither in the database nor in "
+                f"the data dir ({row.array_file}); upload the scene again."
             ) from None
         return load_npz(data, name=row.name)
 
@@ -117,31 +119,34 @@ def add_world(
 ) -> SceneView:
     """Store ``world`` as a new scene: its file first, then its row (the file goes if that fails)."""
     runtime = runtime_of(db)
-    row = SceneRepository(db).add(
-        SceneRow(
-            name=name or world.name or "scene",
-            width=world.width,
-            height=world.height,
-            resolution=world.resolution,
-            origin_x=float(world.origin[0]),
-            origin_y=float(world.origin[1]),
-            classes=list(world.classes),
-            groups={k: list(v) for k, v in world.groups.items()},
-            lethal=list(world.lethal),
-            fingerprint=world.fingerprint,
-            array_file="",
-            source=source,
-            source_detail=detail,
-            attribution=world.attribution,
-        )
+    scene_id = new_id()
+    array_file = f"scenes/{scene_id}.npz"
+    # The file first, in a transaction of its own, before this session writes anything
+    # (a SQLite writer holds the only write lock until it commits).
+    runtime.files.put(array_file, npz_bytes(world))
+    row = SceneRow(
+        id=scene_id,
+        name=name or world.name or "scene",
+        width=world.width,
+        height=world.height,
+        resolution=world.resolution,
+        origin_x=float(world.origin[0]),
+        origin_y=float(world.origin[1]),
+        classes=list(world.classes),
+        groups={k: list(v) for k, v in world.groups.items()},
+        lethal=list(world.lethal),
+        fingerprint=world.fingerprint,
+        array_file=array_file,
+        source=source,
+        source_detail=detail,
+        attribution=world.attribution,
     )
-    row.array_file = f"scenes/{row.id}.npz"
-    runtime.files.put(row.array_file, npz_bytes(world))
     try:
+        SceneRepository(db).add(row)
         db.commit()
     except Exception:
         db.rollback()
-        runtime.files.delete(row.array_file)
+        runtime.files.delete(array_file)
         raise
     runtime.worlds.put((row.id, row.fingerprint), world)
     return SceneView.of(row)
@@ -224,6 +229,22 @@ def delete_scene(db: Session, scene_id: str) -> None:
     for f in caches:
         f.unlink(missing_ok=True)
     runtime.worlds.discard_where(lambda key: key[0] == scene_id)
+
+
+def adopt_data_dir_files(db: Session, files: CachedFileStore | None = None) -> list[str]:
+    """Store in the database the scene files only the data dir holds; return their names.
+
+    An install from before scene files lived in the database keeps them only in its
+    data dir; its first start (or ``stealthnav db upgrade``) uploads them, so that no
+    scene is lost and other processes can serve them too. ``files`` defaults to the
+    runtime's (``db``'s).
+    """
+    names = SceneRepository(db).array_files()
+    db.commit()  # the reading transaction ends before the files are written
+    adopted = (files or runtime_of(db).files).adopt(names)
+    for name in adopted:
+        log.info("stored %s from the data dir in the database", name)
+    return adopted
 
 
 def ensure_demo_scene(db: Session) -> SceneView | None:

@@ -1,4 +1,5 @@
-"""Getting a data dir and database ready to serve: migrations, the demo scene, the admin token."""
+"""Getting a data dir and database ready to serve: migrations, the data dir's scene files
+stored in the database, the demo scene, the admin token."""
 
 from __future__ import annotations
 
@@ -14,9 +15,11 @@ log = logging.getLogger(__name__)
 
 
 def prepare(runtime: Runtime) -> None:
-    """Migrate the database, load the demo world if there is no scene, announce the admin token."""
+    """Migrate the database, store the data dir's scene files in it, load the demo world if
+    there is no scene, announce the admin token."""
     upgrade_database(runtime.settings.resolved_database_url)
     with runtime.session_factory() as db:
+        scenes.adopt_data_dir_files(db)
         scenes.ensure_demo_scene(db)
     # Load the compiled planner and path-following kernels now, so that no request waits for them.
     warm_up()

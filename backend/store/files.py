@@ -1,15 +1,15 @@
 """The data dir: scene arrays, caches of derived arrays, and the admin token, on disk.
 
-The data dir is the service's :class:`~backend.store.storage.FileStore` today (a
-scene row names its arrays by a path relative to it); the caches under
-``cache/`` hold only what any process can rebuild from the database and the
-scene files.
+The data dir is a :class:`~backend.store.storage.FileStore` that the service
+uses as the cache of the scene files stored in the database
+(:mod:`backend.store.blobs`); the caches under ``cache/`` hold only what any
+process can rebuild from the database.
 
 Layout under the data dir::
 
     stealthnav.db            the SQLite database (unless DATABASE_URL says otherwise)
     admin_token              the admin token made at first start (mode 0600)
-    scenes/<id>.npz          a scene's arrays (native format), referenced by its row
+    scenes/<id>.npz          a copy of a scene's arrays (native format), stored in the database
     cache/visibility/...     visibility and concealment features per (world, adversary)
     cache/costmaps/<id>.npy  a costmap's Nav2 values, rebuilt from its row if missing
     tmp/                     uploads and files being written, moved into place when done

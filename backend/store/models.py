@@ -1,9 +1,11 @@
 """The database tables (SQLAlchemy 2 declarative models).
 
 Answers are the source of truth of a labelling session: the belief, the weights
-and every snapshot can be rebuilt from them. Scene arrays and heavy derived
-arrays live as files under the data dir; a row names its file by a path
-relative to the data dir, so the data dir can be moved.
+and every snapshot can be rebuilt from them. A scene's arrays are a file stored
+in the database (``stored_files``, behind :mod:`backend.store.blobs`), named by
+the scene's row; the data dir keeps copies and derived arrays, caches that any
+process rebuilds. ``belief_chains`` holds sessions' belief chain states that
+processes share when no Redis is configured: derived too, rebuilt from the answers.
 
 Ids are 32-character hex strings (uuid4), the same on every database.
 """
@@ -16,9 +18,12 @@ from typing import Any, Literal
 
 from sqlalchemy import (
     JSON,
+    BigInteger,
     Boolean,
     DateTime,
     ForeignKey,
+    Integer,
+    LargeBinary,
     MetaData,
     String,
     Text,
@@ -265,9 +270,41 @@ class IocFitRow(Base):
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
 
 
+class StoredFile(Base):
+    """A file's bytes under its name (a scene's arrays: ``scenes/<id>.npz``), readable by every process."""
+
+    __tablename__ = "stored_files"
+
+    name: Mapped[str] = mapped_column(String(300), primary_key=True)
+    data: Mapped[bytes] = mapped_column(LargeBinary)
+    size: Mapped[int] = mapped_column(BigInteger)
+    sha256: Mapped[str] = mapped_column(String(64))
+    """Hex digest of ``data``, checked when the file is read back."""
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class BeliefChainRow(Base):
+    """A session's belief chain state after some answers (``SamplingBelief.chain_bytes``).
+
+    Derived: any process rebuilds it by replaying the answers; it only spares that replay.
+    """
+
+    __tablename__ = "belief_chains"
+
+    key: Mapped[str] = mapped_column(String(100), primary_key=True)
+    """The session id and a digest of the answers the state follows."""
+    session_id: Mapped[str] = mapped_column(
+        ForeignKey("sessions.id", ondelete="CASCADE"), index=True
+    )
+    n_answers: Mapped[int] = mapped_column(Integer)
+    data: Mapped[bytes] = mapped_column(LargeBinary)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
 __all__ = [
     "AnswerRow",
     "Base",
+    "BeliefChainRow",
     "CandidateRow",
     "CostmapRow",
     "IocFitRow",
@@ -277,6 +314,7 @@ __all__ = [
     "SceneRow",
     "SceneSource",
     "SessionStatus",
+    "StoredFile",
     "WeightSnapshot",
     "as_utc",
     "new_id",

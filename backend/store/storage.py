@@ -2,10 +2,12 @@
 
 A scene row names its arrays (a native ``.npz``) by a name such as
 ``scenes/<id>.npz``; the scene service reads and writes them only through a
-:class:`FileStore`. The data dir (:class:`backend.store.files.DataDir`) is the
-store today. A store that keeps the bytes in the database (or an object store)
-fits the same four calls, and then the data dir holds nothing but caches that
-any process rebuilds.
+:class:`FileStore`. The service's store keeps the bytes in the database
+(:class:`backend.store.blobs.DatabaseFileStore`) behind the data dir
+(:class:`backend.store.files.DataDir`, itself a store) as a cache
+(:class:`backend.store.blobs.CachedFileStore`), so the data dir holds nothing
+that another process could not fetch again. An object store would fit the same
+four calls.
 """
 
 from __future__ import annotations

@@ -26,6 +26,10 @@ class SceneRepository(TableRepository[SceneRow]):
     def count(self) -> int:
         return int(self.db.scalar(select(func.count()).select_from(SceneRow)) or 0)
 
+    def array_files(self) -> list[str]:
+        """The file name of every scene's arrays."""
+        return list(self.db.scalars(select(SceneRow.array_file).order_by(SceneRow.id)))
+
     def costmap_files(self, scene_id: str) -> list[str]:
         """The cached array files of the costmaps built on a scene."""
         return list(

@@ -11,10 +11,17 @@ from datetime import datetime
 
 from sqlalchemy import delete, func, select, update
 
-from backend.store.models import AnswerRow, CandidateRow, LabelSession, QueryRow, WeightSnapshot
+from backend.store.models import (
+    AnswerRow,
+    BeliefChainRow,
+    CandidateRow,
+    LabelSession,
+    QueryRow,
+    WeightSnapshot,
+)
 from backend.store.repositories.base import TableRepository
 
-_SESSION_TABLES = (WeightSnapshot, AnswerRow, QueryRow, CandidateRow)
+_SESSION_TABLES = (BeliefChainRow, WeightSnapshot, AnswerRow, QueryRow, CandidateRow)
 """Every table holding a session's rows, in an order that deletes them safely."""
 
 

@@ -1,0 +1,66 @@
+"""Stored files and shared belief chain states: named bytes in the database."""
+
+from __future__ import annotations
+
+from sqlalchemy import delete, select
+from sqlalchemy.orm import Session
+
+from backend.store.models import BeliefChainRow, StoredFile, utcnow
+
+
+class StoredFileRepository:
+    """The ``stored_files`` table: a file's bytes by name."""
+
+    def __init__(self, db: Session) -> None:
+        self.db = db
+
+    def get(self, name: str) -> StoredFile | None:
+        """The stored file ``name`` with its bytes, or None."""
+        return self.db.get(StoredFile, name)
+
+    def exists(self, name: str) -> bool:
+        return self.db.scalar(select(StoredFile.name).where(StoredFile.name == name)) is not None
+
+    def names(self, prefix: str = "") -> list[str]:
+        """The names stored, sorted; only those starting with ``prefix`` when given."""
+        query = select(StoredFile.name).order_by(StoredFile.name)
+        if prefix:
+            query = query.where(StoredFile.name.startswith(prefix, autoescape=True))
+        return list(self.db.scalars(query))
+
+    def put(self, name: str, data: bytes, sha256: str) -> None:
+        """Store ``data`` under ``name``, replacing what was there (not committed)."""
+        self.delete(name)
+        self.db.add(StoredFile(name=name, data=data, size=len(data), sha256=sha256))
+
+    def delete(self, name: str) -> None:
+        self.db.execute(delete(StoredFile).where(StoredFile.name == name))
+
+
+class BeliefChainRepository:
+    """The ``belief_chains`` table: sessions' belief chain states by (session, answers) key."""
+
+    def __init__(self, db: Session) -> None:
+        self.db = db
+
+    def get(self, key: str) -> bytes | None:
+        data: bytes | None = self.db.scalar(
+            select(BeliefChainRow.data).where(BeliefChainRow.key == key)
+        )
+        return data
+
+    def put(self, key: str, session_id: str, n_answers: int, data: bytes, *, keep: int) -> None:
+        """Store a state, replacing one under ``key``, and forget the session's states more than
+        ``keep`` answers older (not committed)."""
+        self.db.execute(delete(BeliefChainRow).where(BeliefChainRow.key == key))
+        self.db.execute(
+            delete(BeliefChainRow).where(
+                BeliefChainRow.session_id == session_id,
+                BeliefChainRow.n_answers < n_answers - keep,
+            )
+        )
+        self.db.add(
+            BeliefChainRow(
+                key=key, session_id=session_id, n_answers=n_answers, data=data, created_at=utcnow()
+            )
+        )
