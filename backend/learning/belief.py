@@ -79,6 +79,8 @@ Determinism
 
 from __future__ import annotations
 
+import hashlib
+import io
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
@@ -367,9 +369,10 @@ class SamplingBelief:
         self._basis = np.eye(self.n_features)
         self._uninformed: tuple[int, ...] = ()
         self._state = self._prior_state(self.n_features)
-        self._history: list[_ChainState] = [self._state]
+        self._history: list[_ChainState | None] = [self._state]
         """``_history[n]``: the chains after ``n`` answers, without their samples (kept small);
-        undo and edits restart there."""
+        undo and edits restart there. None where unknown (a belief rebuilt by
+        :meth:`from_chain` knows only the state it was given)."""
         self._samples: NDArray[np.float64] | None = None
 
     # ------------------------------------------------------------------ results
@@ -513,6 +516,114 @@ class SamplingBelief:
             else 0.0,
         }
 
+    # ------------------------------------------------------------------ sharing
+    def chain_bytes(self) -> bytes:
+        """The chains' state after the answers so far, with their samples, as compact bytes.
+
+        With :meth:`from_chain`, another process (or a later one) continues this
+        belief exactly where it is, bit for bit, without replaying the answers:
+        about ``8 * C * r * (S + 1)`` bytes (C chains, r dimensions, S draws per
+        chain; some 50 kB for the defaults on five groups). The bytes carry a
+        digest of the configuration, features, answers and times they follow.
+        """
+        if self._features is None:
+            raise ValueError("A belief before any update has no chains worth sharing.")
+        state = self._state
+        assert state.draws is not None and state.draws_log_beta is not None
+        arrays: dict[str, NDArray[np.generic]] = {
+            "digest": np.frombuffer(self._chain_digest(self._features, self._answers), np.uint8),
+            "scalars": np.array(
+                [state.sigma, state.sigma_beta, state.ess, state.acceptance], np.float64
+            ),
+            "z": state.z,
+            "log_beta": state.log_beta,
+            "draws": state.draws,
+            "draws_log_beta": state.draws_log_beta,
+        }
+        if state.log_delta is not None and state.draws_log_delta is not None:
+            arrays["log_delta"] = state.log_delta
+            arrays["draws_log_delta"] = state.draws_log_delta
+        buf = io.BytesIO()
+        np.savez(buf, **arrays)  # type: ignore[arg-type]  # numpy's stub wants positional arrays
+        return buf.getvalue()
+
+    def from_chain(
+        self,
+        features: ArrayLike,
+        answers: Sequence[Answer | tuple[int, int, str]],
+        data: bytes,
+        times: Sequence[float | None] | None = None,
+    ) -> SamplingBelief:
+        """The belief after ``answers`` on ``features``, from the :meth:`chain_bytes` of a belief
+        configured as this one after exactly those answers (and times).
+
+        Equal, bit for bit, to ``self.update(features, answers, times)`` replayed from the
+        prior, and continues the same way; undoing past the given state replays.
+        Raises ``ValueError`` when ``data`` was made from other answers, features or
+        configuration, or is not a chain state.
+        """
+        phi = np.array(features, dtype=np.float64)
+        if phi.ndim != 2 or phi.shape[1] != self.n_features:
+            raise ValueError(
+                f"features must be a (K, {self.n_features}) array; got shape {phi.shape}."
+            )
+        new = as_answers(answers, phi.shape[0])
+        secs = _as_times(times, len(new)) if self.response_time else [None] * len(new)
+        out = self._copy()
+        out._set_features(phi)
+        prior = out._state
+        phi.setflags(write=False)
+        out._features = phi
+        out._answers = list(new)
+        out._times = list(secs)
+        try:
+            with np.load(io.BytesIO(data), allow_pickle=False) as npz:
+                stored = {k: np.array(npz[k]) for k in npz.files}
+        except (OSError, ValueError, EOFError) as exc:
+            raise ValueError(f"These bytes are not a belief's chain state: {exc}") from None
+        if bytes(stored.get("digest", np.zeros(0, np.uint8))) != out._chain_digest(phi, new):
+            raise ValueError(
+                "This chain state follows other answers, features or settings than these."
+            )
+        c, r = out.n_chains, out._basis.shape[1]
+        z = stored["z"]
+        if z.shape != (c, r) or stored["draws"].shape != (self.draws_per_chain, c, r):
+            raise ValueError(f"This chain state has chains of shape {z.shape}, not {(c, r)}.")
+        sigma, sigma_beta, ess, acceptance = (float(v) for v in stored["scalars"])
+        state = _ChainState(
+            z=z,
+            log_beta=stored["log_beta"],
+            sigma=sigma,
+            sigma_beta=sigma_beta,
+            draws=stored["draws"],
+            draws_log_beta=stored["draws_log_beta"],
+            ess=ess,
+            acceptance=acceptance,
+            log_delta=stored.get("log_delta"),
+            draws_log_delta=stored.get("draws_log_delta"),
+        )
+        n = len(new)
+        out._history = [state] if n == 0 else [prior, *([None] * (n - 1)), state]
+        out._state = state
+        out._samples = None
+        return out
+
+    def _chain_digest(self, phi: NDArray[np.float64], answers: Sequence[Answer]) -> bytes:
+        """SHA-256 of what the chains follow: the settings, the features, the answers, the times."""
+        h = hashlib.sha256()
+        settings = {
+            k: v
+            for k, v in sorted(vars(self).items())
+            if not k.startswith("_") and (v is None or isinstance(v, bool | int | float | str))
+        }
+        h.update(repr((type(self).__name__, settings, self.user.beta, self.user.delta)).encode())
+        h.update(self._prior_precision.tobytes())
+        h.update(repr(phi.shape).encode())
+        h.update(np.ascontiguousarray(phi, np.float64).tobytes())
+        h.update(repr([(a.i, a.j, a.choice) for a in answers]).encode())
+        h.update(repr(self._times if self.response_time else None).encode())
+        return h.digest()
+
     # ------------------------------------------------------------------ update
     def update(
         self,
@@ -556,6 +667,8 @@ class SamplingBelief:
                 start < min(len(new), len(self._answers)) and new_keyed[start] == old_keyed[start]
             ):
                 start += 1
+            if self._history[start] is None:
+                start = 0  # a state before the one a chain state gave: replay from the prior
             out._history = self._history[: start + 1]
         else:
             out._set_features(phi)
@@ -575,16 +688,19 @@ class SamplingBelief:
 
     def _full_state(self, rows: NDArray[np.float64], answers: list[Answer], n: int) -> _ChainState:
         """The state after ``answers[:n]`` with its samples, from the (light) history."""
-        state = self._history[n]
-        if state.draws is not None:
-            return state
-        # Skips leave the state as it was: redo the last informative step.
+        # Skips leave the state as it was: redo the last informative step, unless a state
+        # with its samples is held on the way (the prior, or one given by from_chain).
         q = n
-        while q > 0 and answers[q - 1].choice == "skip":
+        while True:
+            held = self._history[q]
+            if held is not None and held.draws is not None:
+                return held
+            if q == 0 or answers[q - 1].choice != "skip":
+                break
             q -= 1
-        if q == 0:
-            return self._history[0]
-        return self._sample(self._history[q - 1], self._evidence(rows, answers[:q]), q)
+        prev = self._history[q - 1]
+        assert prev is not None  # the states after the one from_chain gave are all known
+        return self._sample(prev, self._evidence(rows, answers[:q]), q)
 
     def _copy(self) -> SamplingBelief:
         out = object.__new__(SamplingBelief)
