@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
+from typing import Literal
 
 from pydantic import AliasChoices, Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -50,6 +51,16 @@ class Settings(BaseSettings):
     """Worker processes for belief updates (0: in the request's thread); see services.beliefs."""
     live_viewer: bool = False
     """Start the live 3D viewer (loopback, ``viewer_port``) with the app; ``serve`` turns it on."""
+    redis_url: str | None = Field(
+        default=None, validation_alias=AliasChoices("REDIS_URL", "STEALTHNAV_REDIS_URL")
+    )
+    """A Redis every server process reaches (``redis://host:6379/0``): belief chain states are
+    shared there, so that a session's next answer on another process needs no replay."""
+    redis_prefix: str = "stealthnav:"
+    """Prefix of every Redis key (several deployments on one Redis keep apart)."""
+    belief_sharing: Literal["auto", "redis", "database", "off"] = "auto"
+    """Where belief chain states are shared between processes; ``auto``: Redis when
+    ``redis_url`` is set, else the database when it is not a SQLite file, else nowhere."""
 
     @property
     def resolved_database_url(self) -> str:
@@ -57,6 +68,17 @@ class Settings(BaseSettings):
         if self.database_url:
             return self.database_url
         return f"sqlite:///{(self.data_dir / 'stealthnav.db').resolve()}"
+
+    @property
+    def resolved_belief_sharing(self) -> Literal["redis", "database", "off"]:
+        """Where belief chain states are shared (``belief_sharing`` with ``auto`` resolved)."""
+        if self.belief_sharing != "auto":
+            return self.belief_sharing
+        if self.redis_url:
+            return "redis"
+        if not self.resolved_database_url.startswith("sqlite"):
+            return "database"
+        return "off"
 
 
 @lru_cache

@@ -6,10 +6,13 @@ that hold the GIL. Run in the server's threads, twenty annotators answering at
 once would stall each other and the event loop. So the work runs in worker
 processes ("slots"), each session always on the same slot (by its id), where
 the session's beliefs stay in memory between answers: one answer costs one
-sampler run. A slot that has not seen the session (after a restart, or when
-another server process took the previous answer) replays the stored answers
-from the prior; the belief is deterministic from (answers, seed), so the
-weights are the same either way.
+sampler run. Every belief a slot computes is also shared, as its chain state
+(``SamplingBelief.chain_bytes``), keyed by (session, answers), through Redis or
+the database when configured (:mod:`backend.store.chains`): a slot that has not
+seen the session (after a restart, or when another server process took the
+previous answer) continues from the shared state, and replays the stored
+answers from the prior only when there is none. The belief is deterministic
+from (answers, seed), so the weights are the same every way.
 
 While the annotator looks at a pair, the slot works out, at low priority, the
 belief and the next pair after each possible answer ("speculation"): the answer
@@ -23,6 +26,7 @@ speculated (tests, small tools).
 
 from __future__ import annotations
 
+import hashlib
 import multiprocessing
 import queue
 import threading
@@ -36,6 +40,7 @@ from numpy.typing import NDArray
 
 from backend.learning import SamplingBelief, select_query
 from backend.lru import LruCache
+from backend.store.chains import ChainSharing, ChainStore
 
 SPECULATED = ("a", "b", "skip")
 """The answers worked out ahead: the two sides, and skip (no sampler run, only the next pair).
@@ -93,6 +98,12 @@ class BeliefStep:
         """What tells two steps of one session apart."""
         return (self.answers, self.select)
 
+    def chain_key(self, n: int | None = None) -> str:
+        """The shared chain state's key after the first ``n`` answers (all by default)."""
+        answers = self.answers if n is None else self.answers[:n]
+        digest = hashlib.sha256(repr((self.seed, answers)).encode()).hexdigest()[:32]
+        return f"{self.session_id}:{digest}"
+
     def then(self, answer: Answer, select: Selection | None) -> BeliefStep:
         """The step after one more answer."""
         return BeliefStep(
@@ -115,26 +126,35 @@ class StepResult:
     """The acquisition's pair (i, j), or None when every pair was asked (or none was asked for)."""
 
 
+def _prior(step: BeliefStep) -> SamplingBelief:
+    """The session's belief before any answer (its configuration and seed)."""
+    return SamplingBelief(step.features.shape[1], seed=step.seed)
+
+
 @dataclass
 class HeldBeliefs:
     """The beliefs one process holds: per session, a few branches keyed by their answers.
 
-    The seam for sharing beliefs between processes: a store of (session, answers) ->
-    belief chain state (the database, Redis) would take the place of these LRUs.
+    With a ``shared`` store, every belief computed here is shared as its chain state
+    keyed by (session, answers), and a belief not held here is looked for there
+    first: after exactly the step's answers, or after all but the last one.
     """
 
     sessions: int = 512
     branches: int = 8
+    shared: ChainStore | None = None
     _held: LruCache[str, LruCache[tuple[Answer, ...], SamplingBelief]] = field(init=False)
 
     def __post_init__(self) -> None:
         self._held = LruCache(self.sessions)
 
-    def _nearest(self, session_id: str, answers: tuple[Answer, ...]) -> SamplingBelief | None:
-        """The held belief sharing the longest prefix with ``answers`` (None if none is held)."""
+    def _nearest(
+        self, session_id: str, answers: tuple[Answer, ...]
+    ) -> tuple[SamplingBelief | None, int]:
+        """The held belief sharing the longest prefix with ``answers``, and that prefix's length."""
         branches = self._held.get(session_id)
         if branches is None:
-            return None
+            return None, 0
 
         def shared(item: tuple[tuple[Answer, ...], SamplingBelief]) -> int:
             key, n = item[0], 0
@@ -143,14 +163,55 @@ class HeldBeliefs:
             return n
 
         held = branches.items()
-        return max(held, key=shared)[1] if held else None
+        if not held:
+            return None, 0
+        best = max(held, key=shared)
+        return best[1], shared(best)
+
+    def _fetch(self, step: BeliefStep, n: int) -> SamplingBelief | None:
+        """The shared belief after the step's first ``n`` answers, or None (missing or stale)."""
+        if self.shared is None:
+            return None
+        data = self.shared.get(step.chain_key(n))
+        if data is None:
+            return None
+        try:
+            return _prior(step).from_chain(step.features, list(step.answers[:n]), data)
+        except ValueError:
+            return None  # made by other code or settings: the answers decide, replay them
+
+    def belief(self, step: BeliefStep) -> SamplingBelief:
+        """The belief after the step's answers: held, shared, or updated from the nearest."""
+        answers = step.answers
+        n = len(answers)
+        base, known = self._nearest(step.session_id, answers)
+        if base is not None and known == n == base.n_answers:
+            return base
+        if n > 0:
+            # Exactly these answers (another process, or its speculation, got there first),
+            # else all but the last (the previous answer was taken elsewhere): one step.
+            for m in (n, n - 1):
+                if m <= known or m < 1:
+                    break
+                fetched = self._fetch(step, m)
+                if fetched is not None:
+                    base, known = fetched, m
+                    break
+        if base is None:
+            base = _prior(step)
+        belief = base if known == n == base.n_answers else base.update(step.features, answers)
+        if self.shared is not None and n > 0 and belief is not base:
+            self.shared.put(
+                step.chain_key(),
+                session_id=step.session_id,
+                n_answers=n,
+                data=belief.chain_bytes(),
+            )
+        return belief
 
     def run(self, step: BeliefStep) -> StepResult:
-        """The belief after the step's answers (from the nearest held one) and its next pair."""
-        base = self._nearest(step.session_id, step.answers)
-        if base is None:
-            base = SamplingBelief(step.features.shape[1], seed=step.seed)
-        belief = base.update(step.features, list(step.answers))
+        """The belief after the step's answers (see :meth:`belief`) and its next pair."""
+        belief = self.belief(step)
         self._held.get_or_make(step.session_id, lambda: LruCache(self.branches)).put(
             step.answers, belief
         )
@@ -178,9 +239,11 @@ class HeldBeliefs:
 
 
 # ---------------------------------------------------------------------- worker processes
-def _slot_main(high: Any, low: Any, results: Any) -> None:
+def _slot_main(high: Any, low: Any, results: Any, sharing: ChainSharing) -> None:
     """A worker process: take the next task, the urgent queue first, and send back its result."""
-    beliefs = HeldBeliefs()  # the learning code is loaded with this module, before any task
+    # The learning code is loaded with this module, before any task; the shared store's
+    # client (Redis, or an engine) is this process's own.
+    beliefs = HeldBeliefs(shared=sharing.open())
     dropped: set[int] = set()
     results.put((0, True, "ready"))
     while True:
@@ -214,13 +277,15 @@ def _slot_main(high: Any, low: Any, results: Any) -> None:
 class _Slot:
     """One worker process with an urgent and a speculative task queue."""
 
-    def __init__(self, ctx: Any) -> None:
+    def __init__(self, ctx: Any, sharing: ChainSharing) -> None:
         self._high, self._low, self._results = ctx.Queue(), ctx.Queue(), ctx.Queue()
         self._futures: dict[int, Future[Any]] = {}
         self._lock = threading.Lock()
         self._next = 1
         self.process = ctx.Process(
-            target=_slot_main, args=(self._high, self._low, self._results), daemon=True
+            target=_slot_main,
+            args=(self._high, self._low, self._results, sharing),
+            daemon=True,
         )
         self.process.start()
         ready = self._results.get(timeout=300)
@@ -271,11 +336,13 @@ class _Slot:
 
 
 class BeliefPool:
-    """Belief steps on ``workers`` pinned worker processes (0: in the calling thread)."""
+    """Belief steps on ``workers`` pinned worker processes (0: in the calling thread), sharing
+    chain states with other server processes as ``sharing`` says."""
 
-    def __init__(self, workers: int) -> None:
+    def __init__(self, workers: int, sharing: ChainSharing | None = None) -> None:
         self.workers = max(0, int(workers))
-        self._local = HeldBeliefs()
+        self.sharing = sharing or ChainSharing()
+        self._local = HeldBeliefs(shared=self.sharing.open())
         self._slots: list[_Slot] = []
         self._lock = threading.Lock()
         self._speculative: dict[str, dict[Any, Future[Any]]] = {}
@@ -287,7 +354,7 @@ class BeliefPool:
             if self._slots or self.workers == 0:
                 return
             ctx = multiprocessing.get_context("spawn")
-            self._slots = [_Slot(ctx) for _ in range(self.workers)]
+            self._slots = [_Slot(ctx, self.sharing) for _ in range(self.workers)]
 
     def _slot(self, session_id: str) -> _Slot | None:
         if self.workers == 0:
@@ -355,3 +422,5 @@ class BeliefPool:
             slots, self._slots = self._slots, []
         for slot in slots:
             slot.stop()
+        if self._local.shared is not None:
+            self._local.shared.close()

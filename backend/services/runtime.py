@@ -31,6 +31,7 @@ from backend.services.live import LiveView, ViewerPushes
 from backend.sight import VisibilityCache
 from backend.store import DataDir, make_engine, make_session_factory
 from backend.store.blobs import CachedFileStore, DatabaseFileStore
+from backend.store.chains import ChainSharing
 from backend.world import World
 
 
@@ -96,6 +97,20 @@ class Runtime:
         self.engine.dispose()
 
 
+def chain_sharing(settings: Settings) -> ChainSharing:
+    """Where this process's belief workers share chain states (:mod:`backend.store.chains`)."""
+    kind = settings.resolved_belief_sharing
+    if kind == "redis":
+        if not settings.redis_url:
+            raise ValueError(
+                "STEALTHNAV_BELIEF_SHARING=redis needs REDIS_URL (e.g. redis://127.0.0.1:6379/0)."
+            )
+        return ChainSharing("redis", settings.redis_url, settings.redis_prefix)
+    if kind == "database":
+        return ChainSharing("database", settings.resolved_database_url)
+    return ChainSharing()
+
+
 def build_runtime(settings: Settings) -> Runtime:
     """The runtime for ``settings``: engine, session factory and data dir (made if missing)."""
     data = DataDir(settings.data_dir)
@@ -110,7 +125,7 @@ def build_runtime(settings: Settings) -> Runtime:
         files=CachedFileStore(DatabaseFileStore(factory), data),
         admin_token=token,
         admin_token_made=made,
-        beliefs=BeliefPool(settings.belief_workers),
+        beliefs=BeliefPool(settings.belief_workers, sharing=chain_sharing(settings)),
     )
     factory.configure(info={"runtime": runtime})
     return runtime

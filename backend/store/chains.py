@@ -1,0 +1,150 @@
+"""Belief chain states shared between server processes: in Redis, or in the database.
+
+A session's belief after some answers is a pure function of (features, answers,
+seed), so any process can rebuild it by replaying the answers; a shared chain
+state (``SamplingBelief.chain_bytes``) only spares that replay. So a store here
+may lose entries, expire them, or be unreachable for a while: every failure is a
+miss (logged), never an error of the request.
+
+- :class:`RedisChainStore`: ``SET`` with an expiry under ``<prefix>chain:<key>``;
+  the choice when several hosts share a Redis (``REDIS_URL``);
+- :class:`DatabaseChainStore`: rows of ``belief_chains`` in the service's
+  database, the session's older states pruned as newer ones come;
+- :class:`ChainSharing`: which of them a process uses, as a small value that
+  crosses into the belief worker processes, each of which opens its own.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+from typing import Any, Literal, Protocol
+
+import redis
+from sqlalchemy.exc import SQLAlchemyError
+
+from backend.store.database import make_engine, make_session_factory
+from backend.store.repositories.files import BeliefChainRepository
+
+log = logging.getLogger(__name__)
+
+SharingKind = Literal["redis", "database", "off"]
+"""Where chain states are shared: Redis, the database, or nowhere (one process)."""
+
+KEEP_ANSWERS_BEHIND = 2
+"""The database keeps a session's states of the last few answers only (undo, speculation)."""
+
+
+class ChainStore(Protocol):
+    """Chain states by key: a miss is None, whatever the reason."""
+
+    def get(self, key: str) -> bytes | None:
+        """The state stored under ``key``, or None."""
+        ...
+
+    def put(self, key: str, *, session_id: str, n_answers: int, data: bytes) -> None:
+        """Store ``data`` (the state after ``n_answers`` answers of ``session_id``) under ``key``."""
+        ...
+
+    def close(self) -> None:
+        """Let go of the connections."""
+        ...
+
+
+class _Failures:
+    """Logs a store's failures at most once a minute: a Redis that is down is one line, not one per answer."""
+
+    def __init__(self, what: str) -> None:
+        self.what = what
+        self._last = -1e9
+
+    def note(self, exc: BaseException) -> None:
+        now = time.monotonic()
+        if now - self._last > 60.0:
+            self._last = now
+            log.warning("%s unavailable, replaying answers instead: %s", self.what, exc)
+
+
+class RedisChainStore:
+    """Chain states in Redis under ``<prefix>chain:<key>``, each expiring after ``ttl_s``."""
+
+    def __init__(self, url: str, *, prefix: str = "stealthnav:", ttl_s: int = 86_400) -> None:
+        # The client is made here, in the process that uses it (a worker process makes its own).
+        self._redis = redis.Redis.from_url(url, socket_timeout=2.0, socket_connect_timeout=2.0)
+        self._errors: tuple[type[BaseException], ...] = (redis.RedisError, OSError)
+        self.prefix = prefix
+        self.ttl_s = int(ttl_s)
+        self._failures = _Failures("Redis")
+
+    def _key(self, key: str) -> str:
+        return f"{self.prefix}chain:{key}"
+
+    def get(self, key: str) -> bytes | None:
+        try:
+            value: Any = self._redis.get(self._key(key))
+        except self._errors as exc:
+            self._failures.note(exc)
+            return None
+        return None if value is None else bytes(value)
+
+    def put(self, key: str, *, session_id: str, n_answers: int, data: bytes) -> None:
+        try:
+            self._redis.set(self._key(key), data, ex=self.ttl_s)
+        except self._errors as exc:
+            self._failures.note(exc)
+
+    def close(self) -> None:
+        self._redis.close()
+
+
+class DatabaseChainStore:
+    """Chain states as rows of ``belief_chains`` in the database at ``url``."""
+
+    def __init__(self, url: str) -> None:
+        self._engine = make_engine(url)
+        self._sessions = make_session_factory(self._engine)
+        self._failures = _Failures("The database's belief chains")
+
+    def get(self, key: str) -> bytes | None:
+        try:
+            with self._sessions() as db:
+                data = BeliefChainRepository(db).get(key)
+        except SQLAlchemyError as exc:
+            self._failures.note(exc)
+            return None
+        return None if data is None else bytes(data)
+
+    def put(self, key: str, *, session_id: str, n_answers: int, data: bytes) -> None:
+        try:
+            with self._sessions() as db:
+                BeliefChainRepository(db).put(
+                    key, session_id, n_answers, data, keep=KEEP_ANSWERS_BEHIND
+                )
+                db.commit()
+        except SQLAlchemyError as exc:
+            # Also a session deleted meanwhile (its foreign key), or two processes racing
+            # to store one key: the state is derived, a lost write costs a replay at most.
+            self._failures.note(exc)
+
+    def close(self) -> None:
+        self._engine.dispose()
+
+
+@dataclass(frozen=True)
+class ChainSharing:
+    """Where a process's belief workers share chain states: picklable, opened in each worker."""
+
+    kind: SharingKind = "off"
+    url: str = ""
+    """The Redis URL or the database URL (by ``kind``)."""
+    prefix: str = "stealthnav:"
+    """Redis keys' prefix (several deployments, or test runs, on one Redis)."""
+
+    def open(self) -> ChainStore | None:
+        """This process's store (None when sharing is off)."""
+        if self.kind == "redis":
+            return RedisChainStore(self.url, prefix=self.prefix)
+        if self.kind == "database":
+            return DatabaseChainStore(self.url)
+        return None
