@@ -12,6 +12,7 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Mapping
 from pathlib import Path
 from types import TracebackType
 from typing import Any
@@ -101,13 +102,21 @@ def free_port() -> int:
 class LiveServer:
     """``stealthnav serve`` on free ports over ``data_dir``, with a known admin token.
 
-    Use as a context manager; ``url`` is its base URL once started.
+    ``env`` goes over the environment (e.g. ``DATABASE_URL``, which is otherwise
+    dropped so that the data dir's SQLite file is used). Use as a context manager;
+    ``url`` is its base URL once started.
     """
 
     def __init__(
-        self, data_dir: Path, *, admin_token: str | None = None, start_timeout: float = 180.0
+        self,
+        data_dir: Path,
+        *,
+        admin_token: str | None = None,
+        start_timeout: float = 180.0,
+        env: Mapping[str, str] | None = None,
     ) -> None:
         self.data_dir = Path(data_dir)
+        self.env = dict(env or {})
         self.admin_token = admin_token or secrets.token_urlsafe(16)
         self.start_timeout = start_timeout
         self.port = free_port()
@@ -124,6 +133,7 @@ class LiveServer:
             "PYTHONUNBUFFERED": "1",
         }
         env.pop("DATABASE_URL", None)
+        env.update(self.env)
         cmd = [
             sys.executable, "-m", "backend.cli", "serve",
             "--host", "127.0.0.1", "--port", str(self.port),
