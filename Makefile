@@ -7,7 +7,7 @@ TEST_STAMP := $(VENV)/.installed-test
 HOST ?= 127.0.0.1
 PORT ?= 8000
 
-.PHONY: install install-test run test test-fast test-js bench lint browser clean
+.PHONY: install install-test run test test-fast test-js bench lint browser wheel image clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -57,5 +57,14 @@ lint: install-test
 	$(BIN)/ruff format --check backend viewer tests benchmarks
 	$(BIN)/mypy
 
+# The wheel (pages and migrations inside) in dist/, built offline with the test tools' setuptools.
+wheel: $(TEST_STAMP)
+	$(BIN)/pip wheel --quiet --no-deps --no-build-isolation --wheel-dir dist .
+	@ls dist/stealthnav-*.whl
+
+# The image of the Dockerfile (needs a running Docker daemon).
+image:
+	docker build -t stealthnav .
+
 clean:
-	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) .pytest_cache .mypy_cache .ruff_cache build dist

@@ -23,6 +23,8 @@ from fastapi.concurrency import run_in_threadpool
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session
 
+import backend
+from backend import __version__
 from backend.api.main import create_api
 from backend.config import Settings, get_settings
 from backend.services import sessions
@@ -115,11 +117,13 @@ def serve(
     )
     app = create_app(settings)
     log.info(
-        "serving http://%s:%d (data in %s, database %s)",
+        "serving http://%s:%d (data in %s, database %s; stealthnav %s from %s)",
         settings.host,
         settings.port,
         settings.data_dir.resolve(),
         _redacted(settings.resolved_database_url),
+        __version__,
+        Path(backend.__file__).parent,
     )
     uvicorn.run(
         app,

@@ -14,6 +14,8 @@ from pathlib import Path
 from pydantic import AliasChoices, Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
 
+from backend.resources import pages_dir
+
 
 class Settings(BaseSettings):
     """Everything the service can be configured with."""
@@ -40,8 +42,9 @@ class Settings(BaseSettings):
     """Cells a side of the demo world loaded as the first scene."""
     max_upload_bytes: int = 128 * 1024 * 1024
     """Largest scene file accepted by ``POST /api/scenes/upload``."""
-    frontend_dir: Path = Path(__file__).resolve().parent.parent / "frontend"
-    """Static pages served at ``/label``, ``/admin``, ``/plan`` and ``/static``."""
+    frontend_dir: Path = Field(default_factory=pages_dir)
+    """Static pages served at ``/label``, ``/admin``, ``/plan`` and ``/static`` (default: the
+    pages installed with the package, :func:`backend.resources.pages_dir`)."""
     prepare_on_start: bool = True
     """Migrate the database and load the demo scene when the app starts."""
     log_requests: bool = True

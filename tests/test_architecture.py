@@ -26,8 +26,10 @@ CORE = ("backend.world", "backend.sight", "backend.learning", "backend.planning"
 LAYERS: dict[str, tuple[str, ...]] = {
     # layer: what it may import besides itself (prefixes of module names)
     "core": CORE,
-    "backend.store": (),
-    "backend.config": (),
+    # what the package carries besides code (the pages, the migrations): below all but the core
+    "backend.resources": (),
+    "backend.store": ("backend.resources",),
+    "backend.config": ("backend.resources",),
     "backend.services": ("backend.store", "backend.config", *CORE),
     "viewer": CORE,
     "backend.api": ("backend.services", "backend.config", "viewer", *CORE),

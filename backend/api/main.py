@@ -9,9 +9,11 @@ per resource in ``backend.api.routes``.
 from __future__ import annotations
 
 import logging
+import os
 import time
 from collections.abc import Callable
 from contextlib import AbstractAsyncContextManager
+from pathlib import PurePosixPath
 from typing import Any
 
 from fastapi import APIRouter, FastAPI
@@ -92,6 +94,16 @@ class RequestLog:
                 status[0],
                 (time.perf_counter() - start) * 1000.0,
             )
+
+
+class PageFiles(StaticFiles):
+    """The pages' files under ``/static``: the Python that makes them a package is not one."""
+
+    def lookup_path(self, path: str) -> tuple[str, os.stat_result | None]:
+        parts = PurePosixPath(path).parts
+        if any(p.startswith("__") for p in parts) or path.endswith((".py", ".pyc")):
+            return "", None
+        return super().lookup_path(path)
 
 
 class BodySizeGuard:
@@ -179,7 +191,7 @@ def create_api(
     app.include_router(pages.router)
     app.mount(
         "/static",
-        StaticFiles(directory=settings.frontend_dir, check_dir=False),
+        PageFiles(directory=settings.frontend_dir, check_dir=False),
         name="static",
     )
     return app

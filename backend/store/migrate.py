@@ -1,28 +1,30 @@
-"""Run the Alembic migrations from code (``stealthnav serve`` and ``stealthnav db upgrade``)."""
+"""Run the Alembic migrations from code (``stealthnav serve`` and ``stealthnav db upgrade``).
+
+The revisions are the ones installed with the package (:func:`backend.resources.migrations_dir`),
+so an installed wheel migrates from any directory; ``alembic.ini`` at the top of the source
+tree is for the ``alembic`` command of developers (new revisions) and names the same options.
+"""
 
 from __future__ import annotations
-
-from pathlib import Path
 
 from alembic import command
 from alembic.config import Config
 from alembic.migration import MigrationContext
 
+from backend.resources import migrations_dir
 from backend.store.database import make_engine
-
-PROJECT_ROOT = Path(__file__).resolve().parent.parent.parent
-MIGRATIONS_DIR = PROJECT_ROOT / "migrations"
 
 
 def alembic_config(url: str) -> Config:
-    """The Alembic configuration of ``alembic.ini`` aimed at the database ``url``.
+    """The Alembic configuration of the installed migrations, aimed at the database ``url``.
 
     The URL travels in ``attributes`` rather than the ini option, so that ``%`` in a
     password or in connect options is not read as ini interpolation.
     """
-    ini = PROJECT_ROOT / "alembic.ini"
-    cfg = Config(str(ini)) if ini.exists() else Config()
-    cfg.set_main_option("script_location", str(MIGRATIONS_DIR))
+    cfg = Config()
+    cfg.set_main_option("script_location", str(migrations_dir()))
+    cfg.set_main_option("path_separator", "os")
+    cfg.set_main_option("file_template", "%%(rev)s_%%(slug)s")
     cfg.attributes["url"] = url
     cfg.attributes["configure_logging"] = False
     return cfg

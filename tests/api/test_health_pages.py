@@ -29,13 +29,17 @@ def test_pages_are_html(client: TestClient) -> None:
 
 def test_static_files_come_from_the_frontend_dir(client: TestClient) -> None:
     settings = client.app.state.runtime.settings  # type: ignore[attr-defined]
-    files = sorted(p for p in settings.frontend_dir.rglob("*") if p.is_file())
+    files = sorted(
+        p for p in settings.frontend_dir.rglob("*.*") if p.is_file() and p.suffix != ".py"
+    )
     if files:
         rel = files[0].relative_to(settings.frontend_dir).as_posix()
         r = client.get(f"/static/{rel}")
         assert r.status_code == 200
         assert r.content == files[0].read_bytes()
     assert client.get("/static/no-such-file.js").status_code == 404
+    # The pages are a package of the install (backend.pages); its Python is not served.
+    assert client.get("/static/__init__.py").status_code == 404
 
 
 def test_openapi_describes_every_endpoint_of_the_contract_with_examples(client: TestClient) -> None:
