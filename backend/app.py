@@ -25,6 +25,7 @@ from sqlalchemy.orm import Session
 
 import backend
 from backend import __version__
+from backend.api.logs import JsonLogFormatter, TextLogFormatter
 from backend.api.main import create_api
 from backend.config import Settings, get_settings
 from backend.services import sessions
@@ -92,11 +93,11 @@ def settings_with(**overrides: Any) -> Settings:
     return Settings(**{k: v for k, v in overrides.items() if v is not None})
 
 
-def configure_logging() -> None:
-    logging.basicConfig(
-        level=logging.INFO,
-        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
-    )
+def configure_logging(log_format: str = "json") -> None:
+    """Log lines (ours and uvicorn's) at INFO to stderr, each with its request's id."""
+    handler = logging.StreamHandler()
+    handler.setFormatter(JsonLogFormatter() if log_format == "json" else TextLogFormatter())
+    logging.basicConfig(level=logging.INFO, handlers=[handler], force=True)
 
 
 def serve(
@@ -107,7 +108,6 @@ def serve(
     viewer_port: int | None = None,
 ) -> None:
     """Migrate, load the demo scene if there is none, and serve until interrupted."""
-    configure_logging()
     settings = settings_with(
         host=host,
         port=port,
@@ -115,6 +115,7 @@ def serve(
         viewer_port=viewer_port,
         live_viewer=True,
     )
+    configure_logging(settings.log_format)
     app = create_app(settings)
     log.info(
         "serving http://%s:%d (data in %s, database %s; stealthnav %s from %s)",

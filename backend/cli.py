@@ -485,6 +485,78 @@ def _db(ns: argparse.Namespace) -> None:
     print(upgrade(data_dir=ns.data_dir))
 
 
+def _configured(data_dir: str | None) -> Any:
+    """The service's settings (environment, ``DATABASE_URL``) with ``--data-dir`` over them."""
+    from backend.config import Settings  # the service's settings, for its database and data dir
+
+    return Settings(data_dir=Path(data_dir)) if data_dir else Settings()
+
+
+@command(
+    "dump",
+    "Write every table of the database and every file of the data dir to one archive "
+    "(a gzipped tar with a manifest of checksums).",
+    arg("--out", required=True, help="the archive to write, e.g. stealthnav-2026-01-31.tar.gz"),
+    arg("--data-dir", default=None, help="runtime data: database, scenes, caches (default data)"),
+)
+def _dump(ns: argparse.Namespace) -> None:
+    # The store's archive code and the database engine, loaded by these commands alone.
+    from backend.store import make_engine
+    from backend.store.archive import dump
+
+    settings = _configured(ns.data_dir)
+    if not settings.data_dir.is_dir():
+        raise CommandError(f"There is no data dir at {settings.data_dir}; check --data-dir.")
+    engine = make_engine(settings.resolved_database_url)
+    try:
+        summary = dump(engine, settings.data_dir, Path(ns.out))
+    finally:
+        engine.dispose()
+    print(f"wrote {ns.out}: {summary.describe()}")
+
+
+@command(
+    "restore",
+    "Load an archive of 'stealthnav dump' into an empty database and data dir (checked "
+    "against its manifest first; stop the servers of that data first).",
+    arg("file", help="an archive written by 'stealthnav dump'"),
+    arg("--data-dir", default=None, help="runtime data: database, scenes, caches (default data)"),
+    arg(
+        "--replace",
+        action="store_true",
+        help="delete what the database and the data dir hold before restoring",
+    ),
+)
+def _restore(ns: argparse.Namespace) -> None:
+    from backend.store import make_engine  # as in dump
+    from backend.store.archive import restore
+
+    settings = _configured(ns.data_dir)
+    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    engine = make_engine(settings.resolved_database_url)
+    try:
+        summary = restore(Path(ns.file), engine, settings.data_dir, replace=ns.replace)
+    finally:
+        engine.dispose()
+    print(f"restored {ns.file}: {summary.describe()}")
+
+
+@command(
+    "backup",
+    "Copy the data dir's SQLite database to a file, safely while servers use it "
+    "(sqlite3's online backup; checked after).",
+    arg("--out", required=True, help="the copy to write, e.g. backup/stealthnav.db"),
+    arg("--data-dir", default=None, help="where the SQLite file lives (default data)"),
+)
+def _backup(ns: argparse.Namespace) -> None:
+    from backend.store.archive import backup_sqlite  # as in dump
+
+    settings = _configured(ns.data_dir)
+    counts = backup_sqlite(settings.resolved_database_url, Path(ns.out))
+    rows = sum(n for t, n in counts.items() if t != "alembic_version")
+    print(f"wrote {ns.out}: {rows} rows in {len(counts)} tables, integrity ok")
+
+
 # ---------------------------------------------------------------------- viewer
 @command(
     "render-query",

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
+from typing import Literal
 
 from pydantic import AliasChoices, Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
@@ -48,7 +49,9 @@ class Settings(BaseSettings):
     prepare_on_start: bool = True
     """Migrate the database and load the demo scene when the app starts."""
     log_requests: bool = True
-    """Log one line per request (method, path, status, milliseconds)."""
+    """Log one line per request (method, path, route, status, milliseconds, request id)."""
+    log_format: Literal["json", "text"] = "json"
+    """How ``stealthnav serve`` writes its log lines: one JSON object a line, or plain text."""
     belief_workers: int = 2
     """Worker processes for belief updates (0: in the request's thread); see services.beliefs."""
     live_viewer: bool = False

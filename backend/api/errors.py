@@ -28,6 +28,7 @@ from fastapi.responses import JSONResponse, Response
 from sqlalchemy.exc import DataError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from backend.api.logs import REQUEST_ID_HEADER, current_request_id
 from backend.services.errors import (
     ConflictError,
     NotFoundError,
@@ -132,7 +133,12 @@ def _json_safe(value: Any) -> Any:
 
 def _internal(request: Request, exc: BaseException) -> JSONResponse:
     log.error("unexpected error in %s %s", request.method, request.url.path, exc_info=exc)
+    rid = current_request_id()
     return JSONResponse(
-        {"detail": "The server failed on this request; the error has been logged."},
+        {
+            "detail": "The server failed on this request; the error has been logged"
+            + (f" with request id {rid}." if rid else ".")
+        },
         status_code=500,
+        headers={REQUEST_ID_HEADER: rid} if rid else None,
     )

@@ -1,5 +1,5 @@
 """The FastAPI app of a runtime: every router under ``/api``, the viewer's routes, the static
-pages, error handling, the request log and the body-size guard.
+pages, error handling, the request log (:mod:`backend.api.logs`) and the body-size guard.
 
 ``create_api(runtime, lifespan=...)`` builds it; :func:`backend.app.create_app`
 composes it with the runtime and what starts and stops with it. Routers live one
@@ -8,9 +8,7 @@ per resource in ``backend.api.routes``.
 
 from __future__ import annotations
 
-import logging
 import os
-import time
 from collections.abc import Callable
 from contextlib import AbstractAsyncContextManager
 from pathlib import PurePosixPath
@@ -22,10 +20,12 @@ from fastapi.staticfiles import StaticFiles
 
 from backend import __version__
 from backend.api.errors import install_error_handlers
+from backend.api.logs import RequestLog
 from backend.api.routes import (
     costmaps,
     health,
     ioc,
+    metrics,
     missions,
     pages,
     plan,
@@ -35,8 +35,6 @@ from backend.api.routes import (
     viewer,
 )
 from backend.services.runtime import Runtime
-
-access_log = logging.getLogger("stealthnav.access")
 
 UPLOAD_OVERHEAD_BYTES = 1 << 20
 """Room for multipart headers and form fields on top of the largest scene file."""
@@ -61,39 +59,6 @@ TAGS = [
     {"name": "plan", "description": "Missions: a path and its metrics over a costmap."},
     {"name": "ioc", "description": "The demonstration baseline (max-entropy IOC)."},
 ]
-
-
-class RequestLog:
-    """One log line per request: method, path, status, milliseconds (pure ASGI, cheap)."""
-
-    def __init__(self, app: Any) -> None:
-        self.app = app
-
-    async def __call__(self, scope: dict[str, Any], receive: Any, send: Any) -> None:
-        if scope["type"] != "http":
-            await self.app(scope, receive, send)
-            return
-        start = time.perf_counter()
-        status = [500]
-
-        async def send_logged(message: dict[str, Any]) -> None:
-            if message["type"] == "http.response.start":
-                status[0] = message["status"]
-            await send(message)
-
-        try:
-            await self.app(scope, receive, send_logged)
-        finally:
-            path = scope.get("path", "")
-            if scope.get("query_string"):
-                path += "?" + scope["query_string"].decode("latin-1")
-            access_log.info(
-                "%s %s %d %.1f ms",
-                scope.get("method", "-"),
-                path,
-                status[0],
-                (time.perf_counter() - start) * 1000.0,
-            )
 
 
 class PageFiles(StaticFiles):
@@ -180,11 +145,11 @@ def create_api(
     app.state.runtime = runtime
     install_error_handlers(app)
     app.add_middleware(BodySizeGuard, limit=settings.max_upload_bytes + UPLOAD_OVERHEAD_BYTES)
-    if settings.log_requests:
-        app.add_middleware(RequestLog)
+    # Outermost: the request id and the metrics cover every answer, a refused body's too.
+    app.add_middleware(RequestLog, log_lines=settings.log_requests)
 
     api = APIRouter(prefix="/api")
-    for module in (health, scenes, sessions, queries, costmaps, plan, missions, ioc):
+    for module in (health, metrics, scenes, sessions, queries, costmaps, plan, missions, ioc):
         api.include_router(module.router)
     app.include_router(api)
     app.include_router(viewer.router)

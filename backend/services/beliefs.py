@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 
 from backend.learning import SamplingBelief, select_query
 from backend.lru import LruCache
+from backend.services import metrics
 
 SPECULATED = ("a", "b", "skip")
 """The answers worked out ahead: the two sides, and skip (no sampler run, only the next pair).
@@ -239,6 +240,11 @@ class _Slot:
         (self._high if urgent else self._low).put((task_id, kind, args))
         return future
 
+    def pending(self) -> int:
+        """Tasks sent to the worker whose result has not come back."""
+        with self._lock:
+            return len(self._futures)
+
     def drop(self, futures: Sequence[Future[Any]]) -> None:
         """Tell the worker to skip these queued speculative tasks (their results go unused)."""
         ids = [f.task_id for f in futures if not f.done()]  # type: ignore[attr-defined]
@@ -302,6 +308,7 @@ class BeliefPool:
         Runs on the session's worker (or here, without workers); a result speculated
         for exactly this step is taken instead of computing it again.
         """
+        metrics.BELIEF_STEPS.inc()
         slot = self._slot(step.session_id)
         if slot is None:
             return self._local.run(step)
@@ -313,7 +320,10 @@ class BeliefPool:
                 self._speculative.pop(step.session_id, None)
                 slot.drop([f for f in branches.values() if f is not ready])
         if ready is not None and not ready.cancelled():
+            metrics.SPECULATION_HITS.inc()
             return ready.result()
+        if branches:
+            metrics.SPECULATION_MISSES.inc()
         return slot.submit("step", (step,), urgent=True).result()
 
     def speculate(self, before: BeliefStep, pair: tuple[int, int], select: Selection) -> None:
@@ -327,6 +337,7 @@ class BeliefPool:
         if slot is None:
             return
         futures = {}
+        metrics.SPECULATIONS.inc(len(SPECULATED))
         for choice in SPECULATED:
             branch = before.then((int(pair[0]), int(pair[1]), choice), select)
             futures[branch.key] = slot.submit("step", (branch,), urgent=False)
@@ -334,6 +345,10 @@ class BeliefPool:
             stale = self._speculative.get(before.session_id, {})
             self._speculative[before.session_id] = futures
         slot.drop(list(stale.values()))
+
+    def queue_depth(self) -> int:
+        """Belief tasks (asked for or speculative) queued or running in the workers."""
+        return sum(slot.pending() for slot in list(self._slots))
 
     def is_speculating(self, session_id: str) -> bool:
         with self._spec_lock:

@@ -33,8 +33,10 @@ def test_an_unexpected_error_is_a_500_that_leaks_nothing_and_is_logged(
     with TestClient(app, raise_server_exceptions=False) as c, caplog.at_level(logging.ERROR):
         r = c.get("/api/broken")
         assert r.status_code == 500
+        rid = r.headers["x-request-id"]  # to find the traceback by
         assert r.json() == {
-            "detail": "The server failed on this request; the error has been logged."
+            "detail": f"The server failed on this request; the error has been logged with "
+            f"request id {rid}."
         }
         assert "secret" not in r.text
         assert "secret internal state" in caplog.text  # the traceback goes to the log

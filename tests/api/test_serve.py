@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import socket
@@ -92,9 +93,17 @@ def test_a_labelled_session_survives_a_restart(
             ).json()
     finally:
         first.stop()
-    log = first.log.read_text()
-    assert re.search(r"stealthnav\.access: GET /api/health 200 [\d.]+ ms", log)
-    assert len(re.findall(r"POST /api/sessions/\w+/answers 201", log)) == 3  # one line per request
+    # One JSON object a line (uvicorn's lines too); one access line per request, with its id.
+    lines = [json.loads(ln) for ln in first.log.read_text().splitlines() if ln.startswith("{")]
+    access = [ln for ln in lines if ln["logger"] == "stealthnav.access"]
+    assert any(re.fullmatch(r"GET /api/health 200 [\d.]+ ms", ln["message"]) for ln in access)
+    answers = [
+        ln for ln in access if re.fullmatch(r"POST /api/sessions/\w+/answers 201 .*", ln["message"])
+    ]
+    assert len(answers) == 3 and all(
+        ln["route"] == "/api/sessions/{session_id}/answers" for ln in answers
+    )
+    assert len({ln["request_id"] for ln in access}) == len(access)
 
     second = Served(data, tmp_path / "second.log")
     try:
