@@ -503,7 +503,7 @@ def backup_sqlite(database_url: str, out: Path) -> dict[str, int]:
     out.parent.mkdir(parents=True, exist_ok=True)
     partial = out.with_name(f".{out.name}.part")
     partial.unlink(missing_ok=True)
-    source = sqlite3.connect(f"file:{source_path}?mode=ro", uri=True, timeout=30)
+    source = sqlite3.connect(source_path, timeout=30)  # read only by the backup
     try:
         target = sqlite3.connect(partial)
         try:
