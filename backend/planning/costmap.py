@@ -26,6 +26,7 @@ from backend.planning.costs import (
     INSCRIBED,
     LETHAL,
     MAX_NON_OBSTACLE,
+    MODES,
     NO_INFORMATION,
     concealment_cost,
     ratio_costs,
@@ -274,7 +275,7 @@ def build_costmap(
     gamma: Any = None,
     context: str | tuple[float, float] | None = None,
     inflation: InflationParams | None = None,
-    features: str = "thesis",
+    features: str | Mapping[str, str] = "thesis",
     uninformed: Mapping[str, Sequence[int]] | None = None,
     keepout: Sequence[KeepoutZone] = (),
 ) -> Costmap:
@@ -300,7 +301,8 @@ def build_costmap(
         :func:`~backend.planning.costs.concealment_cost`) or ``"metres"``
         (per metre of each path-integral feature; costs in ratio,
         :func:`metres_cost`, and ``gamma`` must be the
-        adversary's Visibility).
+        adversary's Visibility); or a mapping by mode, for layers of
+        both kinds (a mode left out: ``"thesis"``).
     uninformed
         Metres only: per mode, the features no answer informed (their weight means nothing).
     keepout
@@ -311,14 +313,20 @@ def build_costmap(
     ctx = resolve_context(
         context, traversability=traversability is not None, concealment=concealment is not None
     )
-    if features not in ("thesis", "metres"):
-        raise ValueError(f"Unknown features {features!r}; choose one of thesis, metres.")
+    kinds = (
+        {mode: features for mode in MODES}
+        if isinstance(features, str)
+        else {mode: features.get(mode, "thesis") for mode in MODES}
+    )
+    for kind in kinds.values():
+        if kind not in ("thesis", "metres"):
+            raise ValueError(f"Unknown features {kind!r}; choose one of thesis, metres.")
     skip = uninformed or {}
     c_t = None
     if traversability is not None:
         c_t = (
             traversability_cost(world, traversability)
-            if features == "thesis"
+            if kinds["traversability"] == "thesis"
             else metres_cost(
                 world, "traversability", traversability, None, skip.get("traversability", ())
             )
@@ -330,7 +338,7 @@ def build_costmap(
                 "Concealment weights need the adversary's concealment features (gamma); "
                 "give an adversary position."
             )
-        if features == "thesis":
+        if kinds["concealment"] == "thesis":
             c_c = concealment_cost(world, getattr(gamma, "gamma", gamma), concealment)
         else:
             c_c = metres_cost(world, "concealment", concealment, gamma, skip.get("concealment", ()))

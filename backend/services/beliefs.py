@@ -23,6 +23,7 @@ speculated (tests, small tools).
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing
 import queue
 import threading
@@ -34,7 +35,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from backend.learning import SamplingBelief, select_query
+from backend.learning import LearnerConfig, SamplingBelief, select_batch, select_query
 from backend.lru import LruCache
 
 SPECULATED = ("a", "b", "skip")
@@ -47,18 +48,52 @@ Answer = tuple[int, int, str]
 
 @dataclass(frozen=True)
 class Selection:
-    """Ask for the next pair after a step: by ``acquisition``, never a pair of ``asked``."""
+    """Ask for the next pair after a step: by ``acquisition``, never a pair of ``asked``.
+
+    With a ``batch`` method, queries come in batches of ``batch_size``: the queries at
+    indices ``[s, s + batch_size)`` (``s`` a multiple of the size) are the batch chosen
+    by :func:`backend.learning.select_batch` from the belief after the first ``s``
+    answers, asked in its order while the belief goes on learning from each answer.
+    The batch is chosen again, the same, for each of its queries: a replay after a
+    restart asks the same pairs.
+    """
 
     acquisition: str
     asked: tuple[tuple[int, int], ...]
     """The pairs already asked, each (i, j) with i < j, sorted."""
     index: int
     """The position of the query to select (it seeds the acquisition's randomness)."""
+    batch: str | None = None
+    """None: one pair at a time; else a :data:`backend.learning.BATCH_METHODS` method."""
+    batch_size: int = 1
 
     @classmethod
-    def of(cls, acquisition: str, asked: Iterable[Iterable[int]], index: int) -> Selection:
+    def of(
+        cls,
+        acquisition: str,
+        asked: Iterable[Iterable[int]],
+        index: int,
+        *,
+        batch: str | None = None,
+        batch_size: int = 1,
+    ) -> Selection:
         pairs = sorted({tuple(sorted(int(x) for x in p)) for p in asked})
-        return cls(str(acquisition), tuple((p[0], p[1]) for p in pairs), int(index))
+        return cls(
+            str(acquisition),
+            tuple((p[0], p[1]) for p in pairs),
+            int(index),
+            None if batch is None else str(batch),
+            int(batch_size) if batch is not None else 1,
+        )
+
+    @classmethod
+    def of_learner(
+        cls, learner: LearnerConfig, asked: Iterable[Iterable[int]], index: int
+    ) -> Selection:
+        """The selection ``learner`` makes (its acquisition and batches)."""
+        return cls.of(
+            learner.acquisition, asked, index, batch=learner.batch, batch_size=learner.batch_size
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,7 +102,8 @@ class BeliefStep:
 
     The belief after ``answers`` (all of the session's, oldest first) over the
     candidates' ``features``, from the prior and ``seed``, and, with ``select``,
-    the next pair. Deterministic from these fields alone.
+    the next pair, by the session's ``learner`` (its belief, in ``mode``). Deterministic
+    from these fields alone.
     """
 
     session_id: str
@@ -78,6 +114,13 @@ class BeliefStep:
     group_names: tuple[str, ...]
     """The G feature names, for the summary."""
     select: Selection | None = None
+    learner: LearnerConfig = field(default_factory=LearnerConfig.thesis)
+    """The session's learner: its belief (features, annotator model) and selection."""
+    mode: str = "traversability"
+    """The session's mode (a concealment belief ties the costs of the hidden features)."""
+    times: tuple[float | None, ...] = ()
+    """Seconds each answer took (None where unknown), as evidence when the learner's user
+    model takes response times; empty otherwise."""
 
     def __post_init__(self) -> None:
         # Plain ints and strings: numpy scalars would make equal keys differ across processes.
@@ -87,21 +130,23 @@ class BeliefStep:
         object.__setattr__(self, "features", np.asarray(self.features, np.float64))
         object.__setattr__(self, "seed", int(self.seed))
         object.__setattr__(self, "group_names", tuple(str(g) for g in self.group_names))
+        object.__setattr__(self, "mode", str(self.mode))
+        object.__setattr__(
+            self, "times", tuple(None if t is None else float(t) for t in self.times)
+        )
 
     @property
-    def key(self) -> tuple[tuple[Answer, ...], Selection | None]:
+    def key(self) -> tuple[tuple[Answer, ...], Selection | None, tuple[float | None, ...]]:
         """What tells two steps of one session apart."""
-        return (self.answers, self.select)
+        return (self.answers, self.select, self.times)
 
     def then(self, answer: Answer, select: Selection | None) -> BeliefStep:
-        """The step after one more answer."""
-        return BeliefStep(
-            session_id=self.session_id,
-            features=self.features,
+        """The step after one more answer (of unknown response time)."""
+        return dataclasses.replace(
+            self,
             answers=(*self.answers, answer),
-            seed=self.seed,
-            group_names=self.group_names,
             select=select,
+            times=(*self.times, None) if self.times else (),
         )
 
 
@@ -113,6 +158,67 @@ class StepResult:
     """``SamplingBelief.summary``: features, mean, std, n_answers, convergence, centred..."""
     pair: tuple[int, int] | None
     """The acquisition's pair (i, j), or None when every pair was asked (or none was asked for)."""
+
+
+def _summary(step: BeliefStep, belief: SamplingBelief) -> dict[str, Any]:
+    """The belief's summary, with the weights to plan with and the annotator model's spread.
+
+    Beside :meth:`SamplingBelief.summary`: ``weights`` (the learner's weights for a
+    costmap, :meth:`LearnerConfig.weights`, in feature order), ``beta_mean`` /
+    ``beta_std`` (the rationality's posterior) and ``equal_margin_mean`` /
+    ``equal_margin_std`` (the "about equal" margin's; 0 without "equal").
+    """
+    out = dict(belief.summary(list(step.group_names)))
+    beta = belief.beta_samples
+    margin = belief.delta_samples if belief.user.weak else np.zeros(1)
+    out["weights"] = [float(v) for v in step.learner.weights(belief)]
+    out["beta_mean"] = float(beta.mean())
+    out["beta_std"] = float(beta.std())
+    out["equal_margin_mean"] = float(margin.mean())
+    out["equal_margin_std"] = float(margin.std())
+    return out
+
+
+def _next_pair(
+    step: BeliefStep, belief: SamplingBelief, select: Selection, asked: set[frozenset[int]]
+) -> tuple[int, int]:
+    """The pair to ask at ``select.index``: the acquisition's best, or the batch's next."""
+    if select.batch is not None and select.batch_size > 1:
+        start = select.index - select.index % select.batch_size
+        if start < select.index and start <= len(step.answers):
+            # Later in a batch: the batch chosen at its start, from the belief then.
+            later = {frozenset((i, j)) for i, j, _ in step.answers[start:]}
+            asked_then = asked - later
+            times = list(step.times[:start]) if step.times else None
+            then = belief.update(step.features, list(step.answers[:start]), times)
+            k = step.features.shape[0]
+            size = min(select.batch_size, k * (k - 1) // 2 - len(asked_then))
+            batch = select_batch(
+                step.features, then, size, acquisition=select.acquisition,
+                method=select.batch, asked=asked_then,
+                rng=np.random.default_rng([step.seed, start, 1]),
+            )  # fmt: skip
+            offset = select.index - start
+            if offset < len(batch) and frozenset(batch[offset]) not in asked:
+                return batch[offset]
+        else:
+            # A batch starts here: its first pair is the batch's best.
+            k = step.features.shape[0]
+            size = min(select.batch_size, k * (k - 1) // 2 - len(asked))
+            batch = select_batch(
+                step.features, belief, size, acquisition=select.acquisition,
+                method=select.batch, asked=asked,
+                rng=np.random.default_rng([step.seed, select.index, 1]),
+            )  # fmt: skip
+            return batch[0]
+    i, j = select_query(
+        step.features,
+        belief,
+        acquisition=select.acquisition,
+        asked=asked,
+        rng=np.random.default_rng([step.seed, select.index, 1]),
+    )
+    return (int(i), int(j))
 
 
 @dataclass
@@ -149,8 +255,9 @@ class HeldBeliefs:
         """The belief after the step's answers (from the nearest held one) and its next pair."""
         base = self._nearest(step.session_id, step.answers)
         if base is None:
-            base = SamplingBelief(step.features.shape[1], seed=step.seed)
-        belief = base.update(step.features, list(step.answers))
+            base = step.learner.belief(step.features.shape[1], seed=step.seed, mode=step.mode)
+        times = list(step.times) if step.times else None
+        belief = base.update(step.features, list(step.answers), times)
         self._held.get_or_make(step.session_id, lambda: LruCache(self.branches)).put(
             step.answers, belief
         )
@@ -160,15 +267,8 @@ class HeldBeliefs:
             k = step.features.shape[0]
             asked = {frozenset(p) for p in select.asked}
             if len(asked) < k * (k - 1) // 2:
-                i, j = select_query(
-                    step.features,
-                    belief,
-                    acquisition=select.acquisition,
-                    asked=asked,
-                    rng=np.random.default_rng([step.seed, select.index, 1]),
-                )
-                pair = (int(i), int(j))
-        return StepResult(summary=belief.summary(list(step.group_names)), pair=pair)
+                pair = _next_pair(step, belief, select, asked)
+        return StepResult(summary=_summary(step, belief), pair=pair)
 
     def forget(self, session_id: str | None = None) -> None:
         if session_id is None:
@@ -324,7 +424,9 @@ class BeliefPool:
         ``pair``).
         """
         slot = self._slot(before.session_id)
-        if slot is None:
+        if slot is None or before.learner.user_model.response_time:
+            # With response times as evidence, a step depends on how long the answer takes,
+            # which cannot be known ahead.
             return
         futures = {}
         for choice in SPECULATED:

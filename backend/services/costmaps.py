@@ -34,6 +34,7 @@ from backend.planning import (
     resolve_context,
     weight_vector,
 )
+from backend.planning.features import feature_names
 from backend.services import scenes, sessions
 from backend.services.errors import found
 from backend.services.runtime import runtime_of
@@ -120,6 +121,14 @@ class Recipe:
     inflation: InflationParams = field(default_factory=InflationParams)
     keepout: tuple[KeepoutZone, ...] = ()
     """Zones the robot must not enter; their cells are lethal."""
+    features: Mapping[str, str] = field(default_factory=dict)
+    """What each layer's weights are of, by mode: "thesis" (per group, the default for a
+    mode left out) or "metres" (per metre of each path-integral feature: a session of the
+    metres learner)."""
+
+    def kind(self, mode: str) -> str:
+        """The kind of ``mode``'s weights."""
+        return self.features.get(mode, "thesis")
 
     @classmethod
     def of_row(cls, row: CostmapRow) -> Recipe:
@@ -133,21 +142,24 @@ class Recipe:
             adversary=adversary,
             inflation=InflationParams(**row.inflation),
             keepout=parse_keepout(row.keepout or []),
+            features={str(k): str(v) for k, v in (row.features or {}).items()},
         )
 
     def build(self, db: Session, world: World) -> Costmap:
         """The :class:`backend.planning.Costmap` of this recipe on ``world``."""
-        gamma = None
+        sight = None
         if self.concealment is not None and self.adversary is not None:
-            gamma = visibility_layers(db, world, VisibilityParams(adversary=self.adversary)).gamma
+            # The Visibility itself: thesis weights read its gamma, metres weights its sight lines.
+            sight = visibility_layers(db, world, VisibilityParams(adversary=self.adversary))
         return build_costmap(
             world,
             traversability=self.traversability,
             concealment=self.concealment,
-            gamma=gamma,
+            gamma=sight,
             context=self.context,
             inflation=self.inflation,
             keepout=self.keepout,
+            features=dict(self.features),
         )
 
     def restore(self, world: World, values: NDArray[np.uint8]) -> Costmap:
@@ -165,9 +177,9 @@ class Recipe:
 
     def row(self, world: World, *, scene_id: str, spec: Mapping[str, Any]) -> CostmapRow:
         """The row keeping this recipe (its array file is named once the row has its id)."""
-        names = world.group_names
 
-        def named(w: NDArray[np.float64] | None) -> dict[str, float] | None:
+        def named(mode: str, w: NDArray[np.float64] | None) -> dict[str, float] | None:
+            names = feature_names(world, mode=mode, kind=self.kind(mode))
             return None if w is None else dict(zip(names, w.tolist(), strict=True))
 
         return CostmapRow(
@@ -185,13 +197,15 @@ class Recipe:
                 "cost_scaling_factor": self.inflation.cost_scaling_factor,
             },
             keepout=[z.to_dict() for z in self.keepout],
+            features=dict(self.features),
             width=world.width,
             height=world.height,
             stats={
                 "weights": {
-                    "traversability": named(self.traversability),
-                    "concealment": named(self.concealment),
-                }
+                    "traversability": named("traversability", self.traversability),
+                    "concealment": named("concealment", self.concealment),
+                },
+                "features": {mode: self.kind(mode) for mode in MODES},
             },
             array_file="",
         )
@@ -207,11 +221,12 @@ def _listed(w: NDArray[np.float64] | None) -> list[float] | None:
 
 def _layer_weights(
     db: Session, world: World, scene_id: str, layer: str, source: Mapping[str, Any]
-) -> NDArray[np.float64]:
-    """The (G,) weights a layer source names: a session, an IOC fit, or explicit weights."""
+) -> tuple[NDArray[np.float64], str]:
+    """The weights a layer source names (a session, an IOC fit, or explicit weights) and
+    what they are of: "thesis" ((G,) per group) or "metres" (a metres learner's session)."""
     if source.get("session_id") is not None:
         sid = str(source["session_id"])
-        row, mean = sessions.session_weight_vector(db, sid)
+        row, mean, kind = sessions.session_weight_vector(db, sid)
         if row.scene_id != scene_id:
             raise ValueError(
                 f"Session '{sid}' was labelled on scene '{row.scene_id}', not on scene "
@@ -222,7 +237,7 @@ def _layer_weights(
                 f"Session '{sid}' learned {row.mode} weights, so it cannot be the {layer} layer; "
                 f"use it as the {row.mode} layer."
             )
-        return mean
+        return mean, kind
     if source.get("ioc_id") is not None:
         fid = str(source["ioc_id"])
         fit = found(IocFitRepository(db).get(fid), f"There is no IOC fit '{fid}'.")
@@ -234,8 +249,8 @@ def _layer_weights(
             raise ValueError(
                 f"IOC fit '{fid}' learned {fit.mode} weights, so it cannot be the {layer} layer."
             )
-        return np.asarray(fit.weights, np.float64)
-    return weight_vector(world, dict(source["weights"]))
+        return np.asarray(fit.weights, np.float64), "thesis"
+    return weight_vector(world, dict(source["weights"])), "thesis"
 
 
 def resolve_recipe(db: Session, world: World, scene_id: str, fields: Mapping[str, Any]) -> Recipe:
@@ -254,6 +269,7 @@ def resolve_recipe(db: Session, world: World, scene_id: str, fields: Mapping[str
         concealment=given["concealment"] is not None,
     )
     weights: dict[str, NDArray[np.float64] | None] = {}
+    kinds: dict[str, str] = {}
     for name, factor in zip(MODES, ctx, strict=True):
         source = given[name]
         if source is None:
@@ -263,11 +279,13 @@ def resolve_recipe(db: Session, world: World, scene_id: str, fields: Mapping[str
                     f"one (session_id, ioc_id or weights) or set context.{name} to 0."
                 )
             weights[name] = None
+        elif factor > 0:
+            weights[name], kind = _layer_weights(db, world, scene_id, name, source)
+            if kind != "thesis":
+                kinds[name] = kind
         else:
             # A layer with context 0 adds nothing to the cost, so it is not built.
-            weights[name] = (
-                _layer_weights(db, world, scene_id, name, source) if factor > 0 else None
-            )
+            weights[name] = None
     adversary = fields.get("adversary")
     if adversary is not None:
         world.grid.cell_of(adversary, "adversary")
@@ -285,6 +303,7 @@ def resolve_recipe(db: Session, world: World, scene_id: str, fields: Mapping[str
         adversary=adversary,
         inflation=InflationParams(**inflation),
         keepout=parse_keepout(fields.get("keepout")),
+        features=kinds,
     )
 
 

@@ -117,7 +117,11 @@ class LabelSession(Base):
     seed: Mapped[int]
     token_hash: Mapped[str] = mapped_column(String(64))
     features: Mapped[list[Any]]
-    """Group names, in the order of every feature vector of the session."""
+    """Feature names (the groups, and with metres features "ungrouped" or "relief" and
+    "exposed"), in the order of every feature vector of the session."""
+    learner: Mapped[dict[str, Any]]
+    """The learner's configuration (``LearnerConfig.to_dict``): the belief is rebuilt from the
+    answers, this and the seed. Sessions made before it was stored have the thesis's."""
     message: Mapped[str | None] = mapped_column(Text)
     """Why fewer candidates than requested were made, if so."""
     status: Mapped[str] = mapped_column(String(20), default="open")
@@ -219,6 +223,9 @@ class CostmapRow(Base):
     inflation: Mapped[dict[str, Any]]
     keepout: Mapped[list[Any]] = mapped_column(default=list, server_default="[]")
     """The keep-out zones, each ``{"name", "polygon", "holes"}`` (``KeepoutZone.to_dict``)."""
+    features: Mapped[dict[str, Any]] = mapped_column(default=dict, server_default="{}")
+    """What each layer's weights are weights of, by mode: "thesis" or "metres" (a layer not
+    named: "thesis", as every costmap made before this was stored)."""
     width: Mapped[int]
     height: Mapped[int]
     stats: Mapped[dict[str, Any]]

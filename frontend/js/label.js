@@ -105,9 +105,10 @@ async function startForm() {
       start: points.start,
       goal: points.goal,
       n_candidates: Number($("#n-candidates").value) || 15,
-      acquisition: $("#acquisition").value,
       seed: Number($("#seed").value) || 0,
     };
+    // Left out, the session takes its learner's acquisition.
+    if ($("#acquisition").value) body.acquisition = $("#acquisition").value;
     if (body.mode === "concealment") body.adversary = points.adversary;
     const button = $("#start-button");
     button.disabled = true;

@@ -8,6 +8,7 @@ only when no server answers there.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -19,6 +20,7 @@ from scipy.ndimage import distance_transform_edt
 
 from backend.app import create_app
 from backend.config import Settings
+from backend.services.sessions.views import WeightsView
 from backend.world import World
 
 ADMIN_TOKEN = "test-admin-token"
@@ -157,6 +159,18 @@ def label_session(client: httpx.Client, s: dict[str, Any], choices: list[str]) -
 def label() -> Callable[[httpx.Client, dict[str, Any], list[str]], list[Any]]:
     """``label_session``: answer a session's queries through a client, checking each is taken."""
     return label_session
+
+
+def answer_weights(weights: dict[str, Any]) -> dict[str, Any]:
+    """The part of ``GET /api/sessions/{id}/weights`` an answer's reply carries as its weights
+    (the weights endpoint adds the annotator model and the learner)."""
+    return {f.name: weights[f.name] for f in dataclasses.fields(WeightsView)}
+
+
+@pytest.fixture(scope="session")
+def as_answer_weights() -> Callable[[dict[str, Any]], dict[str, Any]]:
+    """``answer_weights``: the weights endpoint's reply cut to what an answer's reply holds."""
+    return answer_weights
 
 
 @pytest.fixture(scope="session")

@@ -66,7 +66,9 @@ def test_a_speculated_step_is_the_step() -> None:
 
 @pytest.mark.slow
 def test_labelling_through_worker_processes_gives_the_in_process_weights(
-    tmp_path: Path, label: Callable[..., list[Any]]
+    tmp_path: Path,
+    label: Callable[..., list[Any]],
+    as_answer_weights: Callable[[dict[str, Any]], dict[str, Any]],
 ) -> None:
     """The whole answer path with speculation on, against the same answers computed in-process."""
     from fastapi.testclient import TestClient
@@ -89,7 +91,7 @@ def test_labelling_through_worker_processes_gives_the_in_process_weights(
     # The same stored answers, replayed in this process from the database.
     with TestClient(create_app(settings.model_copy(update={"belief_workers": 0}))) as c:
         w = c.get(f"/api/sessions/{s['id']}/weights").json()
-        assert w == replies[-2]["weights"]
+        assert as_answer_weights(w) == replies[-2]["weights"]
         export = c.get(
             f"/api/sessions/{s['id']}/export", headers={"Authorization": "Bearer t"}
         ).json()

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
+from backend.planning import build_costmap
 from backend.world import World
 from backend.world.formats import npz_bytes
 
@@ -69,19 +70,39 @@ def test_a_costmap_is_rebuilt_when_its_cached_file_is_gone(
     assert runtime.data.costmap_file(cm["id"]).exists()
 
 
+@pytest.mark.parametrize("features", ["thesis", "metres"])
 def test_a_costmap_from_a_labelling_session(
     client: TestClient,
     scene_id: str,
     make_session: Callable[..., dict[str, Any]],
     mission: dict[str, Any],
+    world: World,
+    features: str,
 ) -> None:
-    s = make_session()
+    s = make_session(features=features)
     q = client.get(f"/api/sessions/{s['id']}/query").json()
     client.post(f"/api/sessions/{s['id']}/answers", json={"query_id": q["query_id"], "choice": "a"},
                 headers={"X-Session-Token": s["token"]})  # fmt: skip
     cm = _costmap(client, {"scene_id": scene_id, "traversability": {"session_id": s["id"]}})
-    weights = client.get(f"/api/sessions/{s['id']}/weights").json()["mean"]
-    assert cm["stats"]["weights"]["traversability"] == pytest.approx(weights)
+    w = client.get(f"/api/sessions/{s['id']}/weights").json()
+    assert cm["stats"]["weights"]["traversability"] == pytest.approx(w["costmap_weights"])
+    assert cm["stats"]["features"]["traversability"] == features
+    if features == "thesis":
+        assert w["costmap_weights"] == pytest.approx(w["mean"])  # the thesis plans with the mean
+    # The session's weights make the costmap the core makes of them, for their kind of features.
+    want = build_costmap(
+        world,
+        traversability=np.array([w["costmap_weights"][n] for n in s["feature_names"]]),
+        features=features,
+    )
+    got = np.load(io.BytesIO(client.get(f"/api/costmaps/{cm['id']}.npy").content))
+    assert np.array_equal(got, want.values)
+    # ... also when rebuilt from the stored recipe.
+    runtime = client.app.state.runtime  # type: ignore[attr-defined]
+    runtime.data.costmap_file(cm["id"]).unlink()
+    runtime.clear_caches()
+    again = np.load(io.BytesIO(client.get(f"/api/costmaps/{cm['id']}.npy").content))
+    assert np.array_equal(again, want.values)
     r = client.post("/api/costmaps", json={"scene_id": scene_id, "concealment": {"session_id": s["id"]},
                                            "adversary": mission["adversary"]})  # fmt: skip
     assert r.status_code == 400 and "traversability" in r.json()["detail"]

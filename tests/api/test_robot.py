@@ -17,6 +17,7 @@ import yaml
 from fastapi.testclient import TestClient
 
 from backend.app import create_app
+from backend.planning.search import path_length
 from backend.robot import read_trajectories
 from backend.world import World
 from backend.world.formats.map_server import read_map_zip
@@ -437,7 +438,7 @@ def test_given_trajectories_join_a_sessions_candidates_and_are_shown(
     driven = [[p.x, p.y] for p in drove]
     body = {"scene_id": scene_id, "annotator": "robot", "mode": "traversability",
             "start": mission["start"], "goal": mission["goal"], "n_candidates": 4, "seed": 2,
-            "trajectories": [driven]}  # fmt: skip
+            "trajectories": [driven], "features": "thesis"}  # fmt: skip
     r = client.post("/api/sessions", json=body)
     assert r.status_code == 201, r.text
     s = r.json()
@@ -450,6 +451,13 @@ def test_given_trajectories_join_a_sessions_candidates_and_are_shown(
     }
     assert np.abs(np.diff(cells, axis=0)).max() == 1
     assert sum(given["features"].values()) == pytest.approx(1.0)  # mean shares of the groups
+    # With metres features, the same drive's features are its metres on each group.
+    metres = client.post("/api/sessions", json={**body, "features": "metres"}).json()
+    export_m = client.get(f"/api/sessions/{metres['id']}/export", headers=admin).json()
+    given_m = export_m["candidates"][-1]
+    assert given_m["points"] == given["points"]
+    assert list(given_m["features"]) == metres["feature_names"]
+    assert sum(given_m["features"].values()) == pytest.approx(path_length(cells, world.resolution))
     # it is shown to the annotator like any other candidate
     shown: set[str] = set()
     for _ in range(10):

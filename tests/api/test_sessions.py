@@ -279,25 +279,34 @@ def test_undo_makes_the_last_query_current_again(
 def test_weights_have_the_contract_shape(
     client: TestClient, make_session: Callable[..., Session]
 ) -> None:
-    s = make_session()
-    _label(client, s, ["a", "skip", "equal"])
-    w = client.get(f"/api/sessions/{s['id']}/weights").json()
-    assert w["mode"] == "traversability" and w["features"] == s["features"]
-    assert set(w["mean"]) == set(w["std"]) == set(s["features"])
-    norm = sum(v * v for v in w["mean"].values()) ** 0.5
-    assert norm == pytest.approx(1.0, abs=1e-6)
-    assert w["n_answers"] == 3  # the skip counts
-    assert 0.0 <= w["convergence"] <= 1.0
-    assert isinstance(w["centred"], bool)
+    for features in ("thesis", "metres"):
+        s = make_session(features=features)
+        _label(client, s, ["a", "skip", "equal"])
+        w = client.get(f"/api/sessions/{s['id']}/weights").json()
+        assert w["mode"] == "traversability" and w["features"] == s["feature_names"]
+        assert w["features"][: len(s["features"])] == s["features"]  # the groups come first
+        assert set(w["mean"]) == set(w["std"]) == set(w["costmap_weights"]) == set(w["features"])
+        norm = sum(v * v for v in w["mean"].values()) ** 0.5
+        assert norm == pytest.approx(1.0, abs=1e-6)
+        assert w["n_answers"] == 3  # the skip counts
+        assert 0.0 <= w["convergence"] <= 1.0
+        assert isinstance(w["centred"], bool)
+        assert w["feature_kind"] == features == w["learner"]["features"]
+    # The thesis's features are the groups, as they always were.
+    assert s["feature_names"] != s["features"]
+    thesis = make_session(features="thesis")
+    assert thesis["feature_names"] == thesis["features"]
 
 
 def test_the_belief_rebuilt_from_stored_answers_gives_the_same_weights(
-    client: TestClient, make_session: Callable[..., Session]
+    client: TestClient,
+    make_session: Callable[..., Session],
+    as_answer_weights: Callable[[dict[str, Any]], dict[str, Any]],
 ) -> None:
     s = make_session(seed=11)
     answers = _label(client, s, ["a", "b", "a", "equal"])
     held = client.get(f"/api/sessions/{s['id']}/weights").json()
-    assert held == answers[-1]["weights"]
+    assert as_answer_weights(held) == answers[-1]["weights"]
     client.app.state.runtime.clear_caches()  # type: ignore[attr-defined]  # as after a restart
     rebuilt = client.get(f"/api/sessions/{s['id']}/weights").json()
     assert rebuilt == held
@@ -330,7 +339,7 @@ def test_export_has_the_whole_record(
     rec = r.json()
     assert rec["session"]["id"] == s["id"] and rec["session"]["n_answers"] == 2
     assert len(rec["candidates"]) == s["n_candidates"]
-    assert set(rec["candidates"][0]["features"]) == set(s["features"])
+    assert list(rec["candidates"][0]["features"]) == s["feature_names"]
     assert [q["index"] for q in rec["queries"]] == [0, 1, 2]
     assert [a["answer_id"] for a in rec["answers"]] == [g["answer_id"] for g in given]
     assert [a["weights"] for a in rec["answers"]] == [g["weights"] for g in given]
@@ -400,7 +409,9 @@ def test_the_database_refuses_a_second_answer_to_one_query(
 
 # ---------------------------------------------------------------------- several processes
 def test_two_servers_on_one_database_share_a_session(
-    client: TestClient, make_session: Callable[..., Session]
+    client: TestClient,
+    make_session: Callable[..., Session],
+    as_answer_weights: Callable[[dict[str, Any]], dict[str, Any]],
 ) -> None:
     """A second app (its own caches and beliefs, as another worker process) takes over mid-session."""
     from backend.app import create_app
@@ -412,9 +423,11 @@ def test_two_servers_on_one_database_share_a_session(
         first = _answer(client, s, q["query_id"], "a").json()
         assert _answer(other, s, q["query_id"], "a").json() == first  # idempotent across servers
         assert _answer(other, s, q["query_id"], "b").status_code == 409
-        assert other.get(f"/api/sessions/{s['id']}/weights").json() == first["weights"]
+        w = other.get(f"/api/sessions/{s['id']}/weights").json()
+        assert as_answer_weights(w) == first["weights"]
         q2 = _query(other, s)
         second = _answer(other, s, q2["query_id"], "b")
         assert second.status_code == 201
-        assert client.get(f"/api/sessions/{s['id']}/weights").json() == second.json()["weights"]
+        w = client.get(f"/api/sessions/{s['id']}/weights").json()
+        assert as_answer_weights(w) == second.json()["weights"]
         assert _query(client, s) == _query(other, s)

@@ -166,7 +166,8 @@ def test_a_labelling_session_of_ten_answers_by_keyboard_only(
     assert shown[4] == skipped
     assert export["weights"]["n_answers"] == 10
     # The progress shows the learned weights: one bar per terrain group.
-    expect(page.locator("#weights-chart rect")).to_have_count(len(export["session"]["features"]))
+    n_features = len(export["session"]["feature_names"])  # the groups, and with metres "ungrouped"
+    expect(page.locator("#weights-chart rect")).to_have_count(n_features)
     assert page_errors == []
 
 
@@ -204,7 +205,7 @@ def test_the_dashboard_lists_a_session_and_draws_its_convergence(
 
     row.click()
     page.wait_for_selector("body[data-view='session']")
-    n_features = len(made["features"])
+    n_features = len(made["feature_names"])
     expect(page.locator("#convergence-chart path.series")).to_have_count(n_features)
     expect(page.locator("#convergence-line path.series")).to_have_count(1)
     expect(page.locator("#final-weights rect")).to_have_count(n_features)

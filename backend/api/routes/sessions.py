@@ -16,8 +16,8 @@ from backend.api.schemas.sessions import (
     SessionExport,
     SessionListItem,
     SessionPublic,
+    SessionWeightsPublic,
     UndoPublic,
-    WeightsPublic,
 )
 from backend.services import sessions
 from backend.services.sessions.views import (
@@ -27,8 +27,8 @@ from backend.services.sessions.views import (
     SessionExportView,
     SessionListItemView,
     SessionView,
+    SessionWeightsView,
     UndoView,
-    WeightsView,
 )
 
 router = APIRouter(prefix="/sessions", tags=["sessions"])
@@ -39,9 +39,20 @@ router = APIRouter(prefix="/sessions", tags=["sessions"])
     status_code=201,
     response_model=SessionCreated,
     summary="Start a labelling session (makes the candidates and returns the session token)",
+    description="The learner is the best measured one unless `features`, `user_model`, "
+    "`acquisition` or `batch` say otherwise; a bad setting is a 400 naming it. The session "
+    "keeps its learner (`learner` in the reply), and its belief is rebuilt with it from the "
+    "answers after a restart.",
     responses=error_responses(400, 404),
 )
 def create_session(body: SessionCreate, db: DbDep) -> CreatedSessionView:
+    learner = sessions.learner_options(
+        features=body.features,
+        user_model=body.user_model,
+        acquisition=body.acquisition,
+        batch=body.batch,
+        batch_size=body.batch_size,
+    )
     return sessions.create_session(
         db,
         scene_id=body.scene_id,
@@ -51,7 +62,7 @@ def create_session(body: SessionCreate, db: DbDep) -> CreatedSessionView:
         goal=body.goal,
         adversary=body.adversary,
         n_candidates=body.n_candidates,
-        acquisition=body.acquisition,
+        learner=learner,
         seed=body.seed,
         trajectories=body.trajectories,
     )
@@ -129,11 +140,15 @@ def undo_answer(session_id: str, db: DbDep, token: SessionTokenDep) -> UndoView:
 
 @router.get(
     "/{session_id}/weights",
-    response_model=WeightsPublic,
+    response_model=SessionWeightsPublic,
     summary="The learned weights after every stored answer",
+    description="Beside the weights: what the belief learned of the annotator (`beta`, the "
+    "rationality; `lapse`; `equal_margin`), the weights a costmap of the session is built "
+    "with (`costmap_weights`), the groups no candidate could inform (`uninformed_groups`) "
+    "and the session's `learner`.",
     responses=error_responses(404),
 )
-def get_weights(session_id: str, db: DbDep) -> WeightsView:
+def get_weights(session_id: str, db: DbDep) -> SessionWeightsView:
     return sessions.session_weights(db, session_id)
 
 

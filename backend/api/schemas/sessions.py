@@ -8,30 +8,37 @@ responses are the session service's views (:mod:`backend.services.sessions.views
 from __future__ import annotations
 
 from datetime import UTC, datetime
-from typing import Annotated
+from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from backend.api.schemas.common import NoNul, Point
 from backend.api.schemas.public import public_model
 from backend.learning.acquisition import Acquisition
+from backend.learning.config import LearnerConfig
+from backend.learning.optimizer import BatchMethod
 from backend.learning.user_model import Choice
 from backend.planning import Mode
-from backend.services.sessions import MAX_CANDIDATES
+from backend.planning.features import FeatureKind
+from backend.services.sessions import DEFAULT_BATCH_SIZE, MAX_BATCH_SIZE, MAX_CANDIDATES
 from backend.services.sessions.views import (
     AnswerView,
     CreatedSessionView,
+    EstimateView,
     ExportAnswerView,
     ExportCandidateView,
     ExportQueryView,
+    LearnerView,
     QueryAnswerView,
     QueryDetailView,
     QueryView,
     SessionExportView,
     SessionListItemView,
     SessionView,
+    SessionWeightsView,
     TrajectoryView,
     UndoView,
+    UserModelView,
     WeightsView,
     extended,
 )
@@ -53,9 +60,29 @@ class SessionCreate(BaseModel):
                     "goal": [220.5, 200.5],
                     "adversary": [128.0, 128.0],
                     "n_candidates": 15,
-                    "acquisition": "mutual_information",
                     "seed": 0,
-                }
+                },
+                {
+                    "scene_id": "3f2a9c0e5b7d4e1f8a6b2c3d4e5f6a7b",
+                    "annotator": "bob",
+                    "mode": "traversability",
+                    "start": [20.5, 30.5],
+                    "goal": [220.5, 200.5],
+                    "features": "metres",
+                    "user_model": {"lapse": 0.05, "infer_beta": True},
+                    "acquisition": "easy_information",
+                    "batch": "medoids",
+                    "batch_size": 3,
+                },
+                {
+                    "scene_id": "3f2a9c0e5b7d4e1f8a6b2c3d4e5f6a7b",
+                    "annotator": "carol",
+                    "mode": "traversability",
+                    "start": [20.5, 30.5],
+                    "goal": [220.5, 200.5],
+                    "features": "thesis",
+                    "acquisition": "mutual_information",
+                },
             ]
         }
     )
@@ -69,7 +96,40 @@ class SessionCreate(BaseModel):
     n_candidates: int = Field(
         15, ge=2, le=MAX_CANDIDATES, description="Candidate trajectories to compare."
     )
-    acquisition: Acquisition = "mutual_information"
+    acquisition: Acquisition | None = Field(
+        None,
+        description="How the next pair is chosen; default the learner's: 'easy_information' "
+        "(information weighed against how easy the pair is to answer) for the default "
+        "learner, 'mutual_information' with `features: \"thesis\"`.",
+    )
+    features: FeatureKind | None = Field(
+        None,
+        description="The learner: 'metres' (or left out) the best measured one (metres on each "
+        "group, a robust annotator model, easy questions); 'thesis' the thesis's learner "
+        "(shares of the path per group, a fixed rationality, mutual information). The other "
+        "options below change the chosen learner's settings. (The response's `features` is "
+        "the list of feature names; its `feature_kind` is this.)",
+    )
+    user_model: dict[str, Any] | None = Field(
+        None,
+        description="Settings of the annotator model the belief assumes, each optional (the "
+        "rest keep the learner's): `beta` (rationality, > 0, or its prior's centre), "
+        "`infer_beta` (true/false), `lapse` (probability of a random click, 0 <= lapse < 1), "
+        "`equal_margin` (the 'about equal' margin, >= 0), `infer_margin` (true/false), "
+        "`response_time` (use answer times as evidence; metres features only).",
+        examples=[{"lapse": 0.1, "infer_beta": True, "beta": 20, "equal_margin": 0.02}],
+    )
+    batch: BatchMethod | None = Field(
+        None,
+        description="Ask pairs in batches chosen together for diversity: 'greedy', 'medoids' "
+        "or 'dpp'; left out, one pair at a time.",
+    )
+    batch_size: int | None = Field(
+        None,
+        ge=1,
+        le=MAX_BATCH_SIZE,
+        description=f"Pairs per batch (with `batch`; default {DEFAULT_BATCH_SIZE}).",
+    )
     seed: int = Field(
         0,
         ge=0,
@@ -113,31 +173,35 @@ class AnswerCreate(BaseModel):
 
 # ---------------------------------------------------------------------- examples
 _WHEN = datetime(2026, 1, 1, 12, 0, tzinfo=UTC)
+_GROUPS = [
+    "tree_bush",
+    "building_sidewalk_wall_fence",
+    "water",
+    "sand",
+    "rock",
+    "grass",
+    "road",
+]
 _SESSION = SessionView(
     id="9b1c2d3e4f5a6b7c8d9e0f1a2b3c4d5e",
     scene_id="3f2a9c0e5b7d4e1f8a6b2c3d4e5f6a7b",
     annotator="alice",
     mode="concealment",
-    features=[
-        "tree_bush",
-        "building_sidewalk_wall_fence",
-        "water",
-        "sand",
-        "rock",
-        "grass",
-        "road",
-    ],
+    features=_GROUPS,
     start=[20.5, 30.5],
     goal=[220.5, 200.5],
     adversary=[128.0, 128.0],
     n_candidates=15,
     requested=15,
-    acquisition="mutual_information",
+    acquisition="easy_information",
     seed=0,
     status="open",
     n_answers=0,
     message=None,
     created_at=_WHEN,
+    feature_kind="metres",
+    feature_names=[*_GROUPS, "relief", "exposed"],
+    learner=LearnerView.of(LearnerConfig.default()),
 )
 _QUERY = QueryView(
     query_id="5e6f7a8b9c0d1e2f3a4b5c6d7e8f9a0b",
@@ -164,7 +228,28 @@ _ANSWER = QueryAnswerView(
     response_ms=4210.0,
 )
 
+_SESSION_WEIGHTS = SessionWeightsView(
+    mode="traversability",
+    features=["tree_bush", "water", "road", "ungrouped"],
+    mean={"tree_bush": -0.45, "water": -0.7, "road": -0.25, "ungrouped": -0.5},
+    std={"tree_bush": 0.08, "water": 0.1, "road": 0.05, "ungrouped": 0.09},
+    n_answers=12,
+    convergence=0.93,
+    centred=False,
+    uninformed=["water"],
+    feature_kind="metres",
+    costmap_weights={"tree_bush": -1.8, "water": -2.8, "road": -1.0, "ungrouped": -2.0},
+    beta=EstimateView(mean=23.5, std=6.1, inferred=True),
+    lapse=0.1,
+    equal_margin=EstimateView(mean=0.021, std=0.007, inferred=True),
+    uninformed_groups=["water"],
+    learner=LearnerView.of(LearnerConfig.default()),
+)
+
 # ---------------------------------------------------------------------- responses
+UserModelPublic = public_model(UserModelView, name="UserModelPublic")
+LearnerPublic = public_model(LearnerView, name="LearnerPublic")
+EstimatePublic = public_model(EstimateView, name="EstimatePublic")
 SessionPublic = public_model(SessionView, name="SessionPublic", examples=[_SESSION])
 SessionListItem = public_model(
     SessionListItemView,
@@ -193,6 +278,9 @@ QueryDetail = public_model(
     examples=[extended(_QUERY, QueryDetailView, answer=_ANSWER)],
 )
 WeightsPublic = public_model(WeightsView, name="WeightsPublic", examples=[_WEIGHTS])
+SessionWeightsPublic = public_model(
+    SessionWeightsView, name="SessionWeightsPublic", examples=[_SESSION_WEIGHTS]
+)
 AnswerPublic = public_model(
     AnswerView,
     name="AnswerPublic",

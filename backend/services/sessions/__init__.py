@@ -19,10 +19,13 @@ from backend.services.sessions.admin import (
     list_sessions,
 )
 from backend.services.sessions.labelling import (
+    DEFAULT_BATCH_SIZE,
+    MAX_BATCH_SIZE,
     MAX_CANDIDATES,
     answer_query,
     create_session,
     current_query,
+    learner_options,
     session_weight_vector,
     session_weights,
     undo_last_answer,
@@ -37,6 +40,8 @@ from backend.services.sessions.state import get_session
 from backend.services.sessions.tokens import check_session_token
 
 __all__ = [
+    "DEFAULT_BATCH_SIZE",
+    "MAX_BATCH_SIZE",
     "MAX_CANDIDATES",
     "QueryPair",
     "answer_query",
@@ -50,6 +55,7 @@ __all__ = [
     "get_query_pair",
     "get_session",
     "latest_query_pair",
+    "learner_options",
     "list_sessions",
     "session_weight_vector",
     "session_weights",

@@ -1,7 +1,8 @@
 """The labelling use cases: start a session, show its pair, take an answer, undo, read the weights.
 
 The answers stored in the database are the session's truth. The belief over
-the reward weights is a pure function of (candidate features, answers, seed)
+the reward weights is a pure function of (candidate features, answers, seed,
+the session's learner: ``sessions.learner``, a ``LearnerConfig``)
 (``backend.learning`` is deterministic), so it is rebuilt from the stored
 answers whenever this process does not hold it for exactly those answers --
 after a restart, or when another worker took the last answer.
@@ -15,22 +16,27 @@ idempotent outcome (same choice: the stored answer) or a 409.
 
 The request's vocabulary and bounds (modes, acquisitions, choices, 2 to
 :data:`MAX_CANDIDATES` candidates) are checked once, at the API's edge; these
-functions take them as typed.
+functions take them as typed. The learner's settings are checked once, by
+``LearnerConfig.from_dict`` (:func:`learner_options`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session
 
-from backend.learning.acquisition import Acquisition
 from backend.learning.candidates import given_candidates, make_candidates
+from backend.learning.config import LearnerConfig
+from backend.learning.optimizer import BATCH_METHODS
 from backend.learning.user_model import Choice
 from backend.planning import Mode
+from backend.planning.features import FeatureKind, feature_names, features_matrix
 from backend.services import passability, scenes
 from backend.services.errors import ConflictError, SessionBusyError, SessionCompleteError, found
 from backend.services.runtime import runtime_of
@@ -43,6 +49,7 @@ from backend.services.sessions.views import (
     CreatedSessionView,
     QueryView,
     SessionView,
+    SessionWeightsView,
     UndoView,
     WeightsView,
     extended,
@@ -64,10 +71,57 @@ MAX_CANDIDATES = 200
 """Most candidate trajectories a session may compare: 19,900 pairs, which the acquisition's
 exhaustive search still scores within its benchmark's 300 ms."""
 
+DEFAULT_BATCH_SIZE = 3
+"""Pairs per batch when a session asks for a batch method without saying how many."""
+MAX_BATCH_SIZE = 20
+"""Most pairs per batch: a batch is chosen again for each of its queries (so that a replay
+asks the same), and the diverse methods' cost grows fast with the batch."""
+
 _RETRIES = 5
 
 
 # ---------------------------------------------------------------------- creating
+def learner_options(
+    *,
+    features: str | None = None,
+    user_model: Mapping[str, Any] | None = None,
+    acquisition: str | None = None,
+    batch: str | None = None,
+    batch_size: int | None = None,
+) -> LearnerConfig:
+    """The learner a session asks for: a preset, with the options given set on it.
+
+    ``features`` picks the preset: "thesis" the thesis's learner
+    (:meth:`LearnerConfig.thesis`), "metres" or nothing the best measured one
+    (:meth:`LearnerConfig.default`). ``user_model`` sets some of the annotator
+    model's settings (the rest keep the preset's); ``acquisition``, ``batch`` and
+    ``batch_size`` replace the preset's (a batch method without a size asks
+    :data:`DEFAULT_BATCH_SIZE` pairs at a time).
+
+    Raises ``ValueError`` naming a bad value (``LearnerConfig.from_dict``'s sentences).
+    """
+    preset = LearnerConfig.thesis() if features == "thesis" else LearnerConfig.default()
+    data = preset.to_dict()
+    if user_model is not None:
+        if not isinstance(user_model, Mapping):
+            raise ValueError(
+                f"user_model is a JSON object of settings; got {type(user_model).__name__}."
+            )
+        data["user_model"] = {**data["user_model"], **dict(user_model)}
+    if acquisition is not None:
+        data["acquisition"] = acquisition
+    if batch is not None:
+        data["batch"] = batch
+        data["batch_size"] = DEFAULT_BATCH_SIZE if batch_size is None else batch_size
+    elif batch_size is not None:
+        if batch_size != 1:
+            raise ValueError(
+                f"batch_size {batch_size} needs a batch method ({', '.join(BATCH_METHODS)}); "
+                "without one, pairs are asked one at a time."
+            )
+    return LearnerConfig.from_dict(data)
+
+
 def create_session(
     db: Session,
     *,
@@ -78,26 +132,32 @@ def create_session(
     goal: Sequence[float],
     adversary: Sequence[float] | None = None,
     n_candidates: int = 15,
-    acquisition: Acquisition = "mutual_information",
+    learner: LearnerConfig | None = None,
     seed: int = 0,
     trajectories: Sequence[Sequence[Sequence[float]]] = (),
 ) -> CreatedSessionView:
     """Check the request against the world, make the candidates and the first query.
 
-    ``trajectories`` ([[x, y], ...] each, a robot's recorded drives say) join the
-    generated candidates, after them (indices ``n_candidates`` on), resampled to the
-    grid (:func:`backend.learning.candidates.given_candidates`).
+    ``learner`` (default :meth:`LearnerConfig.default`, the best measured one) says
+    which features the candidates carry, which annotator model the belief assumes and
+    how pairs are chosen; it is stored with the session, whose belief is rebuilt from
+    its answers, this and ``seed``. ``trajectories`` ([[x, y], ...] each, a robot's
+    recorded drives say) join the generated candidates, after them (indices
+    ``n_candidates`` on), resampled to the grid
+    (:func:`backend.learning.candidates.given_candidates`).
 
     Raises ``ValueError`` naming what is wrong: the start, goal or adversary off the
     map, the start or goal where the robot may not stand (the planner's own check and
     sentence), a concealment session without an adversary, a given trajectory that
-    does not run from the start to the goal over drivable ground, or fewer than two
-    candidates possible between the start and goal.
+    does not run from the start to the goal over drivable ground, fewer than two
+    candidates possible between the start and goal, or candidates that all look the
+    same to the learner's features.
     """
+    config = LearnerConfig.default() if learner is None else learner
     world = scenes.get_world(db, scene_id)
     passability.check_standing(db, world, start, "start")
     passability.check_standing(db, world, goal, "goal")
-    gamma = None
+    sight = None
     if mode == "concealment" and adversary is None:
         raise ValueError(
             "A concealment session needs an adversary [x, y]: concealment is measured "
@@ -107,12 +167,21 @@ def create_session(
         world.grid.cell_of(adversary, "adversary")
         if mode == "concealment":
             params = VisibilityParams(adversary=(adversary[0], adversary[1]))
-            gamma = visibility_layers(db, world, params).gamma
+            sight = visibility_layers(db, world, params)
 
-    given = given_candidates(world, trajectories, start, goal, mode=mode, gamma=gamma)
+    kind = config.features
+    given = given_candidates(world, trajectories, start, goal, mode=mode, gamma=sight)
+    if given and kind != "thesis":
+        # The same resampled cells, described by the learner's features.
+        given_features = features_matrix(
+            world, [t.cells for t in given], mode, gamma=sight, kind=kind
+        )
+        given = [replace(t, features=f) for t, f in zip(given, given_features, strict=True)]
     made = make_candidates(
-        world, list(start), list(goal), k=n_candidates, seed=seed, mode=mode, gamma=gamma
-    )
+        world, list(start), list(goal), k=n_candidates, seed=seed, mode=mode,
+        gamma=None if sight is None else sight if kind == "metres" else sight.gamma,
+        features=kind, cover_groups=config.cover_groups,
+    )  # fmt: skip
     candidates = [*made.trajectories, *given]
     if len(candidates) < 2:
         raise ValueError(
@@ -134,10 +203,11 @@ def create_session(
         adversary_x=None if adversary is None else float(adversary[0]),
         adversary_y=None if adversary is None else float(adversary[1]),
         n_requested=n_candidates,
-        acquisition=acquisition,
+        acquisition=config.acquisition,
         seed=seed,
         token_hash=token_hash,
-        features=list(world.group_names),
+        features=list(feature_names(world, mode=mode, kind=kind)),
+        learner=config.to_dict(),
         message=made.message or None,
         status="open",
     )
@@ -208,7 +278,7 @@ def _add_missing_query(db: Session, session_id: str) -> QueryRow:
             index = len(state.queries)
             result = belief.step(
                 db, state.row, cands.features, state.answer_tuples(),
-                next_index=index, asked=state.asked(),
+                next_index=index, asked=state.asked(), times=state.answer_times(),
             )  # fmt: skip
             q = next_query(state.row, result.pair, index)
             if q is None:
@@ -270,14 +340,18 @@ def _answer_once(
             f"GET /api/sessions/{session_id}/query for the pair to answer now."
         )
 
-    cands = session_candidates(db, session_id)
-    answers = [*state.answer_tuples(), (q.a_index, q.b_index, choice)]
-    asked = state.asked()
-    result = belief.step(db, row, cands.features, answers, next_index=q.index + 1, asked=asked)
-    upcoming = next_query(row, result.pair, q.index + 1)
-
     now = utcnow()
     shown = as_utc(q.shown_at)
+    response_ms = None if shown is None else (now - shown).total_seconds() * 1000.0
+    cands = session_candidates(db, session_id)
+    answers = [*state.answer_tuples(), (q.a_index, q.b_index, choice)]
+    times = [*state.answer_times(), None if response_ms is None else response_ms / 1000.0]
+    asked = state.asked()
+    result = belief.step(
+        db, row, cands.features, answers, next_index=q.index + 1, asked=asked, times=times
+    )
+    upcoming = next_query(row, result.pair, q.index + 1)
+
     repo.lock(session_id)
     answer = AnswerRow(
         id=new_id(),
@@ -287,7 +361,7 @@ def _answer_once(
         annotator=row.annotator,
         shown_at=q.shown_at,
         answered_at=now,
-        response_ms=None if shown is None else (now - shown).total_seconds() * 1000.0,
+        response_ms=response_ms,
     )
     repo.add_children(answer)
     repo.flush()  # the unique (session, query) guard fires here
@@ -327,7 +401,8 @@ def _recomputed(db: Session, state: SessionState, answer: AnswerRow) -> WeightsV
         if a.id == answer.id:
             break
     cands = session_candidates(db, state.row.id)
-    result = belief.step(db, state.row, cands.features, prefix)
+    times = state.answer_times()[: len(prefix)]
+    result = belief.step(db, state.row, cands.features, prefix, times=times)
     return WeightsView.of_summary(state.row.mode, result.summary)  # type: ignore[arg-type]
 
 
@@ -356,13 +431,18 @@ def undo_last_answer(db: Session, session_id: str) -> UndoView:
 
 
 # ---------------------------------------------------------------------- weights
-def session_weights(db: Session, session_id: str) -> WeightsView:
-    """The belief's weights after every stored answer (skips included in ``n_answers``)."""
-    return belief.weights_now(db, SessionState.load(db, session_id))
+def session_weights(db: Session, session_id: str) -> SessionWeightsView:
+    """The belief's weights after every stored answer (skips included in ``n_answers``), with
+    the annotator model it learned and the session's learner."""
+    return belief.weights_detail(db, SessionState.load(db, session_id))
 
 
-def session_weight_vector(db: Session, session_id: str) -> tuple[LabelSession, NDArray[np.float64]]:
-    """The session row and its mean weights (G,) in its feature order (for costmap layers)."""
+def session_weight_vector(
+    db: Session, session_id: str
+) -> tuple[LabelSession, NDArray[np.float64], FeatureKind]:
+    """The session row, the weights to build its costmap layer with (in its feature order) and
+    what they are weights of ("thesis": per group; "metres": per metre of each feature)."""
     state = SessionState.load(db, session_id)
-    mean = belief.weights_now(db, state).mean
-    return state.row, np.array([mean[g] for g in state.row.features], np.float64)
+    result = belief.result_now(db, state)
+    kind = belief.learner_of(state.row).features
+    return state.row, np.asarray(result.summary["weights"], np.float64), kind

@@ -59,6 +59,10 @@ class SessionState:
         """The answers as the belief takes them: (A's index, B's index, choice)."""
         return [(q.a_index, q.b_index, a.choice) for q, a in self.answered]
 
+    def answer_times(self) -> list[float | None]:
+        """Seconds each answer took (from showing its pair), oldest first; None where unknown."""
+        return [None if a.response_ms is None else a.response_ms / 1000.0 for _, a in self.answered]
+
     def asked(self, before: int | None = None) -> set[frozenset[int]]:
         """The pairs asked (by the queries before index ``before``, when given)."""
         return {

@@ -12,8 +12,11 @@ from datetime import datetime
 from typing import Any, TypeVar
 
 from backend.learning.acquisition import Acquisition
+from backend.learning.config import LearnerConfig, UserModelConfig
+from backend.learning.optimizer import BatchMethod
 from backend.learning.user_model import Choice
 from backend.planning import Mode
+from backend.planning.features import FeatureKind
 from backend.services.sessions.candidates import SessionCandidates
 from backend.store.models import (
     AnswerRow,
@@ -32,6 +35,83 @@ def extended(view: Any, cls: type[V], **more: Any) -> V:
     return cls(**{f.name: getattr(view, f.name) for f in fields(view)}, **more)
 
 
+def session_groups(row: LabelSession, learner: LearnerConfig) -> list[str]:
+    """The scene's groups among a session's features (all of them, with thesis features)."""
+    names = list(row.features)
+    extra = 0 if learner.features == "thesis" else 1 if row.mode == "traversability" else 2
+    return names[: len(names) - extra]
+
+
+# ---------------------------------------------------------------------- learners
+@dataclass(frozen=True)
+class UserModelView:
+    """The annotator model a session's belief assumes (``LearnerConfig.user_model``)."""
+
+    beta: float = field(metadata={"doc": "Rationality, or the centre of its prior when inferred."})
+    infer_beta: bool = field(metadata={"doc": "The rationality is inferred per session."})
+    lapse: float = field(metadata={"doc": "Probability that an answer is a random click."})
+    equal_margin: float = field(
+        metadata={
+            "doc": "The 'about equal' margin, or the centre of its prior: with metres features a "
+            "relative cost difference (0.02: within 2 % looks the same), with thesis features "
+            "in log-odds units; 0 = no 'equal'."
+        }
+    )
+    infer_margin: bool = field(
+        metadata={"doc": "The margin is inferred (from how often the person says 'equal')."}
+    )
+    response_time: bool = field(
+        metadata={"doc": "Each answer's response time counts as evidence of how clear it was."}
+    )
+
+    @classmethod
+    def of(cls, um: UserModelConfig) -> UserModelView:
+        return cls(
+            beta=um.beta,
+            infer_beta=um.infer_beta,
+            lapse=um.lapse,
+            equal_margin=um.equal_margin,
+            infer_margin=um.infer_margin,
+            response_time=um.response_time,
+        )
+
+
+@dataclass(frozen=True)
+class LearnerView:
+    """How a session learns (``LearnerConfig``): rebuilt with it from the answers after a restart."""
+
+    features: FeatureKind = field(
+        metadata={
+            "doc": "What a candidate's feature vector is: 'thesis' (the share of the path on each "
+            "group) or 'metres' (the metres on each group: a path's cost on a costmap)."
+        }
+    )
+    user_model: UserModelView
+    acquisition: Acquisition
+    batch: BatchMethod | None = field(
+        metadata={"doc": "Null: one pair at a time; else how each batch of pairs is chosen."}
+    )
+    batch_size: int
+    cover_groups: bool = field(
+        metadata={"doc": "The candidates cross every group the map allows (the rest reported)."}
+    )
+    ratio_prior: bool = field(
+        metadata={"doc": "Metres features: a priori no metre costs more than a costmap can say."}
+    )
+
+    @classmethod
+    def of(cls, config: LearnerConfig) -> LearnerView:
+        return cls(
+            features=config.features,
+            user_model=UserModelView.of(config.user_model),
+            acquisition=config.acquisition,
+            batch=config.batch,
+            batch_size=config.batch_size,
+            cover_groups=config.cover_groups,
+            ratio_prior=config.ratio_prior,
+        )
+
+
 # ---------------------------------------------------------------------- sessions
 @dataclass(frozen=True)
 class SessionView:
@@ -42,7 +122,7 @@ class SessionView:
     annotator: str
     mode: Mode
     features: list[str] = field(
-        metadata={"doc": "The group names, the order of every weight vector."}
+        metadata={"doc": "The group names (the first features of every weight vector)."}
     )
     start: list[float]
     goal: list[float]
@@ -61,15 +141,26 @@ class SessionView:
         metadata={"doc": "Why fewer candidates than requested were made, if so."}
     )
     created_at: datetime
+    feature_kind: FeatureKind = field(
+        metadata={"doc": "The learner's features ('thesis' or 'metres'), as `learner.features`."}
+    )
+    feature_names: list[str] = field(
+        metadata={
+            "doc": "Every feature, the order of every weight vector: the groups, and with metres "
+            "features 'ungrouped' (traversability) or 'relief' and 'exposed' (concealment)."
+        }
+    )
+    learner: LearnerView
 
     @classmethod
     def of(cls, row: LabelSession, *, n_answers: int, n_candidates: int) -> SessionView:
+        learner = LearnerConfig.from_dict(row.learner)
         return cls(
             id=row.id,
             scene_id=row.scene_id,
             annotator=row.annotator,
             mode=row.mode,  # type: ignore[arg-type]  # stored from a Mode
-            features=list(row.features),
+            features=session_groups(row, learner),
             start=[row.start_x, row.start_y],
             goal=[row.goal_x, row.goal_y],
             adversary=None if row.adversary_x is None else [row.adversary_x, row.adversary_y],  # type: ignore[list-item]
@@ -81,6 +172,9 @@ class SessionView:
             n_answers=n_answers,
             message=row.message,
             created_at=as_utc(row.created_at),  # type: ignore[arg-type]  # never null
+            feature_kind=learner.features,
+            feature_names=list(row.features),
+            learner=LearnerView.of(learner),
         )
 
 
@@ -184,7 +278,7 @@ class WeightsView:
     )
     uninformed: list[str] = field(
         metadata={
-            "doc": "Groups with the same share in every candidate: no answer can inform them."
+            "doc": "Features with the same value in every candidate: no answer can inform them."
         }
     )
 
@@ -228,6 +322,75 @@ class WeightsView:
             convergence=self.convergence,
             centred=self.centred,
             uninformed=self.uninformed,
+        )
+
+
+@dataclass(frozen=True)
+class EstimateView:
+    """A setting of the annotator model as the belief holds it: fixed, or inferred."""
+
+    mean: float
+    std: float = field(metadata={"doc": "0 when the setting is fixed."})
+    inferred: bool
+
+
+@dataclass(frozen=True)
+class SessionWeightsView(WeightsView):
+    """The learned weights after every answer, with what the belief learned about the annotator."""
+
+    feature_kind: FeatureKind
+    costmap_weights: dict[str, float] = field(
+        metadata={
+            "doc": "The weights a costmap of this session is built with: the mean (thesis "
+            "features), or minus each feature's cost per metre relative to the cheapest "
+            "(metres features; within the costmap's 1..3 range)."
+        }
+    )
+    beta: EstimateView = field(
+        metadata={"doc": "The annotator's rationality: how consistently the answers follow costs."}
+    )
+    lapse: float = field(metadata={"doc": "The probability of a random click the belief allows."})
+    equal_margin: EstimateView = field(
+        metadata={
+            "doc": "The 'about equal' margin (relative cost difference with metres features)."
+        }
+    )
+    uninformed_groups: list[str] = field(
+        metadata={
+            "doc": "The scene's groups the candidates could not inform (no candidate differs on "
+            "them): their weight is the prior's, not the annotator's."
+        }
+    )
+    learner: LearnerView
+
+    @classmethod
+    def of_step(
+        cls, row: LabelSession, learner: LearnerConfig, summary: dict[str, Any]
+    ) -> SessionWeightsView:
+        """From a belief step's summary (:func:`backend.services.beliefs` adds the weights to
+        plan with and the spreads of the annotator model to ``SamplingBelief.summary``)."""
+        base = WeightsView.of_summary(row.mode, summary)  # type: ignore[arg-type]  # a Mode
+        names = list(row.features)
+        groups = set(session_groups(row, learner))
+        rationality = summary["rationality"]
+        return extended(
+            base,
+            cls,
+            feature_kind=learner.features,
+            costmap_weights=dict(zip(names, (float(v) for v in summary["weights"]), strict=True)),
+            beta=EstimateView(
+                mean=float(summary["beta_mean"]),
+                std=float(summary["beta_std"]),
+                inferred=bool(rationality["inferred"]),
+            ),
+            lapse=float(summary["lapse"]),
+            equal_margin=EstimateView(
+                mean=float(summary["equal_margin_mean"]),
+                std=float(summary["equal_margin_std"]),
+                inferred=learner.user_model.infer_margin,
+            ),
+            uninformed_groups=[g for g in base.uninformed if g in groups],
+            learner=LearnerView.of(learner),
         )
 
 
