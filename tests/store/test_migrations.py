@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import dataclasses
+import json
 from collections.abc import Callable
 from pathlib import Path
 
 import pytest
 from alembic.autogenerate import compare_metadata
 from alembic.migration import MigrationContext
-from sqlalchemy import inspect
+from sqlalchemy import inspect, text
 
+from backend.learning import LearnerConfig
 from backend.store import make_engine, upgrade_database
 from backend.store.migrate import current_revision
 from backend.store.models import Base
@@ -76,3 +79,45 @@ def test_the_db_upgrade_command(
     head = ScriptDirectory.from_config(alembic_config("sqlite://")).get_current_head()
     assert "stealthnav.db" in out and f"revision {head}" in out
     assert _diffs(f"sqlite:///{tmp_path / 'stealthnav.db'}") == []
+
+
+def test_sessions_stored_before_their_learner_keep_the_thesis_learner(tmp_path: Path) -> None:
+    """Revision 0006 gives the sessions of an older database the thesis's learner (with each
+    one's acquisition), and the costmaps an empty map of layer kinds (thesis weights)."""
+    url = f"sqlite:///{tmp_path / 'old.db'}"
+    upgrade_database(url, "0003")
+    engine = make_engine(url)
+    scene = {"id": "s" * 32, "name": "old", "created_at": "2026-01-01 00:00:00", "width": 4,
+             "height": 4, "resolution": 1.0, "origin_x": 0.0, "origin_y": 0.0, "classes": "[]",
+             "groups": "{}", "lethal": "[]", "fingerprint": "f", "array_file": "a.npz",
+             "source": "demo", "source_detail": "{}"}  # fmt: skip
+    try:
+        with engine.begin() as conn:
+            conn.execute(
+                text(f"INSERT INTO scenes ({', '.join(scene)}) VALUES (:{', :'.join(scene)})"),
+                scene,
+            )
+            for n, acquisition in enumerate(("mutual_information", "random", "random")):
+                row = {"id": f"{n}" * 32, "scene_id": scene["id"], "annotator": "a",
+                       "mode": "traversability", "start_x": 0.5, "start_y": 0.5, "goal_x": 3.5,
+                       "goal_y": 3.5, "n_requested": 4, "acquisition": acquisition, "seed": 0,
+                       "token_hash": "h", "features": "[]", "status": "open",
+                       "created_at": "2026-01-01 00:00:00"}  # fmt: skip
+                conn.execute(
+                    text(f"INSERT INTO sessions ({', '.join(row)}) VALUES (:{', :'.join(row)})"),
+                    row,
+                )
+    finally:
+        engine.dispose()
+    upgrade_database(url)
+    assert _diffs(url) == []
+    engine = make_engine(url)
+    try:
+        with engine.connect() as conn:
+            rows = conn.execute(text("SELECT acquisition, learner FROM sessions ORDER BY id")).all()
+    finally:
+        engine.dispose()
+    for acquisition, learner in rows:
+        config = LearnerConfig.from_dict(json.loads(learner))
+        assert config == dataclasses.replace(LearnerConfig.thesis(), acquisition=acquisition)
+    assert [r[0] for r in rows] == ["mutual_information", "random", "random"]
