@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -728,8 +729,9 @@ def _visibility(ns: argparse.Namespace) -> None:
     arg("--mode", choices=("traversability", "concealment"), default="traversability"),
     arg("--queries", type=int, default=30, help="answers to collect"),
     arg("--candidates", type=int, default=40, help="candidate trajectories"),
-    arg("--acquisition", default="mutual_information",
-        help="mutual_information, volume_removal, disagreement, regret, thompson or random"),
+    arg("--acquisition", default=None,
+        help="how pairs are chosen: easy_information, mutual_information, volume_removal, "
+             "disagreement, regret, thompson or random (default: the learner's)"),
     arg("--true-weights", default=None,
         help="the expert's weights as GROUP=W,... (default: random, unit norm)"),
     arg("--beta", type=float, default=30.0, help="the expert's rationality"),
@@ -745,6 +747,14 @@ def _visibility(ns: argparse.Namespace) -> None:
              "each path's cost on their own costmap (see backend/learning/person.py)"),
     arg("--learner", choices=("default", "thesis"), default=None,
         help="the learner's configuration (default: 'default' with --annotator person, else 'thesis')"),
+    arg("--features", choices=("thesis", "metres"), default=None,
+        help="the learner's features, as POST /api/sessions takes them (default: the learner's)"),
+    arg("--user-model", default=None, metavar="JSON",
+        help='the belief\'s annotator model settings, as POST /api/sessions takes them, e.g. '
+             '\'{"lapse": 0.1, "infer_beta": true}\' (the rest: the learner\'s)'),
+    arg("--batch", choices=("greedy", "medoids", "dpp"), default=None,
+        help="ask pairs in batches chosen together (a person-like annotator only)"),
+    arg("--batch-size", type=int, default=None, help="pairs per batch (default 3)"),
     arg("--k", type=float, default=25.0, help="person: steepness on the relative cost difference"),
     arg("--lapse", type=float, default=0.1, help="person: probability of a random click"),
     arg("--threshold", type=float, default=0.02,
@@ -755,7 +765,7 @@ def _simulate(ns: argparse.Namespace) -> None:
     import numpy as np
     from tqdm import tqdm
 
-    from backend.learning import SamplingBelief, SimulatedExpert, make_candidates, simulate_session
+    from backend.learning import SimulatedExpert, make_candidates, simulate_session
     from backend.learning.candidates import free_point_near
     from backend.learning.expert import weights_vector
 
@@ -786,9 +796,14 @@ def _simulate(ns: argparse.Namespace) -> None:
     true = true / norm
     print("true weights: " + ", ".join(f"{g}={w:+.3f}" for g, w in zip(names, true, strict=True)))
     print(f"start [{start[0]:g}, {start[1]:g}], goal [{goal[0]:g}, {goal[1]:g}]")
-    learner = ns.learner or ("default" if ns.annotator == "person" else "thesis")
-    if ns.annotator == "person" or learner == "default":
-        _simulate_person(ns, world, start, goal, true, learner)
+    learner = ns.learner or (
+        "thesis"
+        if ns.features == "thesis" or (ns.features is None and ns.annotator == "thesis")
+        else "default"
+    )
+    config = _learner_config(ns, learner)
+    if ns.annotator == "person" or config.features != "thesis" or config.batch is not None:
+        _simulate_person(ns, world, start, goal, true, learner, config)
         return
     cands = make_candidates(
         world, start, goal, k=ns.candidates, seed=ns.seed, mode=ns.mode, gamma=gamma
@@ -797,7 +812,7 @@ def _simulate(ns: argparse.Namespace) -> None:
     if len(cands) < 2:
         raise CommandError("A query needs at least two candidates.")
     expert = SimulatedExpert(true, beta=ns.beta, mode=ns.mode, seed=ns.seed)
-    belief = SamplingBelief(len(names), seed=ns.seed)
+    belief = config.belief(len(names), seed=ns.seed, mode=ns.mode)
     bar = tqdm(total=ns.queries, desc="answers", unit="answer", file=sys.stderr, leave=False)
 
     def report(n: int, answer: Any, b: Any, align: float) -> None:
@@ -809,7 +824,7 @@ def _simulate(ns: argparse.Namespace) -> None:
         )
 
     record = simulate_session(
-        cands.features, expert, queries=ns.queries, acquisition=ns.acquisition,
+        cands.features, expert, queries=ns.queries, acquisition=config.acquisition,
         belief=belief, seed=ns.seed, on_answer=report,
     )  # fmt: skip
     bar.close()
@@ -828,8 +843,42 @@ def _simulate(ns: argparse.Namespace) -> None:
     )
 
 
+def _learner_config(ns: argparse.Namespace, learner: str) -> Any:
+    """The ``LearnerConfig`` of ``simulate``'s flags: the ``learner`` preset with the options on it
+    (the rule of ``POST /api/sessions``)."""
+    # Loaded by this command alone (see the module docstring).
+    from backend.learning.config import LearnerConfig
+    from backend.services.sessions import learner_options
+
+    user_model = None
+    if ns.user_model is not None:
+        try:
+            user_model = json.loads(ns.user_model)
+        except json.JSONDecodeError as exc:
+            raise CommandError(
+                f"--user-model is not JSON ({exc.msg}); give e.g. '{{\"lapse\": 0.1}}'."
+            ) from None
+    try:
+        return learner_options(
+            features=ns.features,
+            user_model=user_model,
+            acquisition=ns.acquisition,
+            batch=ns.batch,
+            batch_size=ns.batch_size,
+            preset=LearnerConfig.default() if learner == "default" else LearnerConfig.thesis(),
+        )
+    except ValueError as exc:
+        raise CommandError(f"the learner's options: {exc}") from None
+
+
 def _simulate_person(
-    ns: argparse.Namespace, world: Any, start: Any, goal: Any, true: Any, learner: str
+    ns: argparse.Namespace,
+    world: Any,
+    start: Any,
+    goal: Any,
+    true: Any,
+    learner: str,
+    config: Any,
 ) -> None:
     """``simulate`` with a person-like annotator, or the new learner: a study session."""
     # Loaded by this command alone (see the module docstring).
@@ -841,17 +890,15 @@ def _simulate_person(
         run_session,
         thesis_person_weights,
     )
-    from backend.learning.config import LearnerConfig  # the study's pieces, for this command
     from backend.learning.person import PersonNoise
 
     if ns.annotator != "person":
         raise CommandError(
-            "The new learner is simulated with a person-like annotator; add --annotator person "
-            "(or use --learner thesis with the thesis's expert)."
+            "The new learner (metres features, or batches) is simulated with a person-like "
+            "annotator; add --annotator person (or use --learner thesis with the thesis's expert)."
         )
     if ns.candidates > 60:
         raise CommandError("--candidates: a person compares at most 60 candidates here.")
-    config = LearnerConfig.default() if learner == "default" else LearnerConfig.thesis()
     noise = PersonNoise(steepness=ns.k, lapse=ns.lapse, threshold=ns.threshold)
     sight = None
     if ns.mode == "concealment":
@@ -867,7 +914,9 @@ def _simulate_person(
     print(
         f"person: k {noise.steepness:g}, lapse {noise.lapse:g}, threshold "
         f"{100 * noise.threshold:g} %; learner: {learner} ({config.features} features, "
-        f"{config.acquisition})"
+        f"{config.acquisition}"
+        + (f", {config.batch} batches of {config.batch_size}" if config.batch else "")
+        + ")"
     )
     bar = tqdm(total=ns.queries, desc="answers", unit="answer", file=sys.stderr, leave=False)
 

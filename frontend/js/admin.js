@@ -9,7 +9,7 @@ import { $, fmtAgo, fmtPct, fmtSeconds, groupLabel, h, lineSwatch, median, repla
 import { MapView, costmapLegend, loadImage } from "./mapview.js";
 import { Notices } from "./notices.js";
 import { PointPicker, attributionLine, sceneOptions } from "./picker.js";
-import { agreement, answersCsv, medianSeconds, readExport, sessionRow } from "./records.js";
+import { agreement, annotatorModelRows, answersCsv, medianSeconds, readExport, sessionRow } from "./records.js";
 
 const notices = new Notices($("#notices"));
 notices.watch(api);
@@ -65,6 +65,7 @@ const COLUMNS = [
   { key: "convergence", label: "Convergence" },
   { key: "last", label: "Last activity" },
   { key: "median", label: "Median response", num: true },
+  { key: "learner", label: "Learner" },
 ];
 
 async function listView() {
@@ -99,7 +100,7 @@ async function listView() {
       h("th", { class: c.num ? "num" : "", dataset: { col: c.key }, "aria-sort": listState.sort === c.key ? (listState.dir > 0 ? "ascending" : "descending") : "none" },
         h("button", { class: "sort", type: "button", onclick: () => {
           if (listState.sort === c.key) listState.dir = -listState.dir;
-          else { listState.sort = c.key; listState.dir = c.key === "annotator" || c.key === "scene" || c.key === "mode" ? 1 : -1; }
+          else { listState.sort = c.key; listState.dir = ["annotator", "scene", "mode", "learner"].includes(c.key) ? 1 : -1; }
           draw();
           thead.querySelector(`[data-col="${c.key}"] button`).focus();
         } }, c.label)))));
@@ -117,7 +118,8 @@ async function listView() {
         h("td", { class: "num" }, String(r.answers)),
         h("td", {}, r.convergence === null ? "—" : h("div", { class: "conv" }, h("div", { class: "meter" }, h("span", { style: { width: `${Math.round(100 * r.convergence)}%` } })), h("span", { class: "mono small" }, fmtPct(r.convergence)))),
         h("td", { class: "nowrap", title: r.last ? new Date(r.last).toLocaleString() : "" }, fmtAgo(r.last)),
-        h("td", { class: "num" }, fmtSeconds(r.median)));
+        h("td", { class: "num" }, fmtSeconds(r.median)),
+        h("td", { class: "small nowrap" }, r.learner));
     }) : h("tr", {}, h("td", { colspan: COLUMNS.length + 1, class: "empty" }, rows.length ? "No session matches the filter." : "No labelling session yet. Create a labelling link, or send annotators to /label.")));
     count.textContent = `${shown.length} of ${rows.length} session${rows.length === 1 ? "" : "s"}`;
   };
@@ -203,7 +205,8 @@ async function sessionView(id) {
         h("h3", { class: "sub" }, "Convergence"), convLine),
       h("section", { class: "card area-final", "aria-labelledby": "final-title" },
         h("div", { class: "card-head" }, h("h2", { id: "final-title" }, "Final weights"), h("span", { class: "muted small" }, "mean ± spread")),
-        finalChart),
+        finalChart,
+        annotatorModel(weights)),
       h("section", { class: "card area-previews", "aria-labelledby": "prev-title" },
         h("div", { class: "card-head" }, h("h2", { id: "prev-title" }, "Costmap previews")), previews, costmapLegend(), attributionLine(scene)),
       h("section", { class: "card area-answers", "aria-labelledby": "ans-title" },
@@ -231,6 +234,16 @@ async function sessionView(id) {
 
   drawAnswers(answersBody, rec, scene, s);
   costmapPreviews(previews, s, scene).catch((err) => replace(previews, h("p", { class: "notice error" }, err.message)));
+}
+
+/** What the belief learned about the annotator (rationality, lapse, margin, uninformed groups). */
+function annotatorModel(weights) {
+  const rows = annotatorModelRows(weights);
+  if (!rows) return h("p", { class: "muted small" }, "The annotator model could not be read.");
+  return h("div", { id: "annotator-model" },
+    h("h3", { class: "sub" }, "Annotator model"),
+    h("table", { class: "facts" }, h("caption", { class: "sr-only" }, "What the belief learned about the annotator"),
+      h("tbody", {}, rows.map((r) => h("tr", { dataset: { fact: r.label } }, h("th", { scope: "row" }, r.label), h("td", {}, r.value))))));
 }
 
 function stat(label, value) {

@@ -9,7 +9,8 @@ import { median, toMillis } from "./dom.js";
 /**
  * One row of the sessions table from a `SessionListItem` (GET /api/sessions).
  * @returns {{id: string, annotator: string, scene: string, mode: string, answers: number,
- *   convergence: number|null, last: number|null, median: number|null, status: string}}
+ *   convergence: number|null, last: number|null, median: number|null, status: string,
+ *   learner: string}}
  */
 export function sessionRow(s, scenesById = {}) {
   const scene = scenesById[s.scene_id];
@@ -23,7 +24,60 @@ export function sessionRow(s, scenesById = {}) {
     last: toMillis(s.last_activity),
     median: s.median_response_ms === null ? null : s.median_response_ms / 1000,
     status: s.status,
+    learner: learnerText(s.learner),
   };
+}
+
+const ACQUISITION_TEXT = {
+  easy_information: "easy questions",
+  mutual_information: "mutual information",
+  volume_removal: "volume removal",
+  disagreement: "disagreement",
+  regret: "regret",
+  thompson: "Thompson",
+  random: "random pairs",
+};
+
+/**
+ * A session's learner (`LearnerPublic`) in a few words: features, acquisition, batches,
+ * e.g. "metres · easy questions" or "thesis · mutual information · medoids batches of 3".
+ * @returns {string}
+ */
+export function learnerText(learner) {
+  if (!learner) return "—";
+  const parts = [learner.features, ACQUISITION_TEXT[learner.acquisition] || learner.acquisition];
+  if (learner.batch) parts.push(`${learner.batch} batches of ${learner.batch_size}`);
+  return parts.join(" · ");
+}
+
+const estimate = (e, digits, scale = 1, unit = "") => {
+  const mean = `${(scale * e.mean).toFixed(digits)}${unit}`;
+  return e.inferred ? `${mean} ± ${(scale * e.std).toFixed(digits)}${unit} (inferred)` : `${mean} (fixed)`;
+};
+
+/**
+ * What the belief learned about the annotator, from `SessionWeightsPublic` (GET
+ * /api/sessions/{id}/weights), as labelled rows for the dashboard: rationality, lapse, the
+ * "about equal" margin (a relative difference with metres features), the groups no
+ * candidate could inform and the learner. Null for a weights record without them.
+ * @returns {Array<{label: string, value: string}>|null}
+ */
+export function annotatorModelRows(weights) {
+  if (!weights || !weights.beta || !weights.learner) return null;
+  const metres = weights.feature_kind === "metres";
+  const margin = weights.learner.user_model.equal_margin === 0 && !weights.equal_margin.inferred
+    ? "no “about equal”"
+    : metres ? estimate(weights.equal_margin, 1, 100, " %") : estimate(weights.equal_margin, 2);
+  return [
+    { label: "Rationality (β)", value: estimate(weights.beta, 1) },
+    { label: "Lapse (random clicks)", value: `${(100 * weights.lapse).toFixed(0)} %` },
+    { label: "“About equal” margin", value: margin },
+    {
+      label: "Groups not informed",
+      value: weights.uninformed_groups.length ? weights.uninformed_groups.map((g) => g.replace(/_/g, " ")).join(", ") : "none",
+    },
+    { label: "Learner", value: learnerText(weights.learner) },
+  ];
 }
 
 /**

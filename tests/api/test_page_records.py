@@ -21,7 +21,7 @@ RECORDS = Path(__file__).resolve().parents[2] / "frontend" / "js" / "records.js"
 
 READ = """
 import { readFileSync } from "node:fs";
-import { agreement, answersCsv, readExport, sessionRow, weightBars } from "%s";
+import { agreement, annotatorModelRows, answersCsv, readExport, sessionRow, weightBars } from "%s";
 const given = JSON.parse(readFileSync(process.argv[1], "utf8"));
 const rec = readExport(given.export);
 console.log(JSON.stringify({
@@ -32,6 +32,7 @@ console.log(JSON.stringify({
   csvLines: answersCsv(rec).trim().split("\\n").length,
   self: agreement(rec, rec),
   bars: weightBars(given.weights),
+  model: annotatorModelRows(given.weights),
 }));
 """
 
@@ -77,6 +78,11 @@ def test_the_pages_read_the_records_this_server_sends(
     assert got["history"] == [1, 2, 3] and got["csvLines"] == 4
     assert got["self"] == {"both": 3, "same": 3, "fraction": 1}
     assert len(got["bars"]["categories"]) == len(weights["features"])
+    assert row["learner"] == "metres · easy questions"
+    model = {r["label"]: r["value"] for r in got["model"]}
+    assert model["Rationality (β)"].endswith("(inferred)")
+    assert model["Lapse (random clicks)"] == "10 %"
+    assert model["Learner"] == row["learner"]
 
 
 ZONES = RECORDS.with_name("zones.js")

@@ -11,6 +11,8 @@ import {
   medianSeconds,
   queryConflict,
   readExport,
+  annotatorModelRows,
+  learnerText,
   sessionRow,
   weightBars,
 } from "../../frontend/js/records.js";
@@ -30,7 +32,12 @@ const SESSION = {
   id: "s1", scene_id: "sc1", annotator: "alice", mode: "traversability", features: ["road", "water"],
   start: [1.5, 2.5], goal: [30.5, 40.5], adversary: null, n_candidates: 3, requested: 3,
   acquisition: "mutual_information", seed: 0, status: "open", n_answers: 2, message: null,
-  created_at: "2026-01-01T12:00:00Z",
+  created_at: "2026-01-01T12:00:00Z", feature_kind: "thesis", feature_names: ["road", "water"],
+  learner: {
+    features: "thesis", acquisition: "mutual_information", batch: null, batch_size: 1,
+    cover_groups: false, ratio_prior: false,
+    user_model: { beta: 20, infer_beta: false, lapse: 0, equal_margin: 0.5, infer_margin: false, response_time: false },
+  },
 };
 
 /** A SessionExport of three candidates and two answers (the second shown with B first). */
@@ -60,6 +67,7 @@ test("a session row takes the list item's own fields, times in seconds", () => {
   assert.deepEqual(row, {
     id: "s1", annotator: "alice", scene: "demo", mode: "traversability", answers: 2,
     convergence: 0.71, last: Date.parse("2026-01-01T12:09:41Z"), median: 4.21, status: "open",
+    learner: "thesis · mutual information",
   });
   const fresh = sessionRow({ ...item, convergence: null, median_response_ms: null }, {});
   assert.equal(fresh.convergence, null);
@@ -122,4 +130,42 @@ test("a drawn demonstration gets a point about every step, ends kept", () => {
   const path = densify([[0, 0], [3, 0], [3, 1]], 1);
   assert.deepEqual(path, [[0, 0], [1, 0], [2, 0], [3, 0], [3, 1]]);
   assert.deepEqual(densify([[0, 0], [1, 1]], 1), [[0, 0], [0.5, 0.5], [1, 1]]);
+});
+
+test("a learner in a few words: its features, acquisition and batches", () => {
+  assert.equal(learnerText(SESSION.learner), "thesis · mutual information");
+  const metres = { ...SESSION.learner, features: "metres", acquisition: "easy_information", batch: "medoids", batch_size: 3 };
+  assert.equal(learnerText(metres), "metres · easy questions · medoids batches of 3");
+  assert.equal(learnerText({ ...metres, acquisition: "something_new", batch: null }), "metres · something_new");
+  assert.equal(learnerText(undefined), "—");
+});
+
+test("the annotator model rows say what was inferred and what was fixed", () => {
+  const learner = {
+    ...SESSION.learner, features: "metres", acquisition: "easy_information",
+    user_model: { ...SESSION.learner.user_model, infer_beta: true, lapse: 0.1, equal_margin: 0.02, infer_margin: true },
+  };
+  const inferred = {
+    ...weights(4, 0.5), feature_kind: "metres", learner, lapse: 0.1, uninformed_groups: ["tree_bush", "water"],
+    beta: { mean: 23.46, std: 6.12, inferred: true }, equal_margin: { mean: 0.0214, std: 0.0071, inferred: true },
+  };
+  assert.deepEqual(annotatorModelRows(inferred), [
+    { label: "Rationality (β)", value: "23.5 ± 6.1 (inferred)" },
+    { label: "Lapse (random clicks)", value: "10 %" },
+    { label: "“About equal” margin", value: "2.1 % ± 0.7 % (inferred)" },
+    { label: "Groups not informed", value: "tree bush, water" },
+    { label: "Learner", value: "metres · easy questions" },
+  ]);
+  const thesis = {
+    ...weights(4, 0.5), feature_kind: "thesis", learner: SESSION.learner, lapse: 0, uninformed_groups: [],
+    beta: { mean: 20, std: 0, inferred: false }, equal_margin: { mean: 0.5, std: 0, inferred: false },
+  };
+  const rows = Object.fromEntries(annotatorModelRows(thesis).map((r) => [r.label, r.value]));
+  assert.equal(rows["Rationality (β)"], "20.0 (fixed)");
+  assert.equal(rows["“About equal” margin"], "0.50 (fixed)");
+  assert.equal(rows["Groups not informed"], "none");
+  const noEqual = { ...thesis, learner: { ...SESSION.learner, user_model: { ...SESSION.learner.user_model, equal_margin: 0 } } };
+  assert.equal(annotatorModelRows(noEqual)[2].value, "no “about equal”");
+  // An answer's weights (no annotator model) give no rows.
+  assert.equal(annotatorModelRows(weights(2, 0.3)), null);
 });

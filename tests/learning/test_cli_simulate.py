@@ -49,3 +49,40 @@ def test_simulate_refuses_the_new_learner_with_the_thesis_expert(
     rc = main(["simulate", "--size", "64", "--queries", "2", "--learner", "default"])
     assert rc == 2
     assert "--annotator person" in capsys.readouterr().err
+
+
+def test_simulate_takes_the_learner_options_of_a_session(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    rc = main(["simulate", "--size", "64", "--queries", "4", "--candidates", "8", "--seed", "1",
+               "--annotator", "person", "--batch", "medoids", "--batch-size", "2",
+               "--acquisition", "mutual_information",
+               "--user-model", '{"lapse": 0.2, "infer_beta": false}'])  # fmt: skip
+    out = capsys.readouterr().out
+    assert rc == 0
+    assert "learner: default (metres features, mutual_information, medoids batches of 2)" in out
+    assert "rationality 20.0;" in out  # fixed at the prior's centre: not inferred
+    # The thesis's expert with the thesis's learner and another annotator model.
+    rc = main(["simulate", "--size", "64", "--queries", "3", "--candidates", "6", "--seed", "2",
+               "--user-model", '{"lapse": 0.1}', "--acquisition", "random"])  # fmt: skip
+    assert rc == 0
+    assert len(re.findall(r"^\s*\d+\s+pair .* alignment", capsys.readouterr().out, re.M)) == 3
+
+
+@pytest.mark.parametrize(
+    ("flags", "words"),
+    [
+        (["--user-model", "{lapse: 1}"], "--user-model is not JSON"),
+        (["--user-model", '{"lapse": 2}'], "user_model.lapse must be in [0, 1)"),
+        (["--user-model", '{"steepness": 2}'], "Unknown user_model setting(s) steepness"),
+        (["--batch-size", "3"], "needs a batch method"),
+        (["--features", "metres"], "--annotator person"),
+        (["--batch", "dpp"], "--annotator person"),
+    ],
+)
+def test_simulate_refuses_bad_learner_options(
+    capsys: pytest.CaptureFixture[str], flags: list[str], words: str
+) -> None:
+    rc = main(["simulate", "--size", "64", "--queries", "2", *flags])
+    assert rc == 2
+    assert words in capsys.readouterr().err

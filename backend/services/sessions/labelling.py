@@ -88,20 +88,24 @@ def learner_options(
     acquisition: str | None = None,
     batch: str | None = None,
     batch_size: int | None = None,
+    preset: LearnerConfig | None = None,
 ) -> LearnerConfig:
     """The learner a session asks for: a preset, with the options given set on it.
 
-    ``features`` picks the preset: "thesis" the thesis's learner
+    Without a ``preset``, ``features`` picks it: "thesis" the thesis's learner
     (:meth:`LearnerConfig.thesis`), "metres" or nothing the best measured one
-    (:meth:`LearnerConfig.default`). ``user_model`` sets some of the annotator
-    model's settings (the rest keep the preset's); ``acquisition``, ``batch`` and
-    ``batch_size`` replace the preset's (a batch method without a size asks
-    :data:`DEFAULT_BATCH_SIZE` pairs at a time).
+    (:meth:`LearnerConfig.default`); with one, ``features`` replaces its features.
+    ``user_model`` sets some of the annotator model's settings (the rest keep the
+    preset's); ``acquisition``, ``batch`` and ``batch_size`` replace the preset's (a
+    batch method without a size asks :data:`DEFAULT_BATCH_SIZE` pairs at a time).
 
     Raises ``ValueError`` naming a bad value (``LearnerConfig.from_dict``'s sentences).
     """
-    preset = LearnerConfig.thesis() if features == "thesis" else LearnerConfig.default()
+    if preset is None:
+        preset = LearnerConfig.thesis() if features == "thesis" else LearnerConfig.default()
     data = preset.to_dict()
+    if features is not None:
+        data["features"] = features
     if user_model is not None:
         if not isinstance(user_model, Mapping):
             raise ValueError(
