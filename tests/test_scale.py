@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 import redis
 
+from backend.learning import LearnerConfig
 from backend.services.beliefs import BeliefStep, HeldBeliefs
 from backend.world.demo import demo_world
 from backend.world.formats import npz_bytes
@@ -84,7 +85,7 @@ def two_servers(
 def _replayed(export: dict[str, Any]) -> dict[str, Any]:
     """The belief's summary after the exported answers, replayed here from the prior."""
     session = export["session"]
-    groups = list(session["features"])
+    groups = list(session["feature_names"])  # the groups and the learner's other features
     features = np.array([[c["features"][g] for g in groups] for c in export["candidates"]])
     pairs = {q["query_id"]: (q["a_index"], q["b_index"]) for q in export["queries"]}
     answers = tuple((*pairs[a["query_id"]], a["choice"]) for a in export["answers"])
@@ -94,6 +95,8 @@ def _replayed(export: dict[str, Any]) -> dict[str, Any]:
         answers=answers,
         seed=session["seed"],
         group_names=tuple(groups),
+        mode=session["mode"],
+        learner=LearnerConfig.from_dict(session["learner"]),
     )
     return HeldBeliefs().run(step).summary
 
@@ -146,7 +149,8 @@ def test_two_processes_serve_each_others_scenes_sessions_costmaps_and_plans(
             assert weights[0] == weights[1]
             export = a.get(f"/api/sessions/{s['id']}/export").json()
             assert len(export["answers"]) == len(CHOICES)
-            assert export["answers"][-1]["weights"] == weights[0]
+            recorded = export["answers"][-1]["weights"]  # the record keeps the weights' core
+            assert recorded == {key: weights[0][key] for key in recorded}
             assert _same_weights(weights[0], _replayed(export))
             if "STEALTHNAV_REDIS_PREFIX" in sharing_env:  # each answer's chain state is there
                 client = redis.Redis.from_url(REDIS_URL)
