@@ -129,10 +129,11 @@ def test_a_fresh_venv_from_the_wheel_serves_the_pages_and_migrates(
             cwd=run_dir, env=env, stdout=out, stderr=subprocess.STDOUT,
         )  # fmt: skip
         try:
-            deadline = time.monotonic() + 180
+            # A fresh install compiles the planner's kernels at its first start (no cache yet).
+            deadline = time.monotonic() + 300
             while True:
                 assert process.poll() is None, log.read_text()
-                assert time.monotonic() < deadline, f"no answer in 180 s:\n{log.read_text()}"
+                assert time.monotonic() < deadline, f"no answer in 300 s:\n{log.read_text()}"
                 try:
                     if httpx.get(f"{url}/api/health", timeout=2).status_code == 200:
                         break

@@ -29,8 +29,12 @@ def test_pages_are_html(client: TestClient) -> None:
 
 def test_static_files_come_from_the_frontend_dir(client: TestClient) -> None:
     settings = client.app.state.runtime.settings  # type: ignore[attr-defined]
+    # The pages' own files: not the Python (and its cache) that makes them a package.
     files = sorted(
-        p for p in settings.frontend_dir.rglob("*.*") if p.is_file() and p.suffix != ".py"
+        p
+        for p in settings.frontend_dir.rglob("*.*")
+        if p.is_file()
+        and not any(part.startswith("__") for part in p.relative_to(settings.frontend_dir).parts)
     )
     if files:
         rel = files[0].relative_to(settings.frontend_dir).as_posix()
@@ -40,6 +44,7 @@ def test_static_files_come_from_the_frontend_dir(client: TestClient) -> None:
     assert client.get("/static/no-such-file.js").status_code == 404
     # The pages are a package of the install (backend.pages); its Python is not served.
     assert client.get("/static/__init__.py").status_code == 404
+    assert client.get("/static/__pycache__/__init__.cpython-311.pyc").status_code == 404
 
 
 def test_openapi_describes_every_endpoint_of_the_contract_with_examples(client: TestClient) -> None:
