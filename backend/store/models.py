@@ -1,9 +1,11 @@
 """The database tables (SQLAlchemy 2 declarative models).
 
 Answers are the source of truth of a labelling session: the belief, the weights
-and every snapshot can be rebuilt from them. Scene arrays and heavy derived
-arrays live as files under the data dir; a row names its file by a path
-relative to the data dir, so the data dir can be moved.
+and every snapshot can be rebuilt from them. A scene's arrays are a file stored
+in the database (``stored_files``, behind :mod:`backend.store.blobs`), named by
+the scene's row; the data dir keeps copies and derived arrays, caches that any
+process rebuilds. ``belief_chains`` holds sessions' belief chain states that
+processes share when no Redis is configured: derived too, rebuilt from the answers.
 
 Ids are 32-character hex strings (uuid4), the same on every database.
 """
@@ -16,9 +18,12 @@ from typing import Any, Literal
 
 from sqlalchemy import (
     JSON,
+    BigInteger,
     Boolean,
     DateTime,
     ForeignKey,
+    Integer,
+    LargeBinary,
     MetaData,
     String,
     Text,
@@ -117,7 +122,11 @@ class LabelSession(Base):
     seed: Mapped[int]
     token_hash: Mapped[str] = mapped_column(String(64))
     features: Mapped[list[Any]]
-    """Group names, in the order of every feature vector of the session."""
+    """Feature names (the groups, and with metres features "ungrouped" or "relief" and
+    "exposed"), in the order of every feature vector of the session."""
+    learner: Mapped[dict[str, Any]]
+    """The learner's configuration (``LearnerConfig.to_dict``): the belief is rebuilt from the
+    answers, this and the seed. Sessions made before it was stored have the thesis's."""
     message: Mapped[str | None] = mapped_column(Text)
     """Why fewer candidates than requested were made, if so."""
     status: Mapped[str] = mapped_column(String(20), default="open")
@@ -219,6 +228,9 @@ class CostmapRow(Base):
     inflation: Mapped[dict[str, Any]]
     keepout: Mapped[list[Any]] = mapped_column(default=list, server_default="[]")
     """The keep-out zones, each ``{"name", "polygon", "holes"}`` (``KeepoutZone.to_dict``)."""
+    features: Mapped[dict[str, Any]] = mapped_column(default=dict, server_default="{}")
+    """What each layer's weights are weights of, by mode: "thesis" or "metres" (a layer not
+    named: "thesis", as every costmap made before this was stored)."""
     width: Mapped[int]
     height: Mapped[int]
     stats: Mapped[dict[str, Any]]
@@ -265,9 +277,41 @@ class IocFitRow(Base):
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
 
 
+class StoredFile(Base):
+    """A file's bytes under its name (a scene's arrays: ``scenes/<id>.npz``), readable by every process."""
+
+    __tablename__ = "stored_files"
+
+    name: Mapped[str] = mapped_column(String(300), primary_key=True)
+    data: Mapped[bytes] = mapped_column(LargeBinary)
+    size: Mapped[int] = mapped_column(BigInteger)
+    sha256: Mapped[str] = mapped_column(String(64))
+    """Hex digest of ``data``, checked when the file is read back."""
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
+class BeliefChainRow(Base):
+    """A session's belief chain state after some answers (``SamplingBelief.chain_bytes``).
+
+    Derived: any process rebuilds it by replaying the answers; it only spares that replay.
+    """
+
+    __tablename__ = "belief_chains"
+
+    key: Mapped[str] = mapped_column(String(100), primary_key=True)
+    """The session id and a digest of the answers the state follows."""
+    session_id: Mapped[str] = mapped_column(
+        ForeignKey("sessions.id", ondelete="CASCADE"), index=True
+    )
+    n_answers: Mapped[int] = mapped_column(Integer)
+    data: Mapped[bytes] = mapped_column(LargeBinary)
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
 __all__ = [
     "AnswerRow",
     "Base",
+    "BeliefChainRow",
     "CandidateRow",
     "CostmapRow",
     "IocFitRow",
@@ -277,6 +321,7 @@ __all__ = [
     "SceneRow",
     "SceneSource",
     "SessionStatus",
+    "StoredFile",
     "WeightSnapshot",
     "as_utc",
     "new_id",
