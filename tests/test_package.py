@@ -273,7 +273,7 @@ def test_the_compose_files_processes_run_the_image_with_settings_the_service_rea
         assert ns.data_dir in mounts, f"{name}: the data dir {ns.data_dir} is not a volume"
         assert (name, str(ns.port)) in upstream, f"nginx does not send requests to {name}"
         env = api["environment"]
-        unread = set(env) - accepted - {"REDIS_URL"}
+        unread = set(env) - accepted
         assert not unread, f"{name} sets variables the service does not read: {unread}"
         database = make_url(env["DATABASE_URL"])
         assert database.drivername == "postgresql+psycopg" and database.host == "db"
@@ -282,14 +282,6 @@ def test_the_compose_files_processes_run_the_image_with_settings_the_service_rea
     proxy = services["proxy"]
     assert any(v.startswith("./deploy/nginx.conf:") for v in proxy["volumes"])
     assert {n for n, _port in upstream} == set(apis)
-
-
-def test_the_compose_files_redis_url_is_read_by_the_service() -> None:
-    from backend.config import Settings
-
-    if "redis_url" not in Settings.model_fields:
-        pytest.skip("The service reads REDIS_URL once belief states are shared through Redis.")
-    assert "REDIS_URL" in _accepted_env()
 
 
 @pytest.mark.slow
