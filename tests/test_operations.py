@@ -389,3 +389,50 @@ def test_speculation_hits_and_misses_are_counted_where_the_steps_are_asked() -> 
         assert pool.queue_depth() == 0  # dropped branches come back too: nothing stays queued
     finally:
         pool.shutdown()
+
+
+def test_a_dump_of_an_older_schema_restores_into_the_newest(
+    tmp_path: Path, no_database_url: None, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from datetime import UTC, datetime
+
+    from alembic.script import ScriptDirectory
+    from sqlalchemy import insert, select
+
+    from backend.store.migrate import alembic_config, current_revision
+
+    old = tmp_path / "old"
+    (old / "scenes").mkdir(parents=True)
+    url = _settings(old).resolved_database_url
+    upgrade_database(url, "0003")  # a deployment of an earlier release
+    engine = make_engine(url)
+    try:
+        scenes = reflect(engine).tables["scenes"]
+        with engine.begin() as conn:
+            conn.execute(insert(scenes).values(
+                id="5c" * 16, name="old scene", created_at=datetime(2026, 1, 2, tzinfo=UTC),
+                width=4, height=4, resolution=1.0, origin_x=0.0, origin_y=0.0, classes=["grass"],
+                groups={"grass": ["grass"]}, lethal=[], fingerprint="f" * 64,
+                array_file="scenes/old.npz", source="upload", source_detail={},
+            ))  # fmt: skip
+    finally:
+        engine.dispose()
+    (old / "scenes" / "old.npz").write_bytes(b"the old scene's arrays")
+    archive = tmp_path / "old.tar.gz"
+    assert main(["dump", "--out", str(archive), "--data-dir", str(old)]) == 0
+    assert "schema revision 0003" in capsys.readouterr().out
+
+    new = tmp_path / "new"
+    assert main(["restore", str(archive), "--data-dir", str(new)]) == 0
+    url = _settings(new).resolved_database_url
+    head = ScriptDirectory.from_config(alembic_config(url)).get_current_head()
+    assert head != "0003" and current_revision(url) == head
+    assert f"schema revision {head}" in capsys.readouterr().out
+    engine = make_engine(url)
+    try:
+        scenes = reflect(engine).tables["scenes"]
+        with engine.connect() as conn:
+            assert conn.execute(select(scenes.c.name)).scalars().all() == ["old scene"]
+    finally:
+        engine.dispose()
+    assert (new / "scenes" / "old.npz").read_bytes() == b"the old scene's arrays"
