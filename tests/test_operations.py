@@ -190,6 +190,8 @@ def test_a_damaged_or_foreign_archive_is_refused_with_a_sentence(
     text.write_text("not an archive")
     assert "is not a readable Stealthnav dump" in refused(text)
     assert "does not exist" in refused(tmp_path / "missing.tar.gz")
+    assert main(["dump", "--out", str(data / "dump.tar.gz"), "--data-dir", str(data)]) == 2
+    assert "inside the data dir" in capsys.readouterr().err
     assert not (target / "scenes" / "one.npz").exists()  # nothing was written
 
 

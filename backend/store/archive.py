@@ -183,6 +183,10 @@ def dump(engine: Engine, data_dir: Path, out: Path) -> DumpSummary:
             "The database was never migrated, so there is nothing to dump; "
             "check DATABASE_URL and --data-dir."
         )
+    if out.resolve().is_relative_to(data_dir.resolve()):
+        raise ArchiveError(
+            f"{out} is inside the data dir, so the dump would hold itself; write it elsewhere."
+        )
     members: dict[str, dict[str, Any]] = {}
     counts: dict[str, int] = {}
     out.parent.mkdir(parents=True, exist_ok=True)
