@@ -890,7 +890,7 @@ def _simulate_person(
         run_session,
         thesis_person_weights,
     )
-    from backend.learning.person import PersonNoise
+    from backend.learning.person import PersonNoise  # the study's pieces, for this command
 
     if ns.annotator != "person":
         raise CommandError(

@@ -197,6 +197,7 @@ def test_the_dashboard_lists_a_session_and_draws_its_convergence(
     # Convergence and median response time come with the list: no export per session.
     expect(row.locator(".conv")).to_contain_text("%")
     expect(row.locator("td").nth(7)).not_to_have_text("—")
+    expect(row.locator("td").nth(8)).to_have_text("metres · easy questions")
     assert exports == []
     page.fill("#filter", "grace")
     expect(page.locator("#sessions-table tbody tr")).to_have_count(1)
@@ -209,6 +210,11 @@ def test_the_dashboard_lists_a_session_and_draws_its_convergence(
     expect(page.locator("#convergence-chart path.series")).to_have_count(n_features)
     expect(page.locator("#convergence-line path.series")).to_have_count(1)
     expect(page.locator("#final-weights rect")).to_have_count(n_features)
+    # What the belief learned of the annotator, with the session's learner.
+    model = page.locator("#annotator-model")
+    expect(model.locator("[data-fact='Rationality (β)'] td")).to_contain_text("(inferred)")
+    expect(model.locator("[data-fact='Lapse (random clicks)'] td")).to_have_text("10 %")
+    expect(model.locator("[data-fact='Learner'] td")).to_have_text("metres · easy questions")
     expect(page.locator("#answers-table tbody tr")).to_have_count(5)
     expect(page.locator("#answers-table tbody tr").nth(2)).to_contain_text("about equal")
     page.wait_for_function(
