@@ -23,11 +23,16 @@ from fastapi.concurrency import run_in_threadpool
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session
 
+import backend
+from backend import __version__
+from backend.api.logs import JsonLogFormatter, TextLogFormatter
 from backend.api.main import create_api
 from backend.config import Settings, get_settings
-from backend.services import sessions
+from backend.services import scenes, sessions
 from backend.services.runtime import Runtime, build_runtime
 from backend.services.startup import prepare
+from backend.store import DataDir, make_engine, make_session_factory
+from backend.store.blobs import CachedFileStore, DatabaseFileStore
 from backend.store.migrate import current_revision, upgrade_database
 from viewer.live import LiveViewer, PairForSession, start_live_viewer
 from viewer.scene import QueryScene
@@ -90,11 +95,11 @@ def settings_with(**overrides: Any) -> Settings:
     return Settings(**{k: v for k, v in overrides.items() if v is not None})
 
 
-def configure_logging() -> None:
-    logging.basicConfig(
-        level=logging.INFO,
-        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
-    )
+def configure_logging(log_format: str = "json") -> None:
+    """Log lines (ours and uvicorn's) at INFO to stderr, each with its request's id."""
+    handler = logging.StreamHandler()
+    handler.setFormatter(JsonLogFormatter() if log_format == "json" else TextLogFormatter())
+    logging.basicConfig(level=logging.INFO, handlers=[handler], force=True)
 
 
 def serve(
@@ -105,7 +110,6 @@ def serve(
     viewer_port: int | None = None,
 ) -> None:
     """Migrate, load the demo scene if there is none, and serve until interrupted."""
-    configure_logging()
     settings = settings_with(
         host=host,
         port=port,
@@ -113,13 +117,16 @@ def serve(
         viewer_port=viewer_port,
         live_viewer=True,
     )
+    configure_logging(settings.log_format)
     app = create_app(settings)
     log.info(
-        "serving http://%s:%d (data in %s, database %s)",
+        "serving http://%s:%d (data in %s, database %s; stealthnav %s from %s)",
         settings.host,
         settings.port,
         settings.data_dir.resolve(),
         _redacted(settings.resolved_database_url),
+        __version__,
+        Path(backend.__file__).parent,
     )
     uvicorn.run(
         app,
@@ -132,12 +139,23 @@ def serve(
 
 
 def upgrade(*, data_dir: str | Path | None = None) -> str:
-    """Migrate the configured database to the newest revision; return a line saying so."""
+    """Migrate the configured database to the newest revision and store in it the scene files
+    only the data dir holds; return a line saying so."""
     settings = settings_with(data_dir=None if data_dir is None else Path(data_dir))
     settings.data_dir.mkdir(parents=True, exist_ok=True)
     url = settings.resolved_database_url
     upgrade_database(url)
-    return f"{_redacted(url)} is at revision {current_revision(url)}"
+    engine = make_engine(url)
+    try:
+        files = CachedFileStore(
+            DatabaseFileStore(make_session_factory(engine)), DataDir(settings.data_dir)
+        )
+        with make_session_factory(engine)() as db:
+            adopted = scenes.adopt_data_dir_files(db, files)
+    finally:
+        engine.dispose()
+    stored = f"; {len(adopted)} scene files of the data dir now stored in it" if adopted else ""
+    return f"{_redacted(url)} is at revision {current_revision(url)}{stored}"
 
 
 def _redacted(url: str) -> str:
