@@ -190,8 +190,20 @@ def _summary(step: BeliefStep, belief: SamplingBelief) -> dict[str, Any]:
     costmap, :meth:`LearnerConfig.weights`, in feature order), ``beta_mean`` /
     ``beta_std`` (the rationality's posterior) and ``equal_margin_mean`` /
     ``equal_margin_std`` (the "about equal" margin's; 0 without "equal").
+
+    With metres features ``convergence`` is measured from the prior: a belief in
+    costs has every sample in the negative orthant, so the samples' mean resultant
+    length (:attr:`SamplingBelief.convergence`) starts near 0.94 before any answer
+    and would read as collapsed at once. The share of the way from the prior's
+    resultant length to 1, ``(R - R0) / (1 - R0)``, is 0 before any answer and 1
+    for a collapsed belief, as the thesis's (whose prior's R0 is about 0) is.
     """
     out = dict(belief.summary(list(step.group_names)))
+    if step.learner.relative:
+        r0 = _prior(step).update(step.features, []).convergence  # exact prior draws: cheap
+        out["convergence"] = float(
+            min(1.0, max(0.0, (belief.convergence - r0) / max(1.0 - r0, 1e-12)))
+        )
     beta = belief.beta_samples
     margin = belief.delta_samples if belief.user.weak else np.zeros(1)
     out["weights"] = [float(v) for v in step.learner.weights(belief)]

@@ -253,3 +253,18 @@ def test_a_costmap_joins_a_thesis_layer_and_a_metres_layer(
                                           "goal": mission["goal"], "costmap_id": cm["id"]})  # fmt: skip
     assert plan.status_code == 200, plan.text
     assert plan.json()["failure"] is None
+
+
+def test_a_metres_sessions_convergence_starts_at_zero_and_grows_with_answers(
+    client: TestClient, body: dict[str, Any], label: Callable[..., list[Any]]
+) -> None:
+    """Costs are positive, so every sample of a metres belief points the same way a priori:
+    its convergence is measured from the prior, not read as collapsed before any answer (the
+    labelling page stops a session at 95 %)."""
+    s = _post(client, body).json()
+    before = client.get(f"/api/sessions/{s['id']}/weights").json()
+    assert before["n_answers"] == 0 and before["convergence"] == 0.0
+    replies = label(client, s, ["a"] * 6)
+    convergence = [r["weights"]["convergence"] for r in replies]
+    assert all(0.0 <= c < 0.95 for c in convergence)
+    assert convergence[-1] > 0.0

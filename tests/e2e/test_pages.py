@@ -29,9 +29,10 @@ def expect(locator: Any) -> Any:
 
 
 def make_session(
-    api: httpx.Client, scene: dict[str, Any], annotator: str, choices: list[str]
+    api: httpx.Client, scene: dict[str, Any], annotator: str, choices: list[str], **options: Any
 ) -> dict[str, Any]:
-    """A traversability session on the demo scene answered with ``choices`` through the API."""
+    """A traversability session on the demo scene answered with ``choices`` through the API
+    (``options``: the learner's, e.g. ``features="thesis"``)."""
     mission = passable_mission(api, scene)
     body = {
         "scene_id": scene["id"],
@@ -41,6 +42,7 @@ def make_session(
         "goal": mission["goal"],
         "n_candidates": 8,
         "seed": 3,
+        **options,
     }
     made = api.post("/api/sessions", json=body).raise_for_status().json()
     for choice in choices:
@@ -179,8 +181,12 @@ def test_the_dashboard_lists_a_session_and_draws_its_convergence(
     demo_scene: dict[str, Any],
     page_errors: list[str],
 ) -> None:
-    made = make_session(api_client, demo_scene, "Grace Admin", ["a", "b", "equal", "a", "skip"])
-    other = make_session(api_client, demo_scene, "Hal Second", ["a", "a"])
+    # The thesis's learner: its belief is symmetric (w and -w alike a priori), so two sessions
+    # of one seed ask the same second pair whichever side their first answer took.
+    made = make_session(api_client, demo_scene, "Grace Admin", ["a", "b", "equal", "a", "skip"],
+                        features="thesis")  # fmt: skip
+    other = make_session(api_client, demo_scene, "Hal Second", ["a", "a"], features="thesis")
+    measured = make_session(api_client, demo_scene, "Ida Default", ["a"])
     exports: list[str] = []
     page.on("request", lambda req: exports.append(req.url) if "/export" in req.url else None)
     page.goto("/admin")
@@ -197,7 +203,9 @@ def test_the_dashboard_lists_a_session_and_draws_its_convergence(
     # Convergence and median response time come with the list: no export per session.
     expect(row.locator(".conv")).to_contain_text("%")
     expect(row.locator("td").nth(7)).not_to_have_text("—")
-    expect(row.locator("td").nth(8)).to_have_text("metres · easy questions")
+    expect(row.locator("td").nth(8)).to_have_text("thesis · mutual information")
+    default_row = page.locator(f"#sessions-table tr[data-id='{measured['id']}']")
+    expect(default_row.locator("td").nth(8)).to_have_text("metres · easy questions")
     assert exports == []
     page.fill("#filter", "grace")
     expect(page.locator("#sessions-table tbody tr")).to_have_count(1)
@@ -212,9 +220,9 @@ def test_the_dashboard_lists_a_session_and_draws_its_convergence(
     expect(page.locator("#final-weights rect")).to_have_count(n_features)
     # What the belief learned of the annotator, with the session's learner.
     model = page.locator("#annotator-model")
-    expect(model.locator("[data-fact='Rationality (β)'] td")).to_contain_text("(inferred)")
-    expect(model.locator("[data-fact='Lapse (random clicks)'] td")).to_have_text("10 %")
-    expect(model.locator("[data-fact='Learner'] td")).to_have_text("metres · easy questions")
+    expect(model.locator("[data-fact='Rationality (β)'] td")).to_have_text("20.0 (fixed)")
+    expect(model.locator("[data-fact='Lapse (random clicks)'] td")).to_have_text("0 %")
+    expect(model.locator("[data-fact='Learner'] td")).to_have_text("thesis · mutual information")
     expect(page.locator("#answers-table tbody tr")).to_have_count(5)
     expect(page.locator("#answers-table tbody tr").nth(2)).to_contain_text("about equal")
     page.wait_for_function(
