@@ -22,6 +22,14 @@ the true-weight plan, which the thesis could not measure. Two ablations: the
 length feature in PbIRL, and the inflation layer (how many missions planned
 without it touch an inscribed or lethal cell: the thesis's stuck robot).
 
+The path-following check (``EvaluationConfig.execution``; the collisions of
+the thesis's Table 5.2 came from its local planner, not from the global plan):
+every model's path in every context, planned with and without the inflation
+layer, is driven by the Warthog's footprint with a pure-pursuit controller
+(:func:`~backend.planning.simulate_execution`): whether it arrives, its
+collisions with lethal cells and entries into keep-out zones, its least
+clearance and its time.
+
 Annotators (``EvaluationConfig.annotator``): ``"thesis"`` is the thesis's
 simulated expert above; ``"person"`` is a person-like annotator
 (:class:`~backend.learning.person.PersonLikeAnnotator`, see
@@ -67,6 +75,7 @@ from backend.planning import (
     normalize_weights,
     path_metrics,
     plan_path,
+    simulate_execution,
 )
 from backend.planning.costs import thesis_metres_weights
 from backend.planning.features import trajectory_features
@@ -163,6 +172,9 @@ class EvaluationConfig:
     length_feature: bool = True
     """Also train PbIRL with the path-length feature and compare."""
     inflation_ablation: bool = True
+    execution: bool = True
+    """Follow every planned path with the robot's footprint, with and without the inflation
+    layer (:func:`~backend.planning.simulate_execution`)."""
     path_plots: int = 3
     """Missions of the first seed whose paths are drawn."""
     annotator: str = "thesis"
@@ -648,18 +660,34 @@ def run_mission(
         "contexts": {},
         "paths": {},
     }
+    without: dict[tuple[str, str], NDArray[np.int64] | str] = {}
+    """(context, model) -> the cells planned without the inflation layer, or why none."""
+    if config.execution:
+        out["execution"] = {}
     for context in CONTEXTS:
         truth = _costmap(sub, models["true"], context, vis)
         rows: dict[str, Any] = {}
         true_cells = None
+        followed: dict[str, Any] = {}
         for name, weights in models.items():
             costmap = truth if name == "true" else _costmap(sub, weights, context, vis)
+            if config.execution:
+                bare = _costmap(sub, weights, context, vis, inflation=NO_INFLATION)
+                without[(context, name)] = _plan_cells(bare, mission)
+                followed[name] = {
+                    "with": None,
+                    "without": _follow(sub, bare, without[(context, name)]),
+                }
             try:
                 planned = plan_path(costmap, mission.start, mission.goal)
                 cells = planned.cells
             except PlanningError as exc:
                 rows[name] = {**path_metrics(sub, None), "error": str(exc)}
+                if config.execution:
+                    followed[name]["with"] = _follow(sub, costmap, str(exc))
                 continue
+            if config.execution:
+                followed[name]["with"] = _follow(sub, costmap, cells)
             m = path_metrics(sub, cells, costmap=truth, visible=vis.visible)
             if name == "true":
                 true_cells = cells
@@ -682,9 +710,43 @@ def run_mission(
                     resolution=sub.resolution,
                 )
         out["contexts"][context] = rows
+        if config.execution:
+            out["execution"][context] = followed
     if config.inflation_ablation:
-        out["inflation"] = _inflation_ablation(sub, mission, models, out["contexts"]["traverse"])
+        bare_plans = {name: without.get(("traverse", name)) for name in models}
+        out["inflation"] = _inflation_ablation(
+            sub, mission, models, out["contexts"]["traverse"], bare_plans
+        )
     return out
+
+
+def _plan_cells(costmap: Any, mission: Mission) -> NDArray[np.int64] | str:
+    """The mission's planned cells on ``costmap``, or why there is no plan."""
+    try:
+        return plan_path(costmap, mission.start, mission.goal).cells
+    except PlanningError as exc:
+        return str(exc)
+
+
+def _follow(sub: World, costmap: Any, cells: NDArray[np.int64] | str) -> dict[str, Any]:
+    """The path-following check of a plan on ``costmap`` (whose lethal cells are the obstacles).
+
+    A plan that could not be made is a run that did not complete, with the reason.
+    """
+    if isinstance(cells, str):
+        return {"completed": False, "planned": False, "error": cells}
+    report = simulate_execution(costmap, sub.grid.cells_to_points(cells))
+    return {
+        "completed": report.completed,
+        "planned": True,
+        "collided": report.collided,
+        "collisions": report.collisions,
+        "keepout_entries": report.keepout_entries,
+        "collided_with": list(report.collided_with),
+        "min_clearance_m": report.min_clearance_m,
+        "time_s": report.time_s,
+        "distance_m": report.distance_m,
+    }
 
 
 def _inflation_ablation(
@@ -692,24 +754,28 @@ def _inflation_ablation(
     mission: Mission,
     models: Mapping[str, Mapping[str, Any]],
     with_inflation: Mapping[str, Any],
+    planned: Mapping[str, NDArray[np.int64] | str | None] | None = None,
 ) -> dict[str, Any]:
     """Plan the traverse context with and without the inflation layer; how close does the path pass?
 
     A path cell closer to an obstacle than the robot's circumscribed radius
     (1.03 m for the Warthog) collides for some heading: that is a "touch", the
     thesis's stuck robot. (At 1 m cells the inscribed radius, 0.69 m, only
-    forbids the obstacle cells themselves.)
+    forbids the obstacle cells themselves.) ``planned`` gives, per model, the cells
+    (or the reason there are none) already planned without inflation.
     """
     rows: dict[str, Any] = {}
     for name, weights in models.items():
-        costmap = _costmap(sub, weights, "traverse", None, inflation=NO_INFLATION)
+        cells = None if planned is None else planned.get(name)
+        if cells is None:
+            costmap = _costmap(sub, weights, "traverse", None, inflation=NO_INFLATION)
+            cells = _plan_cells(costmap, mission)
         row: dict[str, Any] = {}
-        try:
-            cells = plan_path(costmap, mission.start, mission.goal).cells
+        if isinstance(cells, str):
+            row["without"] = {"touches": None, "error": cells}
+        else:
             m = path_metrics(sub, cells)
             row["without"] = _clearance_row(m["min_clearance_m"], m["length_m"])
-        except PlanningError as exc:
-            row["without"] = {"touches": None, "error": str(exc)}
         w = with_inflation.get(name, {})
         row["with"] = _clearance_row(w.get("min_clearance_m"), w.get("length_m"))
         rows[name] = row

@@ -4,8 +4,9 @@ Tables follow the thesis's numbering (5.1 distance and 5.2 failures for the
 traverse context, 5.3 unconcealed fraction for conceal, 5.4 both for balance)
 and quote the thesis's own figures beside ours; then what the thesis could not
 measure: regret against the true-weight plan, alignment against the number of
-queries and demonstrations, human effort, and the two ablations (length
-feature, inflation layer).
+queries and demonstrations, human effort, the two ablations (length feature,
+inflation layer) and the path-following check (the robot's footprint driven
+along every plan, with and without inflation: the collisions of Table 5.2).
 """
 
 from __future__ import annotations
@@ -97,6 +98,7 @@ def summarise(results: dict[str, Any]) -> dict[str, Any]:
             entry[f"clearance_{side}_m"] = clear
         ablation[model] = entry
     out["inflation"] = ablation
+    out["execution"] = _execution_summary(results, models)
     align: dict[str, Any] = {}
     for key in ("alignment", "normalised_alignment"):
         align[key] = {
@@ -107,6 +109,67 @@ def summarise(results: dict[str, Any]) -> dict[str, Any]:
             for model in models
         }
     out["alignment"] = align
+    return out
+
+
+def _execution_summary(results: dict[str, Any], models: Sequence[str]) -> dict[str, Any]:
+    """The path-following check per context, model and side ("without" / "with" inflation).
+
+    Per-seed values over that seed's missions: ``completed`` (share of runs that
+    arrived; a mission with no plan counts as not arrived), ``collided`` (share of
+    planned runs whose footprint touched a lethal cell or entered a keep-out zone),
+    ``collisions`` and ``keepout_entries`` (mean per planned run), ``clearance_m``
+    (mean least clearance), ``time_s`` (mean time of the runs that arrived); and over
+    every run, ``least_clearance_m`` (the worst, one value) and ``runs``. Empty for
+    results without the check.
+    """
+    out: dict[str, Any] = {}
+    for context in ("traverse", "conceal", "balance"):
+        by_model: dict[str, Any] = {}
+        for model in models:
+            sides: dict[str, Any] = {}
+            for side in ("without", "with"):
+                entry: dict[str, Any] = {
+                    k: []
+                    for k in ("completed", "collided", "collisions", "keepout_entries",
+                              "clearance_m", "time_s")
+                }  # fmt: skip
+                worst: list[float] = []
+                runs = 0
+                for seed in results["seeds"]:
+                    rows = [
+                        m["execution"][context].get(model, {}).get(side)
+                        for m in seed["missions"]
+                        if "execution" in m and context in m["execution"]
+                    ]
+                    rows = [r for r in rows if r is not None]
+                    if not rows:
+                        continue
+                    runs += len(rows)
+                    driven = [r for r in rows if r.get("planned")]
+                    entry["completed"].append(float(np.mean([bool(r["completed"]) for r in rows])))
+                    if driven:
+                        for key in ("collisions", "keepout_entries"):
+                            entry[key].append(float(np.mean([r[key] for r in driven])))
+                        entry["collided"].append(
+                            float(np.mean([bool(r["collided"]) for r in driven]))
+                        )
+                    clear = [
+                        r["min_clearance_m"] for r in driven if r.get("min_clearance_m") is not None
+                    ]
+                    if clear:
+                        entry["clearance_m"].append(float(np.mean(clear)))
+                        worst.append(float(np.min(clear)))
+                    times = [r["time_s"] for r in driven if r["completed"]]
+                    if times:
+                        entry["time_s"].append(float(np.mean(times)))
+                entry["least_clearance_m"] = [min(worst)] if worst else []
+                entry["runs"] = runs
+                sides[side] = entry
+            if any(sides[s]["runs"] for s in sides):
+                by_model[model] = sides
+        if by_model:
+            out[context] = by_model
     return out
 
 
@@ -509,6 +572,8 @@ def render_markdown(results: dict[str, Any], summary: dict[str, Any], plots: dic
             )  # fmt: skip
         )
         md.append("")
+    if summary.get("execution"):
+        md.extend(_execution_section(summary["execution"], th))
     if plots.get("missions"):
         md.append("## Paths\n")
         md.append(
@@ -530,6 +595,65 @@ def render_markdown(results: dict[str, Any], summary: dict[str, Any], plots: dic
         md.append(_table(["", *names], rows))
     md.append("\nAll numbers are in `results.json` beside this report.\n")
     return "\n".join(md) + "\n"
+
+
+def _execution_section(execution: dict[str, Any], thesis: dict[str, Any]) -> list[str]:
+    """The path-following table (the thesis's Table 5.2 collisions, per context and model)."""
+    pct: dict[str, Any] = {"scale": 100.0, "unit": "%"}
+    t52 = thesis["table_5_2_collisions"]
+    md = ["## Path following — collisions (Table 5.2)\n"]
+    md.append(
+        "Every model's path in every context, planned with the inflation layer and without it, "
+        "driven by the Warthog's footprint (1.52 m x 1.38 m) with a pure-pursuit controller "
+        "(at most 1.5 m/s and 1 rad/s; `backend/planning/execution.py`): the share of missions "
+        "in which the robot arrives (a mission with no plan does not), the share of the runs in "
+        "which its footprint touched a lethal cell or entered a keep-out zone, collisions and "
+        "keep-out entries per run (there are no zones in these missions), the mean and the "
+        "worst least clearance between the footprint and an obstacle, and the mean time of the "
+        "runs that arrived. The thesis's collisions (Table 5.2, traverse: IOC "
+        + " and ".join(f"{100 * v['ioc']:.1f}%" for v in t52.values())
+        + ", PbIRL "
+        + " and ".join(f"{100 * v['pbirl']:.2f}%" for v in t52.values())
+        + " of runs for its two goals) came from the local planner of its Unity missions.\n"
+    )
+    rows = []
+    for context, by_model in execution.items():
+        for model, sides in by_model.items():
+            for side in ("without", "with"):
+                e = sides[side]
+                rows.append(
+                    [
+                        context,
+                        MODEL_LABELS.get(model, model),
+                        side,
+                        _spread(e["completed"], **pct),
+                        _spread(e["collided"], **pct),
+                        _spread(e["collisions"], digits=2),
+                        _spread(e["keepout_entries"], digits=2),
+                        _spread(e["clearance_m"], digits=2),
+                        _spread(e["least_clearance_m"], digits=2),
+                        _spread(e["time_s"]),
+                    ]
+                )
+    md.append(
+        _table(
+            [
+                "context",
+                "model",
+                "inflation",
+                "arrived",
+                "collided",
+                "collisions / run",
+                "keep-out entries / run",
+                "clearance (m)",
+                "least clearance (m)",
+                "time (s)",
+            ],
+            rows,
+        )  # fmt: skip
+    )
+    md.append("")
+    return md
 
 
 def write_report(

@@ -55,12 +55,19 @@ def test_the_pipeline_writes_the_report_plots_and_json(tiny_run: tuple[dict, Pat
         "Regret",
         "Human effort",
         "length feature",
+        "Path following — collisions (Table 5.2)",
     ):
         assert heading in report
     # The thesis's own figures are quoted.
     for figure in ("99.3%", "49.97%", "55.16 m", "97.56 m", "60 answers", "10 demonstrations"):
         assert figure in report
     loaded = json.loads((out / "results.json").read_text())
+    execution = loaded["summary"]["execution"]
+    assert set(execution) == {"traverse", "conceal", "balance"}
+    for by_model in execution.values():
+        assert {"true", "pbirl", "ioc"} <= set(by_model)
+        for sides in by_model.values():
+            assert sides["with"]["runs"] == sides["without"]["runs"] == TINY.missions
     assert len(loaded["seeds"]) == 1
     assert len(loaded["seeds"][0]["missions"]) == 2
     assert "summary" in loaded
