@@ -70,6 +70,7 @@ from backend.planning import (
     WARTHOG_CIRCUMSCRIBED_RADIUS_M,
     InflationParams,
     PlanningError,
+    PurePursuit,
     build_costmap,
     modified_hausdorff,
     normalize_weights,
@@ -731,11 +732,14 @@ def _plan_cells(costmap: Any, mission: Mission) -> NDArray[np.int64] | str:
 def _follow(sub: World, costmap: Any, cells: NDArray[np.int64] | str) -> dict[str, Any]:
     """The path-following check of a plan on ``costmap`` (whose lethal cells are the obstacles).
 
-    A plan that could not be made is a run that did not complete, with the reason.
+    A plan that could not be made is a run that did not complete, with the reason. The
+    least clearance is None when no obstacle came within the controller's clearance
+    horizon (kept beside it).
     """
     if isinstance(cells, str):
         return {"completed": False, "planned": False, "error": cells}
-    report = simulate_execution(costmap, sub.grid.cells_to_points(cells))
+    controller = PurePursuit()
+    report = simulate_execution(costmap, sub.grid.cells_to_points(cells), controller=controller)
     return {
         "completed": report.completed,
         "planned": True,
@@ -744,6 +748,7 @@ def _follow(sub: World, costmap: Any, cells: NDArray[np.int64] | str) -> dict[st
         "keepout_entries": report.keepout_entries,
         "collided_with": list(report.collided_with),
         "min_clearance_m": report.min_clearance_m,
+        "clearance_horizon_m": controller.clearance_horizon,
         "time_s": report.time_s,
         "distance_m": report.distance_m,
     }

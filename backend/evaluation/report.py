@@ -112,6 +112,12 @@ def summarise(results: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _clearance(run: dict[str, Any]) -> float | None:
+    """A run's least clearance; one that no obstacle came near counts as its horizon (3 m)."""
+    value = run.get("min_clearance_m")
+    return run.get("clearance_horizon_m") if value is None else value
+
+
 def _execution_summary(results: dict[str, Any], models: Sequence[str]) -> dict[str, Any]:
     """The path-following check per context, model and side ("without" / "with" inflation).
 
@@ -119,7 +125,8 @@ def _execution_summary(results: dict[str, Any], models: Sequence[str]) -> dict[s
     arrived; a mission with no plan counts as not arrived), ``collided`` (share of
     planned runs whose footprint touched a lethal cell or entered a keep-out zone),
     ``collisions`` and ``keepout_entries`` (mean per planned run), ``clearance_m``
-    (mean least clearance), ``time_s`` (mean time of the runs that arrived); and over
+    (mean least clearance, a run that came within no obstacle's clearance horizon
+    counting as the horizon), ``time_s`` (mean time of the runs that arrived); and over
     every run, ``least_clearance_m`` (the worst, one value) and ``runs``. Empty for
     results without the check.
     """
@@ -154,9 +161,7 @@ def _execution_summary(results: dict[str, Any], models: Sequence[str]) -> dict[s
                         entry["collided"].append(
                             float(np.mean([bool(r["collided"]) for r in driven]))
                         )
-                    clear = [
-                        r["min_clearance_m"] for r in driven if r.get("min_clearance_m") is not None
-                    ]
+                    clear = [c for c in map(_clearance, driven) if c is not None]
                     if clear:
                         entry["clearance_m"].append(float(np.mean(clear)))
                         worst.append(float(np.min(clear)))
@@ -609,8 +614,9 @@ def _execution_section(execution: dict[str, Any], thesis: dict[str, Any]) -> lis
         "in which the robot arrives (a mission with no plan does not), the share of the runs in "
         "which its footprint touched a lethal cell or entered a keep-out zone, collisions and "
         "keep-out entries per run (there are no zones in these missions), the mean and the "
-        "worst least clearance between the footprint and an obstacle, and the mean time of the "
-        "runs that arrived. The thesis's collisions (Table 5.2, traverse: IOC "
+        "worst least clearance between the footprint and an obstacle (a run that came no nearer "
+        "than 3 m to one counts as 3 m), and the mean time of the runs that arrived. The "
+        "thesis's collisions (Table 5.2, traverse: IOC "
         + " and ".join(f"{100 * v['ioc']:.1f}%" for v in t52.values())
         + ", PbIRL "
         + " and ".join(f"{100 * v['pbirl']:.2f}%" for v in t52.values())

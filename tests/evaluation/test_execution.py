@@ -84,7 +84,8 @@ def _run(
 ) -> dict[str, Any]:
     return {"completed": completed, "planned": True, "collided": collisions > 0,
             "collisions": collisions, "keepout_entries": 0, "collided_with": [],
-            "min_clearance_m": clearance, "time_s": time_s, "distance_m": time_s}  # fmt: skip
+            "min_clearance_m": clearance, "clearance_horizon_m": 3.0, "time_s": time_s,
+            "distance_m": time_s}  # fmt: skip
 
 
 def _mission(without: dict[str, Any], with_: dict[str, Any]) -> dict[str, Any]:
@@ -108,9 +109,9 @@ def _results(seeds: list[list[dict[str, Any]]]) -> dict[str, Any]:
 def test_the_check_is_summarised_per_seed_then_over_seeds() -> None:
     unplanned = {"completed": False, "planned": False, "error": "no path"}
     seeds = [
-        # seed 0: one collision in two runs without inflation; none with it
+        # seed 0: one collision in two runs without inflation; none with it, one far from all
         [_mission(_run(True, 2, 0.0, 40.0), _run(True, 0, 0.5, 44.0)),
-         _mission(_run(True, 0, 0.3, 60.0), _run(True, 0, 0.7, 64.0))],
+         _mission(_run(True, 0, 0.3, 60.0), _run(True, 0, None, 64.0))],
         # seed 1: a run that did not arrive, and a mission with no plan without inflation
         [_mission(_run(False, 1, 0.0, 90.0), _run(True, 0, 0.4, 50.0)),
          _mission(unplanned, _run(True, 0, 0.6, 30.0))],
@@ -124,7 +125,8 @@ def test_the_check_is_summarised_per_seed_then_over_seeds() -> None:
     assert e["without"]["time_s"] == [50.0]  # seed 1 has no run that arrived
     assert e["without"]["runs"] == 4
     assert e["with"]["completed"] == [1.0, 1.0] and e["with"]["collided"] == [0.0, 0.0]
-    assert e["with"]["clearance_m"] == pytest.approx([0.6, 0.5])
+    # A run that came near no obstacle counts as the clearance horizon, 3 m.
+    assert e["with"]["clearance_m"] == pytest.approx([1.75, 0.5])
     assert e["with"]["least_clearance_m"] == [0.4]
     assert e["with"]["time_s"] == [54.0, 40.0]
 
