@@ -660,6 +660,11 @@ def _render_query(ns: argparse.Namespace) -> None:
         "feature beside it), or (auto) each annotator's own: the thesis's for its expert, the "
         "defaults for the person",
     ),
+    arg(
+        "--no-path-following",
+        action="store_true",
+        help="skip driving every plan with the robot's footprint (the path-following table)",
+    ),
 )
 def _evaluate(ns: argparse.Namespace) -> None:
     # Loaded by this command alone (see the module docstring).
@@ -674,6 +679,8 @@ def _evaluate(ns: argparse.Namespace) -> None:
         if ns.missions < 1:
             raise CommandError("--missions must be at least 1.")
         config = dataclasses.replace(config, missions=ns.missions)
+    if ns.no_path_following:
+        config = dataclasses.replace(config, execution=False)
     world = load_world_arg(
         ns.world,
         legend=ns.legend,

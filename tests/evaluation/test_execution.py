@@ -151,3 +151,13 @@ def test_the_report_has_the_path_following_table() -> None:
     rows = [line for line in md.splitlines() if line.startswith("| ") and "context" not in line]
     assert len(rows) == 3 * 3 * 2  # contexts x models x with and without inflation
     assert "66.7%" in md  # the thesis's own collisions are quoted
+
+
+def test_the_check_can_be_left_out(corridor_mission: tuple[World, Mission]) -> None:
+    world, mission = corridor_mission
+    w = np.ones(world.n_groups)
+    models = {"true": {"traversability": w, "concealment": w, "features": "thesis"}}
+    config = EvaluationConfig(path_plots=0, execution=False)
+    out = run_mission(world, mission, models, config)
+    assert "execution" not in out
+    assert out["inflation"]["true"]["without"]["touches"] is True  # the ablation plans its own
