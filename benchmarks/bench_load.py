@@ -1,0 +1,278 @@
+"""The service under realistic load, on one process and on two processes as two hosts run them.
+
+Fifty simulated annotators (httpx, async, one task each, loopback only), each in a
+session of its own with 15 candidates on the 256 x 256 demo world, think 2..6 s per
+pair and then press a key: the answer is posted and the next pair fetched. The
+figure is keypress-to-next-pair, POST .../answers + GET .../query, p50 and p95 over
+every keypress of a configuration's fixed time (``LOAD_SECONDS``, 75 s by default).
+
+Configurations, each on a fresh PostgreSQL schema (127.0.0.1:5432, database ``test``)
+and, where used, a Redis key prefix of its own (127.0.0.1:6379):
+
+- one process (Redis sharing, as a deployment runs it);
+- two processes with separate data dirs on that one database, every request sent
+  to the next process in turn (a round-robin proxy: an annotator's answer and next
+  query land on either process), belief chain states shared through Redis;
+- the same two processes sharing chain states through the database instead;
+- the same two processes sharing nothing (each belief not held is replayed from the
+  answers: the behaviour before chain states were shared), for comparison.
+
+Printed per configuration: p50 / p95, keypresses, errors (any non-2xx or failed
+request) and answers lost (acknowledged with 201 but missing from the session's
+export afterwards); targets: p95 <= 150 ms on one process, two processes' p95 no
+more than 1.2x one process's. The machine's load average is printed beside them.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import random
+import statistics
+import sys
+import tempfile
+import time
+import uuid
+from collections.abc import Iterator
+from contextlib import ExitStack, contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+import httpx  # noqa: E402
+import psycopg  # noqa: E402
+import redis  # noqa: E402
+
+from benchmarks.common import verdict  # noqa: E402
+from tests.e2e.live_server import LiveServer, passable_mission  # noqa: E402
+
+ANNOTATORS = 50
+CANDIDATES = 15
+THINK_S = (2.0, 6.0)
+SECONDS = float(os.environ.get("LOAD_SECONDS", "75"))
+TARGET_P95_MS = 150.0
+TWO_OVER_ONE = 1.2
+POSTGRES = "postgresql+psycopg://postgres@127.0.0.1:5432/test"
+REDIS_URL = "redis://127.0.0.1:6379/0"
+TOKEN = "bench-load-admin"
+CHOICES = ("a", "b", "a", "b", "equal", "skip")
+
+
+@dataclass
+class Tally:
+    """What the annotators saw in one configuration."""
+
+    keypress_ms: list[float] = field(default_factory=list)
+    errors: list[str] = field(default_factory=list)
+    acknowledged: dict[str, set[str]] = field(default_factory=dict)
+    """Answer ids taken with 201, by session."""
+
+
+class RoundRobin:
+    """Every request to the next server in turn, as a round-robin proxy sends them."""
+
+    def __init__(self, clients: list[httpx.AsyncClient]) -> None:
+        self.clients = clients
+        self._next = 0
+
+    def __call__(self) -> httpx.AsyncClient:
+        client = self.clients[self._next % len(self.clients)]
+        self._next += 1
+        return client
+
+
+async def annotate(
+    pick: RoundRobin, session: dict[str, Any], deadline: float, rng: random.Random, tally: Tally
+) -> None:
+    """One annotator: look at the pair, press a key, until the time is up."""
+    sid = session["id"]
+    headers = {"X-Session-Token": session["token"]}
+    acked = tally.acknowledged.setdefault(sid, set())
+    await asyncio.sleep(rng.uniform(*THINK_S))  # pages are opened at different moments
+    r = await pick().get(f"/api/sessions/{sid}/query")
+    if r.status_code != 200:
+        tally.errors.append(f"first query {r.status_code}: {r.text[:120]}")
+        return
+    query = r.json()
+    while True:
+        await asyncio.sleep(rng.uniform(*THINK_S))
+        if time.monotonic() > deadline:
+            return
+        body = {"query_id": query["query_id"], "choice": rng.choice(CHOICES)}
+        t0 = time.perf_counter()
+        try:
+            answer = await pick().post(f"/api/sessions/{sid}/answers", json=body, headers=headers)
+            if answer.status_code != 201:
+                tally.errors.append(f"answer {answer.status_code}: {answer.text[:120]}")
+                return
+            acked.add(answer.json()["answer_id"])
+            nxt = await pick().get(f"/api/sessions/{sid}/query")
+        except httpx.HTTPError as exc:
+            tally.errors.append(f"{type(exc).__name__}: {exc}")
+            return
+        if nxt.status_code == 409:  # every pair asked: the session is complete
+            tally.keypress_ms.append((time.perf_counter() - t0) * 1000.0)
+            return
+        if nxt.status_code != 200:
+            tally.errors.append(f"query {nxt.status_code}: {nxt.text[:120]}")
+            return
+        tally.keypress_ms.append((time.perf_counter() - t0) * 1000.0)
+        query = nxt.json()
+
+
+async def run_load(urls: list[str], sessions: list[dict[str, Any]]) -> Tally:
+    tally = Tally()
+    limits = httpx.Limits(max_connections=ANNOTATORS, max_keepalive_connections=ANNOTATORS)
+    clients = [httpx.AsyncClient(base_url=u, timeout=60.0, limits=limits) for u in urls]
+    try:
+        pick = RoundRobin(clients)
+        deadline = time.monotonic() + SECONDS
+        await asyncio.gather(
+            *(annotate(pick, s, deadline, random.Random(k), tally) for k, s in enumerate(sessions))
+        )
+    finally:
+        for c in clients:
+            await c.aclose()
+    return tally
+
+
+@contextmanager
+def database() -> Iterator[str]:
+    """A fresh PostgreSQL schema, dropped afterwards."""
+    schema = f"bench_{uuid.uuid4().hex[:12]}"
+    with psycopg.connect("host=127.0.0.1 port=5432 user=postgres dbname=test") as conn:
+        conn.execute(f'CREATE SCHEMA "{schema}"')
+    try:
+        yield f"{POSTGRES}?options=-csearch_path%3D{schema}"
+    finally:
+        with psycopg.connect("host=127.0.0.1 port=5432 user=postgres dbname=test") as conn:
+            conn.execute(f'DROP SCHEMA IF EXISTS "{schema}" CASCADE')
+
+
+@contextmanager
+def redis_prefix() -> Iterator[str]:
+    prefix = f"bench-{uuid.uuid4().hex[:12]}:"
+    try:
+        yield prefix
+    finally:
+        client = redis.Redis.from_url(REDIS_URL)
+        for key in client.scan_iter(f"{prefix}*"):
+            client.delete(key)
+        client.close()
+
+
+def make_sessions(api: httpx.Client, scene: dict[str, Any]) -> list[dict[str, Any]]:
+    mission = passable_mission(api, scene)
+    out = []
+    for k in range(ANNOTATORS):
+        body = {
+            "scene_id": scene["id"],
+            "annotator": f"annotator {k}",
+            "mode": "traversability",
+            "start": mission["start"],
+            "goal": mission["goal"],
+            "n_candidates": CANDIDATES,
+            "seed": k,
+        }
+        out.append(api.post("/api/sessions", json=body).raise_for_status().json())
+    return out
+
+
+def lost_answers(api: httpx.Client, tally: Tally) -> int:
+    lost = 0
+    for sid, acked in tally.acknowledged.items():
+        export = api.get(f"/api/sessions/{sid}/export").raise_for_status().json()
+        lost += len(acked - {a["answer_id"] for a in export["answers"]})
+    return lost
+
+
+def configuration(processes: int, sharing: str) -> tuple[Tally, int, float, tuple[float, float]]:
+    """Run the load on ``processes`` servers sharing chain states by ``sharing``."""
+    with ExitStack() as stack:
+        tmp = Path(stack.enter_context(tempfile.TemporaryDirectory()))
+        env = {
+            "DATABASE_URL": stack.enter_context(database()),
+            "STEALTHNAV_BELIEF_SHARING": sharing,
+        }
+        if sharing == "redis":
+            env |= {
+                "REDIS_URL": REDIS_URL,
+                "STEALTHNAV_REDIS_PREFIX": stack.enter_context(redis_prefix()),
+            }
+        servers = [
+            stack.enter_context(LiveServer(tmp / f"host{k}", admin_token=TOKEN, env=env))
+            for k in range(processes)
+        ]
+        api = stack.enter_context(servers[0].client())
+        scene = api.get("/api/scenes").raise_for_status().json()[0]
+        t0 = time.perf_counter()
+        sessions = make_sessions(api, scene)
+        setup_s = time.perf_counter() - t0
+        load_before = os.getloadavg()[0]
+        tally = asyncio.run(run_load([s.url for s in servers], sessions))
+        load_after = os.getloadavg()[0]
+        return tally, lost_answers(api, tally), setup_s, (load_before, load_after)
+
+
+def percentile(values: list[float], q: float) -> float:
+    return (
+        statistics.quantiles(values, n=100, method="inclusive")[q - 1]
+        if len(values) > 1
+        else float("nan")
+    )
+
+
+def main() -> int:
+    try:
+        psycopg.connect(
+            "host=127.0.0.1 port=5432 user=postgres dbname=test", connect_timeout=3
+        ).close()
+        redis.Redis.from_url(REDIS_URL, socket_connect_timeout=2).ping()
+    except (psycopg.OperationalError, redis.RedisError, OSError) as exc:
+        print(
+            f"bench_load: skipped, needs PostgreSQL at 127.0.0.1:5432 and Redis at 127.0.0.1:6379 ({exc})"
+        )
+        return 0
+    configs = [
+        ("one process (Redis)", 1, "redis"),
+        ("two processes, Redis", 2, "redis"),
+        ("two processes, database", 2, "database"),
+        ("two processes, nothing shared", 2, "off"),
+    ]
+    print(
+        f"({ANNOTATORS} annotators thinking {THINK_S[0]:g}..{THINK_S[1]:g} s, {CANDIDATES} candidates, "
+        f"256x256 demo world, {SECONDS:g} s per configuration, PostgreSQL; keypress = answer + next query)"
+    )
+    p95_one = None
+    failed = False
+    for name, processes, sharing in configs:
+        tally, lost, setup_s, (before, after) = configuration(processes, sharing)
+        ms = tally.keypress_ms
+        p50, p95 = statistics.median(ms) if ms else float("nan"), percentile(ms, 95)
+        if processes == 1:
+            p95_one = p95
+            target = f"target p95 <= {TARGET_P95_MS:g} ms {verdict(p95, TARGET_P95_MS)}"
+        elif sharing == "off":
+            assert p95_one is not None
+            target = f"{p95 / p95_one:.2f}x one process's p95 (for comparison: every belief not held is replayed)"
+        else:
+            assert p95_one is not None
+            ratio = p95 / p95_one
+            target = f"{ratio:.2f}x one process's p95, target <= {TWO_OVER_ONE:g}x {verdict(ratio, TWO_OVER_ONE)}"
+        print(
+            f"keypress-to-next-pair, {name}: p50 {p50:.1f} ms, p95 {p95:.1f} ms over {len(ms)} keypresses; "
+            f"answers lost {lost}, errors {len(tally.errors)}; {target} "
+            f"(sessions made in {setup_s:.1f} s; load average {before:.1f} -> {after:.1f} on {os.cpu_count()} cores)",
+            flush=True,
+        )
+        for e in tally.errors[:3]:
+            print(f"  error: {e}")
+        failed |= lost > 0 or bool(tally.errors)
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
