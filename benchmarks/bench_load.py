@@ -20,7 +20,10 @@ and, where used, a Redis key prefix of its own (127.0.0.1:6379):
 Printed per configuration: p50 / p95, keypresses, errors (any non-2xx or failed
 request) and answers lost (acknowledged with 201 but missing from the session's
 export afterwards); targets: p95 <= 150 ms on one process, two processes' p95 no
-more than 1.2x one process's. The machine's load average is printed beside them.
+more than 1.2x one process's. The machine's load average is printed beside them,
+and the CPU time the server processes (with their belief workers) spent per
+keypress: on a shared, loaded machine the latencies follow the load, while the
+CPU per keypress says what each configuration costs, whatever else runs.
 """
 
 from __future__ import annotations
@@ -125,7 +128,11 @@ async def annotate(
 
 async def run_load(urls: list[str], sessions: list[dict[str, Any]]) -> Tally:
     tally = Tally()
-    limits = httpx.Limits(max_connections=ANNOTATORS, max_keepalive_connections=ANNOTATORS)
+    # Idle connections are dropped before uvicorn's 5 s keep-alive ends: reusing one the server
+    # is closing at that moment fails the request (a proxy's upstream keep-alive does the same).
+    limits = httpx.Limits(
+        max_connections=ANNOTATORS, max_keepalive_connections=ANNOTATORS, keepalive_expiry=2.0
+    )
     clients = [httpx.AsyncClient(base_url=u, timeout=60.0, limits=limits) for u in urls]
     try:
         pick = RoundRobin(clients)
@@ -189,7 +196,30 @@ def lost_answers(api: httpx.Client, tally: Tally) -> int:
     return lost
 
 
-def configuration(processes: int, sharing: str) -> tuple[Tally, int, float, tuple[float, float]]:
+def cpu_seconds(pids: list[int]) -> float:
+    """User + system CPU seconds of these processes and their children so far (Linux /proc)."""
+    total = 0.0
+    tick = os.sysconf("SC_CLK_TCK")
+    seen = set()
+    todo = list(pids)
+    while todo:
+        pid = todo.pop()
+        if pid in seen:
+            continue
+        seen.add(pid)
+        try:
+            fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+            total += (int(fields[11]) + int(fields[12])) / tick
+            children = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
+        except OSError:
+            continue  # gone meanwhile
+        todo.extend(int(c) for c in children)
+    return total
+
+
+def configuration(
+    processes: int, sharing: str
+) -> tuple[Tally, int, float, tuple[float, float], float]:
     """Run the load on ``processes`` servers sharing chain states by ``sharing``."""
     with ExitStack() as stack:
         tmp = Path(stack.enter_context(tempfile.TemporaryDirectory()))
@@ -211,10 +241,11 @@ def configuration(processes: int, sharing: str) -> tuple[Tally, int, float, tupl
         t0 = time.perf_counter()
         sessions = make_sessions(api, scene)
         setup_s = time.perf_counter() - t0
-        load_before = os.getloadavg()[0]
+        pids = [s.process.pid for s in servers if s.process is not None]
+        load_before, cpu_before = os.getloadavg()[0], cpu_seconds(pids)
         tally = asyncio.run(run_load([s.url for s in servers], sessions))
-        load_after = os.getloadavg()[0]
-        return tally, lost_answers(api, tally), setup_s, (load_before, load_after)
+        load_after, cpu = os.getloadavg()[0], cpu_seconds(pids) - cpu_before
+        return tally, lost_answers(api, tally), setup_s, (load_before, load_after), cpu
 
 
 def percentile(values: list[float], q: float) -> float:
@@ -249,7 +280,7 @@ def main() -> int:
     p95_one = None
     failed = False
     for name, processes, sharing in configs:
-        tally, lost, setup_s, (before, after) = configuration(processes, sharing)
+        tally, lost, setup_s, (before, after), cpu = configuration(processes, sharing)
         ms = tally.keypress_ms
         p50, p95 = statistics.median(ms) if ms else float("nan"), percentile(ms, 95)
         if processes == 1:
@@ -264,7 +295,8 @@ def main() -> int:
             target = f"{ratio:.2f}x one process's p95, target <= {TWO_OVER_ONE:g}x {verdict(ratio, TWO_OVER_ONE)}"
         print(
             f"keypress-to-next-pair, {name}: p50 {p50:.1f} ms, p95 {p95:.1f} ms over {len(ms)} keypresses; "
-            f"answers lost {lost}, errors {len(tally.errors)}; {target} "
+            f"answers lost {lost}, errors {len(tally.errors)}; {target}; "
+            f"server CPU {1000.0 * cpu / max(len(ms), 1):.0f} ms per keypress "
             f"(sessions made in {setup_s:.1f} s; load average {before:.1f} -> {after:.1f} on {os.cpu_count()} cores)",
             flush=True,
         )
