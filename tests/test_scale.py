@@ -22,6 +22,7 @@ import numpy as np
 import pytest
 import redis
 
+from backend.learning import LearnerConfig
 from backend.services.beliefs import BeliefStep, HeldBeliefs
 from backend.world.demo import demo_world
 from backend.world.formats import npz_bytes
@@ -82,10 +83,11 @@ def two_servers(
 
 
 def _replayed(export: dict[str, Any]) -> dict[str, Any]:
-    """The belief's summary after the exported answers, replayed here from the prior."""
+    """The belief's summary after the exported answers, replayed here from the prior with the
+    session's own learner."""
     session = export["session"]
-    groups = list(session["features"])
-    features = np.array([[c["features"][g] for g in groups] for c in export["candidates"]])
+    names = list(session["feature_names"])
+    features = np.array([[c["features"][g] for g in names] for c in export["candidates"]])
     pairs = {q["query_id"]: (q["a_index"], q["b_index"]) for q in export["queries"]}
     answers = tuple((*pairs[a["query_id"]], a["choice"]) for a in export["answers"])
     step = BeliefStep(
@@ -93,7 +95,9 @@ def _replayed(export: dict[str, Any]) -> dict[str, Any]:
         features=features,
         answers=answers,
         seed=session["seed"],
-        group_names=tuple(groups),
+        group_names=tuple(names),
+        learner=LearnerConfig.from_dict(session["learner"]),
+        mode=session["mode"],
     )
     return HeldBeliefs().run(step).summary
 
@@ -146,7 +150,8 @@ def test_two_processes_serve_each_others_scenes_sessions_costmaps_and_plans(
             assert weights[0] == weights[1]
             export = a.get(f"/api/sessions/{s['id']}/export").json()
             assert len(export["answers"]) == len(CHOICES)
-            assert export["answers"][-1]["weights"] == weights[0]
+            last = export["answers"][-1]["weights"]  # an answer's weights: the endpoint's part
+            assert last == {k: weights[0][k] for k in last}
             assert _same_weights(weights[0], _replayed(export))
             if "STEALTHNAV_REDIS_PREFIX" in sharing_env:  # each answer's chain state is there
                 client = redis.Redis.from_url(REDIS_URL)

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import redis
 
+from backend.learning import LearnerConfig
 from backend.services.beliefs import BeliefStep, HeldBeliefs, Selection
 from backend.store import make_engine, make_session_factory, upgrade_database
 from backend.store.chains import ChainSharing, ChainStore, RedisChainStore
@@ -52,7 +53,8 @@ def _database_with_a_session(url: str) -> None:
         db.add(LabelSession(id=SESSION, scene_id="5" * 32, annotator="a", mode="traversability",
                             start_x=0, start_y=0, goal_x=0, goal_y=0, adversary_x=None,
                             adversary_y=None, n_requested=8, acquisition="mutual_information",
-                            seed=9, token_hash="", features=list(GROUPS), message=None))  # fmt: skip
+                            seed=9, token_hash="", features=list(GROUPS), message=None,
+                            learner=LearnerConfig.thesis().to_dict()))  # fmt: skip
         db.commit()
     engine.dispose()
 
