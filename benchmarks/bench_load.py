@@ -114,7 +114,8 @@ async def annotate(
             acked.add(answer.json()["answer_id"])
             nxt = await pick().get(f"/api/sessions/{sid}/query")
         except httpx.HTTPError as exc:
-            tally.errors.append(f"{type(exc).__name__}: {exc}")
+            where = f"{exc.request.method} {exc.request.url.path}" if exc.request else "?"
+            tally.errors.append(f"{type(exc).__name__} on {where}: {exc}")
             return
         if nxt.status_code == 409:  # every pair asked: the session is complete
             tally.keypress_ms.append((time.perf_counter() - t0) * 1000.0)
