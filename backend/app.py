@@ -23,6 +23,9 @@ from fastapi.concurrency import run_in_threadpool
 from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session
 
+import backend
+from backend import __version__
+from backend.api.logs import JsonLogFormatter, TextLogFormatter
 from backend.api.main import create_api
 from backend.config import Settings, get_settings
 from backend.services import scenes, sessions
@@ -92,11 +95,11 @@ def settings_with(**overrides: Any) -> Settings:
     return Settings(**{k: v for k, v in overrides.items() if v is not None})
 
 
-def configure_logging() -> None:
-    logging.basicConfig(
-        level=logging.INFO,
-        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
-    )
+def configure_logging(log_format: str = "json") -> None:
+    """Log lines (ours and uvicorn's) at INFO to stderr, each with its request's id."""
+    handler = logging.StreamHandler()
+    handler.setFormatter(JsonLogFormatter() if log_format == "json" else TextLogFormatter())
+    logging.basicConfig(level=logging.INFO, handlers=[handler], force=True)
 
 
 def serve(
@@ -107,7 +110,6 @@ def serve(
     viewer_port: int | None = None,
 ) -> None:
     """Migrate, load the demo scene if there is none, and serve until interrupted."""
-    configure_logging()
     settings = settings_with(
         host=host,
         port=port,
@@ -115,13 +117,16 @@ def serve(
         viewer_port=viewer_port,
         live_viewer=True,
     )
+    configure_logging(settings.log_format)
     app = create_app(settings)
     log.info(
-        "serving http://%s:%d (data in %s, database %s)",
+        "serving http://%s:%d (data in %s, database %s; stealthnav %s from %s)",
         settings.host,
         settings.port,
         settings.data_dir.resolve(),
         _redacted(settings.resolved_database_url),
+        __version__,
+        Path(backend.__file__).parent,
     )
     uvicorn.run(
         app,

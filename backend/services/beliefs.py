@@ -26,6 +26,7 @@ speculated (tests, small tools).
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import multiprocessing
 import queue
@@ -38,8 +39,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from backend.learning import SamplingBelief, select_query
+from backend.learning import LearnerConfig, SamplingBelief, select_batch, select_query
 from backend.lru import LruCache
+from backend.services import metrics
 from backend.store.chains import ChainSharing, ChainStore
 
 SPECULATED = ("a", "b", "skip")
@@ -52,18 +54,52 @@ Answer = tuple[int, int, str]
 
 @dataclass(frozen=True)
 class Selection:
-    """Ask for the next pair after a step: by ``acquisition``, never a pair of ``asked``."""
+    """Ask for the next pair after a step: by ``acquisition``, never a pair of ``asked``.
+
+    With a ``batch`` method, queries come in batches of ``batch_size``: the queries at
+    indices ``[s, s + batch_size)`` (``s`` a multiple of the size) are the batch chosen
+    by :func:`backend.learning.select_batch` from the belief after the first ``s``
+    answers, asked in its order while the belief goes on learning from each answer.
+    The batch is chosen again, the same, for each of its queries: a replay after a
+    restart asks the same pairs.
+    """
 
     acquisition: str
     asked: tuple[tuple[int, int], ...]
     """The pairs already asked, each (i, j) with i < j, sorted."""
     index: int
     """The position of the query to select (it seeds the acquisition's randomness)."""
+    batch: str | None = None
+    """None: one pair at a time; else a :data:`backend.learning.BATCH_METHODS` method."""
+    batch_size: int = 1
 
     @classmethod
-    def of(cls, acquisition: str, asked: Iterable[Iterable[int]], index: int) -> Selection:
+    def of(
+        cls,
+        acquisition: str,
+        asked: Iterable[Iterable[int]],
+        index: int,
+        *,
+        batch: str | None = None,
+        batch_size: int = 1,
+    ) -> Selection:
         pairs = sorted({tuple(sorted(int(x) for x in p)) for p in asked})
-        return cls(str(acquisition), tuple((p[0], p[1]) for p in pairs), int(index))
+        return cls(
+            str(acquisition),
+            tuple((p[0], p[1]) for p in pairs),
+            int(index),
+            None if batch is None else str(batch),
+            int(batch_size) if batch is not None else 1,
+        )
+
+    @classmethod
+    def of_learner(
+        cls, learner: LearnerConfig, asked: Iterable[Iterable[int]], index: int
+    ) -> Selection:
+        """The selection ``learner`` makes (its acquisition and batches)."""
+        return cls.of(
+            learner.acquisition, asked, index, batch=learner.batch, batch_size=learner.batch_size
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,7 +108,8 @@ class BeliefStep:
 
     The belief after ``answers`` (all of the session's, oldest first) over the
     candidates' ``features``, from the prior and ``seed``, and, with ``select``,
-    the next pair. Deterministic from these fields alone.
+    the next pair, by the session's ``learner`` (its belief, in ``mode``). Deterministic
+    from these fields alone.
     """
 
     session_id: str
@@ -83,6 +120,13 @@ class BeliefStep:
     group_names: tuple[str, ...]
     """The G feature names, for the summary."""
     select: Selection | None = None
+    learner: LearnerConfig = field(default_factory=LearnerConfig.thesis)
+    """The session's learner: its belief (features, annotator model) and selection."""
+    mode: str = "traversability"
+    """The session's mode (a concealment belief ties the costs of the hidden features)."""
+    times: tuple[float | None, ...] = ()
+    """Seconds each answer took (None where unknown), as evidence when the learner's user
+    model takes response times; empty otherwise."""
 
     def __post_init__(self) -> None:
         # Plain ints and strings: numpy scalars would make equal keys differ across processes.
@@ -92,27 +136,30 @@ class BeliefStep:
         object.__setattr__(self, "features", np.asarray(self.features, np.float64))
         object.__setattr__(self, "seed", int(self.seed))
         object.__setattr__(self, "group_names", tuple(str(g) for g in self.group_names))
+        object.__setattr__(self, "mode", str(self.mode))
+        object.__setattr__(
+            self, "times", tuple(None if t is None else float(t) for t in self.times)
+        )
 
     @property
-    def key(self) -> tuple[tuple[Answer, ...], Selection | None]:
+    def key(self) -> tuple[tuple[Answer, ...], Selection | None, tuple[float | None, ...]]:
         """What tells two steps of one session apart."""
-        return (self.answers, self.select)
+        return (self.answers, self.select, self.times)
 
     def chain_key(self, n: int | None = None) -> str:
         """The shared chain state's key after the first ``n`` answers (all by default)."""
         answers = self.answers if n is None else self.answers[:n]
-        digest = hashlib.sha256(repr((self.seed, answers)).encode()).hexdigest()[:32]
+        times = self.times[: len(answers)]
+        digest = hashlib.sha256(repr((self.seed, answers, times)).encode()).hexdigest()[:32]
         return f"{self.session_id}:{digest}"
 
     def then(self, answer: Answer, select: Selection | None) -> BeliefStep:
-        """The step after one more answer."""
-        return BeliefStep(
-            session_id=self.session_id,
-            features=self.features,
+        """The step after one more answer (of unknown response time)."""
+        return dataclasses.replace(
+            self,
             answers=(*self.answers, answer),
-            seed=self.seed,
-            group_names=self.group_names,
             select=select,
+            times=(*self.times, None) if self.times else (),
         )
 
 
@@ -126,9 +173,87 @@ class StepResult:
     """The acquisition's pair (i, j), or None when every pair was asked (or none was asked for)."""
 
 
+def _times(step: BeliefStep, n: int) -> list[float | None] | None:
+    """The response times of the step's first ``n`` answers, or None when none is known."""
+    return list(step.times[:n]) if step.times else None
+
+
 def _prior(step: BeliefStep) -> SamplingBelief:
-    """The session's belief before any answer (its configuration and seed)."""
-    return SamplingBelief(step.features.shape[1], seed=step.seed)
+    """The session's belief before any answer (its learner's configuration and seed)."""
+    return step.learner.belief(step.features.shape[1], seed=step.seed, mode=step.mode)
+
+
+def _summary(step: BeliefStep, belief: SamplingBelief) -> dict[str, Any]:
+    """The belief's summary, with the weights to plan with and the annotator model's spread.
+
+    Beside :meth:`SamplingBelief.summary`: ``weights`` (the learner's weights for a
+    costmap, :meth:`LearnerConfig.weights`, in feature order), ``beta_mean`` /
+    ``beta_std`` (the rationality's posterior) and ``equal_margin_mean`` /
+    ``equal_margin_std`` (the "about equal" margin's; 0 without "equal").
+
+    With metres features ``convergence`` is measured from the prior: a belief in
+    costs has every sample in the negative orthant, so the samples' mean resultant
+    length (:attr:`SamplingBelief.convergence`) starts near 0.94 before any answer
+    and would read as collapsed at once. The share of the way from the prior's
+    resultant length to 1, ``(R - R0) / (1 - R0)``, is 0 before any answer and 1
+    for a collapsed belief, as the thesis's (whose prior's R0 is about 0) is.
+    """
+    out = dict(belief.summary(list(step.group_names)))
+    if step.learner.relative:
+        r0 = _prior(step).update(step.features, []).convergence  # exact prior draws: cheap
+        out["convergence"] = float(
+            min(1.0, max(0.0, (belief.convergence - r0) / max(1.0 - r0, 1e-12)))
+        )
+    beta = belief.beta_samples
+    margin = belief.delta_samples if belief.user.weak else np.zeros(1)
+    out["weights"] = [float(v) for v in step.learner.weights(belief)]
+    out["beta_mean"] = float(beta.mean())
+    out["beta_std"] = float(beta.std())
+    out["equal_margin_mean"] = float(margin.mean())
+    out["equal_margin_std"] = float(margin.std())
+    return out
+
+
+def _next_pair(
+    step: BeliefStep, belief: SamplingBelief, select: Selection, asked: set[frozenset[int]]
+) -> tuple[int, int]:
+    """The pair to ask at ``select.index``: the acquisition's best, or the batch's next."""
+    if select.batch is not None and select.batch_size > 1:
+        start = select.index - select.index % select.batch_size
+        if start < select.index and start <= len(step.answers):
+            # Later in a batch: the batch chosen at its start, from the belief then.
+            later = {frozenset((i, j)) for i, j, _ in step.answers[start:]}
+            asked_then = asked - later
+            times = list(step.times[:start]) if step.times else None
+            then = belief.update(step.features, list(step.answers[:start]), times)
+            k = step.features.shape[0]
+            size = min(select.batch_size, k * (k - 1) // 2 - len(asked_then))
+            batch = select_batch(
+                step.features, then, size, acquisition=select.acquisition,
+                method=select.batch, asked=asked_then,
+                rng=np.random.default_rng([step.seed, start, 1]),
+            )  # fmt: skip
+            offset = select.index - start
+            if offset < len(batch) and frozenset(batch[offset]) not in asked:
+                return batch[offset]
+        else:
+            # A batch starts here: its first pair is the batch's best.
+            k = step.features.shape[0]
+            size = min(select.batch_size, k * (k - 1) // 2 - len(asked))
+            batch = select_batch(
+                step.features, belief, size, acquisition=select.acquisition,
+                method=select.batch, asked=asked,
+                rng=np.random.default_rng([step.seed, select.index, 1]),
+            )  # fmt: skip
+            return batch[0]
+    i, j = select_query(
+        step.features,
+        belief,
+        acquisition=select.acquisition,
+        asked=asked,
+        rng=np.random.default_rng([step.seed, select.index, 1]),
+    )
+    return (int(i), int(j))
 
 
 @dataclass
@@ -176,7 +301,9 @@ class HeldBeliefs:
         if data is None:
             return None
         try:
-            return _prior(step).from_chain(step.features, list(step.answers[:n]), data)
+            return _prior(step).from_chain(
+                step.features, list(step.answers[:n]), data, _times(step, n)
+            )
         except ValueError:
             return None  # made by other code or settings: the answers decide, replay them
 
@@ -199,7 +326,10 @@ class HeldBeliefs:
                     break
         if base is None:
             base = _prior(step)
-        belief = base if known == n == base.n_answers else base.update(step.features, answers)
+        if known == n == base.n_answers:
+            belief = base
+        else:
+            belief = base.update(step.features, answers, _times(step, n))
         if self.shared is not None and n > 0 and belief is not base:
             self.shared.put(
                 step.chain_key(),
@@ -221,15 +351,8 @@ class HeldBeliefs:
             k = step.features.shape[0]
             asked = {frozenset(p) for p in select.asked}
             if len(asked) < k * (k - 1) // 2:
-                i, j = select_query(
-                    step.features,
-                    belief,
-                    acquisition=select.acquisition,
-                    asked=asked,
-                    rng=np.random.default_rng([step.seed, select.index, 1]),
-                )
-                pair = (int(i), int(j))
-        return StepResult(summary=belief.summary(list(step.group_names)), pair=pair)
+                pair = _next_pair(step, belief, select, asked)
+        return StepResult(summary=_summary(step, belief), pair=pair)
 
     def forget(self, session_id: str | None = None) -> None:
         if session_id is None:
@@ -304,6 +427,11 @@ class _Slot:
         (self._high if urgent else self._low).put((task_id, kind, args))
         return future
 
+    def pending(self) -> int:
+        """Tasks sent to the worker whose result has not come back."""
+        with self._lock:
+            return len(self._futures)
+
     def drop(self, futures: Sequence[Future[Any]]) -> None:
         """Tell the worker to skip these queued speculative tasks (their results go unused)."""
         ids = [f.task_id for f in futures if not f.done()]  # type: ignore[attr-defined]
@@ -369,6 +497,7 @@ class BeliefPool:
         Runs on the session's worker (or here, without workers); a result speculated
         for exactly this step is taken instead of computing it again.
         """
+        metrics.BELIEF_STEPS.inc()
         slot = self._slot(step.session_id)
         if slot is None:
             return self._local.run(step)
@@ -380,7 +509,10 @@ class BeliefPool:
                 self._speculative.pop(step.session_id, None)
                 slot.drop([f for f in branches.values() if f is not ready])
         if ready is not None and not ready.cancelled():
+            metrics.SPECULATION_HITS.inc()
             return ready.result()
+        if branches:
+            metrics.SPECULATION_MISSES.inc()
         return slot.submit("step", (step,), urgent=True).result()
 
     def speculate(self, before: BeliefStep, pair: tuple[int, int], select: Selection) -> None:
@@ -391,9 +523,12 @@ class BeliefPool:
         ``pair``).
         """
         slot = self._slot(before.session_id)
-        if slot is None:
+        if slot is None or before.learner.user_model.response_time:
+            # With response times as evidence, a step depends on how long the answer takes,
+            # which cannot be known ahead.
             return
         futures = {}
+        metrics.SPECULATIONS.inc(len(SPECULATED))
         for choice in SPECULATED:
             branch = before.then((int(pair[0]), int(pair[1]), choice), select)
             futures[branch.key] = slot.submit("step", (branch,), urgent=False)
@@ -401,6 +536,10 @@ class BeliefPool:
             stale = self._speculative.get(before.session_id, {})
             self._speculative[before.session_id] = futures
         slot.drop(list(stale.values()))
+
+    def queue_depth(self) -> int:
+        """Belief tasks (asked for or speculative) queued or running in the workers."""
+        return sum(slot.pending() for slot in list(self._slots))
 
     def is_speculating(self, session_id: str) -> bool:
         with self._spec_lock:
