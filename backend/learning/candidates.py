@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -42,6 +42,9 @@ from backend.planning.inflation import InflationParams
 from backend.planning.passability import check_standing, standing_values
 from backend.robot.trajectory import resample_to_grid
 from backend.world import World
+
+if TYPE_CHECKING:  # for the annotation only: the configuration builds beliefs, not candidates
+    from backend.learning.config import LearnerConfig
 
 
 @dataclass(frozen=True)
@@ -453,3 +456,34 @@ def given_candidates(
         Trajectory(cells=chain, points=world.grid.cells_to_points(chain), features=feats[n])
         for n, chain in enumerate(chains)
     ]
+
+
+def learner_candidates(
+    world: World,
+    start: ArrayLike,
+    goal: ArrayLike,
+    config: LearnerConfig,
+    *,
+    mode: str = "traversability",
+    k: int = 15,
+    seed: int = 0,
+    sight: Any = None,
+) -> CandidateSet:
+    """The candidates a learner of ``config`` compares: its features' kind, its group cover.
+
+    The one recipe for a session's (or a study's shared) candidate set, so that
+    the features a belief or a pooled model of ``config`` reads are those the
+    annotators were shown. ``sight`` is the adversary's Visibility (needed for
+    concealment; thesis features read its gamma, metres features all of it).
+    """
+    return make_candidates(
+        world,
+        start,
+        goal,
+        k=k,
+        seed=seed,
+        mode=mode,
+        gamma=sight,
+        features=config.features,
+        cover_groups=config.cover_groups,
+    )

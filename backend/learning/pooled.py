@@ -1,0 +1,703 @@
+"""One model of a study's annotators: a pooled belief that learns whom to trust.
+
+A study shows every annotator the same candidate set, so all their answers
+speak about one set of weights ``w``. Pooling them naively (:func:`fit_naive`:
+one belief, one rationality) lets a careless annotator, who clicks at random,
+drag the weights as far as a careful one. :func:`fit_pooled` instead fits a
+hierarchical mixture (the crowd-labelling view of Dawid & Skene, "Maximum
+Likelihood Estimation of Observer Error-Rates Using the EM Algorithm", 1979,
+and of Raykar et al., "Learning from Crowds", JMLR 2010, with the rationality
+per annotator of Ghosal et al., AAAI 2023):
+
+- every annotator ``j`` is either *careful* or *random*, a priori careful with
+  probability :data:`PRIOR_CAREFUL`;
+- a careful annotator answers by the learner's own user model (the belief's
+  likelihood, :class:`~backend.learning.belief.SamplingBelief`, with its lapse
+  and "about equal" margin) at a rationality ``beta_j`` of their own
+  (log-normal prior around the configuration's ``beta``), and the margin
+  ``delta_j`` of their own when the configuration infers it;
+- a random annotator's answers say nothing about ``w``: they follow the
+  annotator's own frequencies of "a", "b" (and "equal") whatever the pair,
+  with a uniform Dirichlet prior on them (so an annotator who always clicks
+  "a" is as random as one who clicks either at random).
+
+The annotator's class is summed out, so the posterior over ``(w, beta_j,
+delta_j)`` is sampled by Metropolis-within-Gibbs on many chains side by side:
+``w`` moves given the scalars (a random walk shaped by the chains' covariance,
+as the belief's sampler does), then every annotator's scalars move at once,
+accepted annotator by annotator (given ``w`` they are independent). An
+annotator's *reliability* is the posterior probability that they are careful
+(Rao-Blackwellised: the mean over the samples of that probability given the
+sample); their *lapse* is the posterior share of their answers that are random
+clicks. A random annotator's answers thus hardly move ``w``, and a careful one
+counts fully.
+
+Everything is deterministic from (features, answers, configuration, seed).
+Response times are not used here.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.special import gammaln
+
+from backend.learning.belief import (
+    _LOG_BETA_PRIOR_SD,
+    _LOG_DELTA_PRIOR_SD,
+    TARGET_ACCEPTANCE,
+    uniform_on_sphere,
+)
+from backend.learning.config import LearnerConfig
+from backend.learning.query import Answer
+
+CHOICE_NAMES: tuple[str, ...] = ("a", "b", "equal")
+"""The code of an answer's choice: 0 = A preferred, 1 = B preferred, 2 = about equal."""
+PRIOR_CAREFUL = 0.8
+"""A priori probability that an annotator answers by the user model rather than at random."""
+CAREFUL_LOG_BETA_SD = 0.5
+"""Spread (log units) of a careful annotator's rationality around the configuration's beta:
+from about beta / e to beta * e (k = 10 to 50 on a person's scale of 20); an annotator whose
+answers need a rationality far below that is better explained as answering at random."""
+_SIGMA_RANGE = (1e-3, 5.0)
+_ADAPT_EVERY = 10
+_SHRINKAGE = 0.1
+
+
+@dataclass(frozen=True)
+class SamplerSchedule:
+    """How long the pooled sampler runs: ``chains`` chains, ``burn_in`` adapting
+    iterations, then ``draws`` recorded states ``thin`` iterations apart each."""
+
+    chains: int = 250
+    burn_in: int = 150
+    draws: int = 2
+    thin: int = 20
+
+    @property
+    def n_samples(self) -> int:
+        return self.chains * self.draws
+
+
+DEFAULT_SCHEDULE = SamplerSchedule()
+INDIVIDUAL_SCHEDULE = SamplerSchedule(chains=150, burn_in=120, draws=2, thin=15)
+"""An annotator's own posterior: fewer answers, fewer chains suffice."""
+
+
+@dataclass(frozen=True)
+class AnnotatorAnswers:
+    """One annotator's answers in a study."""
+
+    name: str
+    """The annotator (unique within the study)."""
+    pairs: NDArray[np.int64]
+    """(n, 2) candidate indices (a, b) into the study's shared set, as shown (A, B)."""
+    choices: NDArray[np.int64]
+    """(n,) 0 = a preferred, 1 = b preferred, 2 = "about equal" (skips left out)."""
+
+    def __post_init__(self) -> None:
+        pairs = np.asarray(self.pairs, np.int64).reshape(-1, 2)
+        choices = np.asarray(self.choices, np.int64).reshape(-1)
+        if pairs.shape[0] != choices.shape[0]:
+            raise ValueError(
+                f"Annotator {self.name!r} has {pairs.shape[0]} pairs but {choices.shape[0]} choices."
+            )
+        if choices.size and (choices.min() < 0 or choices.max() > 2):
+            raise ValueError(
+                f"Annotator {self.name!r}: a choice is 0 (a), 1 (b) or 2 (equal); "
+                f"got {sorted(set(choices.tolist()))}."
+            )
+        object.__setattr__(self, "pairs", pairs)
+        object.__setattr__(self, "choices", choices)
+
+    @property
+    def n(self) -> int:
+        """How many answers."""
+        return int(self.choices.shape[0])
+
+    def answers(self) -> list[Answer]:
+        """The answers as the belief takes them: ``(i, j, "a" | "b" | "equal")``."""
+        return [
+            Answer(int(i), int(j), CHOICE_NAMES[int(c)])
+            for (i, j), c in zip(self.pairs, self.choices, strict=True)
+        ]
+
+    @classmethod
+    def of(cls, name: str, answers: Sequence[tuple[int, int, str | int]]) -> AnnotatorAnswers:
+        """From ``(a, b, choice)`` tuples, choice a name ("a", "b", "equal"; "skip" is dropped) or a code."""
+        kept = [(a, b, c) for a, b, c in answers if c != "skip"]
+        codes = [CHOICE_NAMES.index(c) if isinstance(c, str) else int(c) for _, _, c in kept]
+        pairs = np.array([(a, b) for a, b, _ in kept], np.int64).reshape(-1, 2)
+        return cls(name, pairs, np.array(codes, np.int64))
+
+
+@dataclass(frozen=True)
+class PooledModel:
+    """The weights a study's answers teach, and how far each annotator was trusted."""
+
+    mean: NDArray[np.float64]
+    """(d,) posterior mean weights, unit norm (the convention of ``SamplingBelief.mean``)."""
+    std: NDArray[np.float64]
+    """(d,) per-feature standard deviation of the posterior samples."""
+    reliability: dict[str, float]
+    """Per annotator, in [0, 1]: the posterior probability that they answer by the model, not at random."""
+    rationality: dict[str, float]
+    """Per annotator, the inferred rationality beta (posterior geometric mean)."""
+    lapse: dict[str, float]
+    """Per annotator, the inferred share of their answers that are random clicks."""
+    individual: dict[str, NDArray[np.float64]]
+    """Per annotator, the posterior mean weights of their own answers alone (unit norm)."""
+    n_answers: int
+    """Answers pooled (skips left out)."""
+    uninformed_groups: tuple[int, ...]
+    """Features no candidate varies: no answer informs them."""
+    weights: NDArray[np.float64]
+    """(d,) the weights to plan with (:meth:`LearnerConfig.weights` of the posterior)."""
+    samples: NDArray[np.float64]
+    """(M, d) the posterior samples of the weights, unit norm."""
+    n_annotators: int = 0
+    """Annotators pooled (those with at least one answer)."""
+
+
+@dataclass(frozen=True)
+class _Fit:
+    """The sampler's result: samples of w and of each annotator's scalars."""
+
+    samples: NDArray[np.float64]
+    """(M, d) unit weights."""
+    log_beta: NDArray[np.float64]
+    """(M, J)."""
+    careful: NDArray[np.float64]
+    """(M, J) probability of "careful" given each sample (1 without the mixture)."""
+    acceptance: float
+
+
+def _unit_mean(samples: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The normalised mean of unit samples, or their principal axis when they cancel
+    (as :attr:`SamplingBelief.mean` has it)."""
+    m = samples.mean(axis=0)
+    norm = float(np.linalg.norm(m))
+    if norm > 1e-12:
+        return m / norm
+    _, vectors = np.linalg.eigh(samples.T @ samples)
+    axis = vectors[:, -1]
+    return axis if axis[np.argmax(np.abs(axis))] > 0 else -axis
+
+
+class _Posterior:
+    """The belief's own likelihood, answer by answer, for many annotators at once.
+
+    A :class:`SamplingBelief` of the configuration supplies the subspace the
+    weights live in, the prior over them, the margins of each answer and the
+    log-likelihood of margins; its log-likelihood sums independent answers, so
+    a margin given as its own column is one answer's log-probability (the
+    scalar priors it adds are taken off again).
+    """
+
+    def __init__(
+        self,
+        features: NDArray[np.float64],
+        groups: Sequence[AnnotatorAnswers],
+        config: LearnerConfig,
+        *,
+        seed: int,
+        mode: str | None,
+        infer_beta: bool,
+        careful_prior: bool = False,
+    ) -> None:
+        um = config.user_model
+        um = replace(um, infer_beta=infer_beta, response_time=False)
+        cfg = replace(config, user_model=um)
+        self.belief = cfg.belief(features.shape[1], seed=seed, n_samples=1, mode=mode).update(
+            features, []
+        )
+        b = self.belief
+        self.basis: NDArray[np.float64] = b._basis
+        self.relative = b.relative
+        self.infer_beta = infer_beta
+        self.beta_sd = CAREFUL_LOG_BETA_SD if careful_prior else _LOG_BETA_PRIOR_SD
+        self.infer_delta = b.infer_delta
+        self.beta0 = b.user.beta
+        self.delta0 = b.user.delta
+        self.outcomes = len(b.user.outcomes)
+        rows = features @ self.basis
+        answers: list[Answer] = []
+        owner: list[int] = []
+        for j, g in enumerate(groups):
+            got = g.answers()
+            answers += got
+            owner += [j] * len(got)
+        b._times = [None] * len(answers)  # the relative evidence reads a time per answer
+        self.evidence = b._evidence(rows, answers)
+        owner_a = np.array(owner, np.intp)
+        choices = np.array([a.choice for a in answers])
+        self.strict_owner = owner_a[(choices == "a") | (choices == "b")]
+        self.equal_owner = owner_a[choices == "equal"]
+        n_groups = len(groups)
+        self.strict_sum = np.zeros((self.strict_owner.size, n_groups))
+        self.strict_sum[np.arange(self.strict_owner.size), self.strict_owner] = 1.0
+        self.equal_sum = np.zeros((self.equal_owner.size, n_groups))
+        self.equal_sum[np.arange(self.equal_owner.size), self.equal_owner] = 1.0
+        # The random annotator: the sequence's Dirichlet-multinomial probability.
+        k = self.outcomes
+        self.null = np.array(
+            [
+                gammaln(k)
+                - gammaln(g.n + k)
+                + sum(gammaln(np.sum(g.choices == c) + 1.0) for c in range(k))
+                for g in groups
+            ]
+        )
+        self.n_groups = n_groups
+
+    def prior_points(self, rng: np.random.Generator, c: int) -> NDArray[np.float64]:
+        """(c, r) chain points drawn from the prior."""
+        r = self.basis.shape[1]
+        if self.relative:
+            return rng.standard_normal((c, r)) @ self.belief._prior_chol.T
+        return uniform_on_sphere(rng, (c,), r)
+
+    def radial(self, v: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(C,) prior log density of chain points and (C, r) their unit directions."""
+        return self.belief._radial(v)
+
+    def margins(self, direction: NDArray[np.float64]) -> tuple[Any, Any]:
+        """Every answer's margins at each chain's direction (the belief's orientation)."""
+        return self.belief._margins(direction, self.evidence)
+
+    def per_group(
+        self,
+        x: NDArray[np.float64],
+        y: NDArray[np.float64],
+        log_beta: NDArray[np.float64],
+        log_delta: NDArray[np.float64] | None,
+    ) -> NDArray[np.float64]:
+        """(C, J) each annotator's log-likelihood at each chain's (w, beta_j, delta_j)."""
+        b = self.belief
+        c = log_beta.shape[0]
+        out = np.zeros((c, self.n_groups))
+        for margins, owner, summer, strict in (
+            (x, self.strict_owner, self.strict_sum, True),
+            (y, self.equal_owner, self.equal_sum, False),
+        ):
+            n = owner.size
+            if n == 0:
+                continue
+            lb = log_beta[:, owner]  # (C, n)
+            ld = None if log_delta is None else log_delta[:, owner]
+            if self.relative:
+                # (n, C) margins: one answer per column of a single row.
+                flat = margins.reshape(1, n * c)
+                lb_f = lb.T.reshape(-1)
+                ld_f = None if ld is None else ld.T.reshape(-1)
+                empty = np.zeros((0, n * c))
+                sx, sy = (flat, empty) if strict else (empty, flat)
+                ll = b._loglik_margins(sx, sy, lb_f, ld_f) - b._scalar_prior(lb_f, ld_f)
+                per = np.asarray(ll).reshape(n, c).T
+            else:
+                flat = margins.reshape(c * n, 1)
+                lb_f = lb.reshape(-1)
+                ld_f = None if ld is None else ld.reshape(-1)
+                empty = np.zeros((c * n, 0))
+                sx, sy = (flat, empty) if strict else (empty, flat)
+                ll = b._loglik_margins(sx, sy, lb_f, ld_f) - b._scalar_prior(lb_f, ld_f)
+                per = np.asarray(ll).reshape(c, n)
+            out += per @ summer
+        return out
+
+    def scalar_prior(
+        self, log_beta: NDArray[np.float64], log_delta: NDArray[np.float64] | None
+    ) -> NDArray[np.float64]:
+        """(C, J) log prior density of each annotator's inferred rationality and margin."""
+        out = np.zeros(log_beta.shape)
+        if self.infer_beta:
+            out -= 0.5 * ((log_beta - math.log(self.beta0)) / self.beta_sd) ** 2
+        if log_delta is not None:
+            out -= 0.5 * ((log_delta - math.log(self.delta0)) / _LOG_DELTA_PRIOR_SD) ** 2
+        return out
+
+    def directions(self, v: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(..., d) unit weights of chain points ``v`` (..., r)."""
+        return self.belief._direction(v) @ self.basis.T
+
+
+def _shape(z: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Cholesky factor of the chains' covariance, shrunk towards isotropy."""
+    c, r = z.shape
+    if c <= r:
+        return np.eye(r) / math.sqrt(r)
+    cov = np.cov(z.T).reshape(r, r)
+    iso = max(float(np.trace(cov)) / r, 1e-12)
+    cov = (1.0 - _SHRINKAGE) * cov + _SHRINKAGE * iso * np.eye(r)
+    return np.linalg.cholesky(cov + 1e-12 * np.eye(r))
+
+
+def _tune(sigma: float, accepted: int, total: int) -> float:
+    rate = accepted / max(total, 1)
+    return float(np.clip(sigma * math.exp(2.0 * (rate - TARGET_ACCEPTANCE)), *_SIGMA_RANGE))
+
+
+def _resample(rng: np.random.Generator, log_w: NDArray[np.float64]) -> NDArray[np.intp]:
+    """Systematic resampling: (C,) chain indices drawn in proportion to ``exp(log_w)``."""
+    c = log_w.shape[0]
+    w = np.exp(log_w - log_w.max())
+    cum = np.cumsum(w / w.sum())
+    cum[-1] = 1.0
+    return np.searchsorted(cum, (rng.random() + np.arange(c)) / c).astype(np.intp)
+
+
+def _sample(
+    post: _Posterior, rng: np.random.Generator, schedule: SamplerSchedule, mixture: bool
+) -> _Fit:
+    """Metropolis-within-Gibbs over (w, beta_j, delta_j) with each annotator's class summed out."""
+    c, j_n = schedule.chains, post.n_groups
+    v = post.prior_points(rng, c)
+    per_scalars = post.infer_beta
+    if per_scalars:
+        log_beta = math.log(post.beta0) + post.beta_sd * rng.standard_normal((c, j_n))
+    else:
+        log_beta = np.full((c, j_n), math.log(post.beta0))
+    log_delta = None
+    if post.infer_delta:
+        log_delta = math.log(post.delta0) + _LOG_DELTA_PRIOR_SD * rng.standard_normal((c, j_n))
+    log_prior_careful = math.log(PRIOR_CAREFUL)
+    log_prior_random = math.log1p(-PRIOR_CAREFUL) + post.null
+
+    def combine(ll: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(C, J) each annotator's likelihood with their class summed out."""
+        if not mixture:
+            return ll
+        return np.logaddexp(log_prior_careful + ll, log_prior_random)
+
+    radial, direction = post.radial(v)
+    x, y = post.margins(direction)
+    ll = post.per_group(x, y, log_beta, log_delta)
+    prior_s = post.scalar_prior(log_beta, log_delta)
+    sigma, sigma_s = 0.5, 0.3
+    shape = _shape(v)
+    n_iter = schedule.burn_in + schedule.draws * schedule.thin
+    n_stages = max(1, schedule.burn_in // _ADAPT_EVERY)
+    n_anneal = max(1, (2 * n_stages) // 3)
+    tau = 0.0
+    out_w: list[NDArray[np.float64]] = []
+    out_lb: list[NDArray[np.float64]] = []
+    out_care: list[NDArray[np.float64]] = []
+    acc_w = acc_s = 0
+    rec_acc = rec_total = 0
+    for t in range(n_iter):
+        if t < schedule.burn_in and t % _ADAPT_EVERY == 0:
+            # Annealed start: the likelihood comes in by powers, the chains resampled by
+            # each power's increment (sequential Monte Carlo), so that every chain finds
+            # the posterior's mode however far from the prior it is.
+            stage = t // _ADAPT_EVERY
+            new_tau = min(1.0, ((stage + 1) / n_anneal) ** 3)
+            if new_tau > tau:
+                idx = _resample(rng, (new_tau - tau) * combine(ll).sum(axis=1))
+                v, radial, ll, prior_s, log_beta = (
+                    v[idx],
+                    radial[idx],
+                    ll[idx],
+                    prior_s[idx],
+                    log_beta[idx],
+                )
+                if log_delta is not None:
+                    log_delta = log_delta[idx]
+                x, y = (x[:, idx], y[:, idx]) if post.relative else (x[idx], y[idx])
+                tau = new_tau
+        # w given the scalars.
+        prop = v + sigma * (rng.standard_normal(v.shape) @ shape.T)
+        radial_p, dir_p = post.radial(prop)
+        x_p, y_p = post.margins(dir_p)
+        ll_p = post.per_group(x_p, y_p, log_beta, log_delta)
+        cur = radial + tau * combine(ll).sum(axis=1)
+        new = radial_p + tau * combine(ll_p).sum(axis=1)
+        accept = np.log(rng.random(c)) < new - cur
+        v[accept] = prop[accept]
+        radial[accept] = radial_p[accept]
+        ll[accept] = ll_p[accept]
+        if post.relative:
+            x[:, accept] = x_p[:, accept]
+            y[:, accept] = y_p[:, accept]
+        else:
+            x[accept] = x_p[accept]
+            y[accept] = y_p[accept]
+        n_acc = int(accept.sum())
+        acc_w += n_acc
+        # Each annotator's scalars given w: independent, accepted one by one.
+        if per_scalars or log_delta is not None:
+            lb_p = log_beta + sigma_s * rng.standard_normal((c, j_n)) if per_scalars else log_beta
+            ld_p = None
+            if log_delta is not None:
+                ld_p = log_delta + sigma_s * rng.standard_normal((c, j_n))
+            ll_s = post.per_group(x, y, lb_p, ld_p)
+            prior_p = post.scalar_prior(lb_p, ld_p)
+            gain = tau * (combine(ll_s) - combine(ll)) + prior_p - prior_s
+            ok = np.log(rng.random((c, j_n))) < gain
+            log_beta = np.where(ok, lb_p, log_beta)
+            if log_delta is not None and ld_p is not None:
+                log_delta = np.where(ok, ld_p, log_delta)
+            ll = np.where(ok, ll_s, ll)
+            prior_s = np.where(ok, prior_p, prior_s)
+            acc_s += int(ok.sum())
+        if t < schedule.burn_in:
+            if (t + 1) % _ADAPT_EVERY == 0:
+                sigma = _tune(sigma, acc_w, _ADAPT_EVERY * c)
+                sigma_s = _tune(sigma_s, acc_s, _ADAPT_EVERY * c * j_n)
+                acc_w = acc_s = 0
+                shape = _shape(v)
+            continue
+        rec_acc += n_acc
+        rec_total += c
+        k = t - schedule.burn_in + 1
+        if k % schedule.thin == 0:
+            out_w.append(post.directions(v))
+            out_lb.append(log_beta.copy())
+            if mixture:
+                care = log_prior_careful + ll
+                out_care.append(1.0 / (1.0 + np.exp(np.clip(log_prior_random - care, -700, 700))))
+            else:
+                out_care.append(np.ones((c, j_n)))
+    return _Fit(
+        samples=np.concatenate(out_w),
+        log_beta=np.concatenate(out_lb),
+        careful=np.concatenate(out_care),
+        acceptance=rec_acc / max(rec_total, 1),
+    )
+
+
+def _check(features: Any, annotators: Sequence[AnnotatorAnswers]) -> NDArray[np.float64]:
+    phi = np.asarray(features, np.float64)
+    if phi.ndim != 2 or phi.shape[0] < 2:
+        raise ValueError(f"features must be a (K >= 2, d) array; got shape {phi.shape}.")
+    if not np.all(np.isfinite(phi)):
+        raise ValueError("features must be finite numbers.")
+    names = [a.name for a in annotators]
+    if len(set(names)) != len(names):
+        raise ValueError("Each annotator of a study needs a name of their own.")
+    k = phi.shape[0]
+    for a in annotators:
+        if a.n and (a.pairs.min() < 0 or a.pairs.max() >= k):
+            raise ValueError(
+                f"Annotator {a.name!r} names a candidate outside the study's {k} (0..{k - 1})."
+            )
+        if a.n and np.any(a.pairs[:, 0] == a.pairs[:, 1]):
+            raise ValueError(f"Annotator {a.name!r} compares a candidate with itself.")
+    return phi
+
+
+class _Samples:
+    """Samples and mean, as :meth:`LearnerConfig.weights` reads a belief."""
+
+    def __init__(self, samples: NDArray[np.float64]) -> None:
+        self.samples = samples
+        self.mean = _unit_mean(samples)
+
+
+def _individual(
+    phi: NDArray[np.float64],
+    annotators: Sequence[AnnotatorAnswers],
+    config: LearnerConfig,
+    seed: int,
+    mode: str | None,
+    schedule: SamplerSchedule,
+) -> dict[str, NDArray[np.float64]]:
+    """Each annotator's own posterior mean under the configuration's learner."""
+    out = {}
+    for n, a in enumerate(annotators):
+        post = _Posterior(
+            phi, [a], config, seed=seed, mode=mode, infer_beta=config.user_model.infer_beta
+        )
+        if a.n == 0:
+            out[a.name] = _unit_mean(post.directions(post.prior_points(_rng(seed, 0, n, 3), 200)))
+            continue
+        fit = _sample(post, _rng(seed, a.n, n, 1), schedule, mixture=False)
+        out[a.name] = _unit_mean(fit.samples)
+    return out
+
+
+def _rng(seed: int, n_answers: int, *tags: int) -> np.random.Generator:
+    return np.random.default_rng([int(seed), int(n_answers), *tags])
+
+
+def _model(
+    phi: NDArray[np.float64],
+    annotators: Sequence[AnnotatorAnswers],
+    config: LearnerConfig,
+    fit: _Fit,
+    post: _Posterior,
+    individual: dict[str, NDArray[np.float64]],
+    lapse_of_model: float,
+) -> PooledModel:
+    samples = fit.samples
+    samples.setflags(write=False)
+    careful = fit.careful.mean(axis=0)
+    beta = np.exp(fit.log_beta.mean(axis=0))
+    names = [a.name for a in annotators]
+    return PooledModel(
+        mean=_unit_mean(samples),
+        std=samples.std(axis=0),
+        reliability={n: float(careful[k]) for k, n in enumerate(names)},
+        rationality={n: float(beta[k]) for k, n in enumerate(names)},
+        lapse={
+            n: float((1.0 - careful[k]) + careful[k] * lapse_of_model) for k, n in enumerate(names)
+        },
+        individual=individual,
+        n_answers=int(sum(a.n for a in annotators)),
+        uninformed_groups=post.belief.uninformed_groups,
+        weights=np.asarray(config.weights(_Samples(samples)), np.float64),
+        samples=samples,
+        n_annotators=sum(a.n > 0 for a in annotators),
+    )
+
+
+def fit_pooled(
+    features: Any,
+    annotators: Sequence[AnnotatorAnswers],
+    config: LearnerConfig,
+    *,
+    seed: int = 0,
+    mode: str | None = None,
+    schedule: SamplerSchedule = DEFAULT_SCHEDULE,
+    individual: bool = True,
+) -> PooledModel:
+    """The pooled model of a study's answers: one ``w``, a rationality and a class per annotator.
+
+    Parameters
+    ----------
+    features
+        (K, d) the study's shared candidates' features, as
+        :func:`~backend.learning.candidates.learner_candidates`
+        (or a session of ``config``) computes them.
+    annotators
+        Every annotator's answers (an annotator without answers is reported with
+        the prior's reliability and does not move the weights).
+    config
+        The learner: features' kind, user model (its ``beta`` centres every
+        annotator's rationality prior, its lapse is a careful annotator's).
+    seed
+        Seeds every random number of the fit.
+    mode
+        "traversability" or "concealment" (concealment ties the hidden features'
+        costs a priori, as a session's belief does).
+    individual
+        Also fit each annotator's own posterior (:attr:`PooledModel.individual`;
+        empty otherwise).
+
+    Examples
+    --------
+    >>> phi = np.array([[1.0, 0.0], [0.0, 1.0], [0.5, 0.5]])
+    >>> a = AnnotatorAnswers("ann", np.array([[0, 1]] * 6), np.zeros(6, np.int64))
+    >>> m = fit_pooled(phi, [a], LearnerConfig.thesis())
+    >>> bool(m.mean[0] > m.mean[1]), m.n_answers
+    (True, 6)
+    """
+    phi = _check(features, annotators)
+    post = _Posterior(
+        phi, annotators, config, seed=seed, mode=mode, infer_beta=True, careful_prior=True
+    )
+    n = sum(a.n for a in annotators)
+    fit = _sample(post, _rng(seed, n, 0), schedule, mixture=True)
+    ind = (
+        _individual(phi, annotators, config, seed, mode, INDIVIDUAL_SCHEDULE) if individual else {}
+    )
+    return _model(phi, annotators, config, fit, post, ind, config.user_model.lapse)
+
+
+def fit_naive(
+    features: Any,
+    annotators: Sequence[AnnotatorAnswers],
+    config: LearnerConfig,
+    *,
+    seed: int = 0,
+    mode: str | None = None,
+    schedule: SamplerSchedule = DEFAULT_SCHEDULE,
+    individual: bool = True,
+) -> PooledModel:
+    """Every answer in one belief with one rationality, trusting every annotator alike.
+
+    The baseline :func:`fit_pooled` is measured against: the configuration's
+    learner over all the answers as if one annotator gave them. Reliability is 1
+    for everyone; rationality and lapse are the one belief's.
+    """
+    phi = _check(features, annotators)
+    merged = AnnotatorAnswers(
+        "all",
+        np.concatenate([a.pairs for a in annotators]).reshape(-1, 2)
+        if annotators
+        else np.zeros((0, 2), np.int64),
+        np.concatenate([a.choices for a in annotators]) if annotators else np.zeros(0, np.int64),
+    )
+    post = _Posterior(
+        phi, [merged], config, seed=seed, mode=mode, infer_beta=config.user_model.infer_beta
+    )
+    fit = _sample(post, _rng(seed, merged.n, 2), schedule, mixture=False)
+    ind = (
+        _individual(phi, annotators, config, seed, mode, INDIVIDUAL_SCHEDULE) if individual else {}
+    )
+    beta = float(np.exp(fit.log_beta.mean()))
+    samples = fit.samples
+    samples.setflags(write=False)
+    names = [a.name for a in annotators]
+    return PooledModel(
+        mean=_unit_mean(samples),
+        std=samples.std(axis=0),
+        reliability={n: 1.0 for n in names},
+        rationality={n: beta for n in names},
+        lapse={n: config.user_model.lapse for n in names},
+        individual=ind,
+        n_answers=merged.n,
+        uninformed_groups=post.belief.uninformed_groups,
+        weights=np.asarray(config.weights(_Samples(samples)), np.float64),
+        samples=samples,
+        n_annotators=sum(a.n > 0 for a in annotators),
+    )
+
+
+def pooled_curve(
+    features: Any,
+    answers_in_time_order: Sequence[tuple[str, int, int, int]],
+    config: LearnerConfig,
+    *,
+    seed: int = 0,
+    every: int = 1,
+    mode: str | None = None,
+    schedule: SamplerSchedule = DEFAULT_SCHEDULE,
+) -> list[PooledModel]:
+    """The pooled model after every ``every`` answers (and after the last), oldest first.
+
+    ``answers_in_time_order`` holds ``(annotator, a, b, choice)`` in the order
+    the answers were given (choice coded as in :class:`AnnotatorAnswers`; the annotators
+    in the order of their first answer). Each
+    point is :func:`fit_pooled` of the answers so far (without the individual
+    fits), so the curve's last point is the study's pooled model.
+    """
+    every = int(every)
+    if every < 1:
+        raise ValueError(f"every must be at least 1; got {every}.")
+    rows = list(answers_in_time_order)
+    order: list[str] = []
+    for name, *_ in rows:
+        if name not in order:
+            order.append(name)
+    ends = list(range(every, len(rows) + 1, every))
+    if rows and (not ends or ends[-1] != len(rows)):
+        ends.append(len(rows))
+    out = []
+    for end in ends:
+        upto = rows[:end]
+        groups = [
+            AnnotatorAnswers.of(name, [(a, b, c) for n, a, b, c in upto if n == name])
+            for name in order
+        ]
+        groups = [g for g in groups if g.n]
+        out.append(
+            fit_pooled(
+                features, groups, config, seed=seed, mode=mode, schedule=schedule, individual=False
+            )
+        )
+    return out

@@ -1,0 +1,134 @@
+"""The pooled model of a study: whom it trusts, how little a random annotator moves it, determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from backend.learning.config import LearnerConfig
+from backend.learning.pooled import (
+    AnnotatorAnswers,
+    PooledModel,
+    fit_naive,
+    fit_pooled,
+    pooled_curve,
+)
+
+K, D = 12, 4
+TRUE = -np.array([1.0, 1.6, 2.2, 3.0])
+"""Minus costs per metre of four features (metres features: the relative model)."""
+
+
+def _phi() -> np.ndarray:
+    return np.random.default_rng(5).uniform(10.0, 80.0, (K, D))
+
+
+def _annotator(name: str, seed: int, *, careless: bool = False, n: int = 25) -> AnnotatorAnswers:
+    """A person judging the paths' costs (relative difference, k = 30, lapse 0.05, 2 % "equal"),
+    or one clicking A or B at random."""
+    phi = _phi()
+    cost = -(phi @ TRUE)
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        i, j = (int(v) for v in rng.choice(K, 2, replace=False))
+        rel = (cost[j] - cost[i]) / min(cost[i], cost[j])
+        if careless or rng.random() < 0.05:
+            choice = int(rng.integers(2))
+        elif abs(rel) < 0.02:
+            choice = 2
+        else:
+            choice = 0 if rng.random() < 1.0 / (1.0 + np.exp(-30.0 * rel)) else 1
+        out.append((i, j, choice))
+    return AnnotatorAnswers.of(name, out)
+
+
+def _cos(a: np.ndarray, b: np.ndarray) -> float:
+    return float(a @ b / (np.linalg.norm(a) * np.linalg.norm(b)))
+
+
+@pytest.fixture(scope="module")
+def study() -> dict[str, PooledModel]:
+    careful = [_annotator(f"careful{n}", n) for n in range(3)]
+    careless = [_annotator(f"random{n}", 50 + n, careless=True) for n in range(2)]
+    cfg, phi = LearnerConfig.default(), _phi()
+    return {
+        "pooled": fit_pooled(phi, careful + careless, cfg, individual=False),
+        "pooled_careful": fit_pooled(phi, careful, cfg, individual=False),
+        "naive": fit_naive(phi, careful + careless, cfg, individual=False),
+        "naive_careful": fit_naive(phi, careful, cfg, individual=False),
+    }
+
+
+def test_random_annotators_get_low_reliability(study: dict[str, PooledModel]) -> None:
+    rel = study["pooled"].reliability
+    assert min(rel["careful0"], rel["careful1"], rel["careful2"]) > 0.9
+    assert max(rel["random0"], rel["random1"]) < 0.2
+    lapse = study["pooled"].lapse
+    assert max(lapse["careful0"], lapse["careful1"], lapse["careful2"]) < 0.2
+    assert min(lapse["random0"], lapse["random1"]) > 0.8
+    for r in rel.values():
+        assert 0.0 <= r <= 1.0
+
+
+def test_random_annotators_hardly_move_the_pooled_weights(study: dict[str, PooledModel]) -> None:
+    pooled_drag = 1.0 - _cos(study["pooled"].mean, study["pooled_careful"].mean)
+    naive_drag = 1.0 - _cos(study["naive"].mean, study["naive_careful"].mean)
+    assert pooled_drag < 2e-3
+    assert pooled_drag < naive_drag / 3.0
+    # Both pools of the careful alone are one and the same model (every annotator trusted).
+    assert _cos(study["pooled_careful"].mean, study["naive_careful"].mean) > 0.999
+
+
+def test_the_model_reports_what_it_pooled(study: dict[str, PooledModel]) -> None:
+    m = study["pooled"]
+    assert m.n_answers == 5 * 25 and m.n_annotators == 5
+    assert m.mean.shape == m.std.shape == m.weights.shape == (D,)
+    assert np.linalg.norm(m.mean) == pytest.approx(1.0)
+    assert (m.weights < 0).all()  # metres weights: every metre costs
+    assert m.uninformed_groups == ()
+    assert set(m.rationality) == set(m.reliability) == set(m.lapse)
+    assert study["naive"].reliability == dict.fromkeys(m.reliability, 1.0)
+
+
+def test_a_careful_annotator_alone_gives_about_their_own_belief() -> None:
+    cfg, phi = LearnerConfig.default(), _phi()
+    ann = _annotator("careful0", 0)
+    belief = cfg.belief(D, seed=0).update(phi, ann.answers())
+    m = fit_pooled(phi, [ann], cfg)
+    assert _cos(m.mean, belief.mean) > 0.999
+    assert _cos(m.individual["careful0"], belief.mean) > 0.999
+    assert m.reliability["careful0"] > 0.95
+
+
+def test_the_fit_is_deterministic_from_answers_and_seed() -> None:
+    cfg, phi = LearnerConfig.thesis(), _phi() / _phi().sum(axis=1, keepdims=True)
+    anns = [_annotator("a", 1, n=10), _annotator("b", 2, careless=True, n=10)]
+    one = fit_pooled(phi, anns, cfg, seed=3, individual=False)
+    two = fit_pooled(phi, anns, cfg, seed=3, individual=False)
+    assert np.array_equal(one.samples, two.samples) and one.reliability == two.reliability
+    other = fit_pooled(phi, anns, cfg, seed=4, individual=False)
+    assert not np.array_equal(one.samples, other.samples)
+
+
+def test_the_curve_ends_with_the_pooled_model() -> None:
+    cfg, phi = LearnerConfig.default(), _phi()
+    a, b = _annotator("a", 1, n=6), _annotator("b", 2, n=5)
+    timeline = [("a", *a.pairs[k], a.choices[k]) for k in range(6)]
+    timeline[3:3] = [("b", *b.pairs[k], b.choices[k]) for k in range(5)]
+    curve = pooled_curve(phi, timeline, cfg, seed=1, every=4)
+    assert [m.n_answers for m in curve] == [4, 8, 11]
+    last = fit_pooled(phi, [a, b], cfg, seed=1, individual=False)
+    assert np.array_equal(curve[-1].samples, last.samples)
+    with pytest.raises(ValueError, match="every"):
+        pooled_curve(phi, timeline, cfg, every=0)
+
+
+def test_bad_answers_are_refused_with_a_sentence() -> None:
+    cfg, phi = LearnerConfig.default(), _phi()
+    with pytest.raises(ValueError, match="outside the study"):
+        fit_pooled(phi, [AnnotatorAnswers.of("x", [(0, K, "a")])], cfg)
+    with pytest.raises(ValueError, match="name of their own"):
+        fit_pooled(phi, [_annotator("x", 1, n=2), _annotator("x", 2, n=2)], cfg)
+    with pytest.raises(ValueError, match="choice"):
+        AnnotatorAnswers("x", np.array([[0, 1]]), np.array([3]))
