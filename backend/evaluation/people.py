@@ -37,7 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from backend.learning.candidates import make_candidates
+from backend.learning.candidates import learner_candidates
 from backend.learning.config import LearnerConfig
 from backend.learning.optimizer import select_batch, select_query
 from backend.learning.person import PersonLikeAnnotator, PersonNoise
@@ -168,6 +168,42 @@ def _plan_metrics(setup: SessionSetup, costmap: Any, truth: Any) -> dict[str, An
     return path_metrics(setup.world, cells, costmap=truth, visible=visible)
 
 
+def mission_score(
+    setup: SessionSetup,
+    config: LearnerConfig,
+    weights: NDArray[np.float64],
+    uninformed: Sequence[int] = (),
+    *,
+    truth: Any = None,
+    true_plan: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The mission planned on learned ``weights``, scored on the person's costmap.
+
+    Returns ``{"failed": bool}`` and, unless the plan failed, ``"regret"``
+    (traversability: the planned path's cost over the true-weight plan's, minus
+    one) or ``"gap"`` (concealment: its share in sight minus the true-weight
+    plan's, in points). ``truth`` and ``true_plan`` (the person's costmap and its
+    plan's metrics) are made when not given.
+    """
+    if truth is None:
+        truth = setup.true_costmap()
+    if true_plan is None:
+        true_plan = _plan_metrics(setup, truth, truth)
+        if true_plan is None or true_plan["cost"] is None:
+            raise ValueError("The person's own costmap has no path for this mission.")
+    costmap = learned_costmap(setup, config, weights, uninformed)
+    m = _plan_metrics(setup, costmap, truth)
+    row: dict[str, Any] = {"failed": m is None or m["cost"] is None}
+    if not row["failed"] and m is not None:
+        if setup.mode == "traversability":
+            row["regret"] = float(m["cost"] / true_plan["cost"] - 1.0)
+        else:
+            row["gap"] = 100.0 * float(
+                m["unconcealed_fraction"] - true_plan["unconcealed_fraction"]
+            )
+    return row
+
+
 def run_session(
     setup: SessionSetup,
     config: LearnerConfig,
@@ -193,17 +229,15 @@ def run_session(
     """
     truth = setup.true_costmap()
     person = PersonLikeAnnotator.from_costmap(setup.judged_costmap(), noise, seed=seed)
-    thesis_sight = None if setup.sight is None else setup.sight.gamma
-    cand = make_candidates(
+    cand = learner_candidates(
         setup.world,
         setup.start,
         setup.goal,
+        config,
         k=candidates,
         seed=seed,
         mode=setup.mode,
-        gamma=setup.sight if config.features == "metres" else thesis_sight,
-        features=config.features,
-        cover_groups=config.cover_groups,
+        sight=setup.sight,
     )
     if len(cand) < 2:
         raise ValueError("Fewer than two candidates: no pair to ask.")
@@ -265,17 +299,9 @@ def run_session(
             ok = ordering_right(learned, true_cost, [g for g in crossed if g not in uninformed])
             right_since = (right_since or n) if ok else None
         if n in checkpoints:
-            costmap = learned_costmap(setup, config, weights, uninformed)
-            m = _plan_metrics(setup, costmap, truth)
-            row: dict[str, Any] = {"failed": m is None or m["cost"] is None}
-            if not row["failed"] and m is not None:
-                if setup.mode == "traversability":
-                    row["regret"] = float(m["cost"] / true_plan["cost"] - 1.0)
-                else:
-                    row["gap"] = 100.0 * float(
-                        m["unconcealed_fraction"] - true_plan["unconcealed_fraction"]
-                    )
-            out["checkpoints"][n] = row
+            out["checkpoints"][n] = mission_score(
+                setup, config, weights, uninformed, truth=truth, true_plan=true_plan
+            )
         if on_answer is not None and informative:
             on_answer(n, (i, j, choice, seconds), belief)
     out["ambiguous"] = ambiguous / max(len(answers), 1)

@@ -169,7 +169,7 @@ class _Fit:
     """The sampler's result: samples of w and of each annotator's scalars."""
 
     samples: NDArray[np.float64]
-    """(M, d) unit weights."""
+    """(M, G, d) unit weights of each weight group (one for a pool, one per annotator alone)."""
     log_beta: NDArray[np.float64]
     """(M, J)."""
     careful: NDArray[np.float64]
@@ -197,21 +197,25 @@ class _Posterior:
     log-likelihood of margins; its log-likelihood sums independent answers, so
     a margin given as its own column is one answer's log-probability (the
     scalar priors it adds are taken off again).
+
+    With ``shared`` every annotator's answers speak of one ``w`` (the pool);
+    without, each annotator has a ``w`` of their own (their own posteriors, all
+    sampled side by side in one run).
     """
 
     def __init__(
         self,
         features: NDArray[np.float64],
-        groups: Sequence[AnnotatorAnswers],
+        annotators: Sequence[AnnotatorAnswers],
         config: LearnerConfig,
         *,
         seed: int,
         mode: str | None,
         infer_beta: bool,
         careful_prior: bool = False,
+        shared: bool = True,
     ) -> None:
-        um = config.user_model
-        um = replace(um, infer_beta=infer_beta, response_time=False)
+        um = replace(config.user_model, infer_beta=infer_beta, response_time=False)
         cfg = replace(config, user_model=um)
         self.belief = cfg.belief(features.shape[1], seed=seed, n_samples=1, mode=mode).update(
             features, []
@@ -224,53 +228,67 @@ class _Posterior:
         self.infer_delta = b.infer_delta
         self.beta0 = b.user.beta
         self.delta0 = b.user.delta
-        self.outcomes = len(b.user.outcomes)
+        self.n_annotators = j_n = len(annotators)
+        members = [list(range(j_n))] if shared else [[j] for j in range(j_n)]
+        self.n_w = len(members)
+        self.group_of = np.zeros(j_n, np.intp) if shared else np.arange(j_n)
+        self.member = np.zeros((j_n, self.n_w))
+        self.member[np.arange(j_n), self.group_of] = 1.0
         rows = features @ self.basis
-        answers: list[Answer] = []
-        owner: list[int] = []
-        for j, g in enumerate(groups):
-            got = g.answers()
-            answers += got
-            owner += [j] * len(got)
-        b._times = [None] * len(answers)  # the relative evidence reads a time per answer
-        self.evidence = b._evidence(rows, answers)
-        owner_a = np.array(owner, np.intp)
-        choices = np.array([a.choice for a in answers])
-        self.strict_owner = owner_a[(choices == "a") | (choices == "b")]
-        self.equal_owner = owner_a[choices == "equal"]
-        n_groups = len(groups)
-        self.strict_sum = np.zeros((self.strict_owner.size, n_groups))
+        self.evidence = []
+        strict_owner: list[int] = []
+        equal_owner: list[int] = []
+        for group in members:
+            answers: list[Answer] = []
+            for j in group:
+                got = annotators[j].answers()
+                answers += got
+                strict_owner += [j for a in got if a.choice != "equal"]
+                equal_owner += [j for a in got if a.choice == "equal"]
+            b._times = [None] * len(answers)  # the relative evidence reads a time per answer
+            self.evidence.append(b._evidence(rows, answers))
+        self.strict_owner = np.array(strict_owner, np.intp)
+        self.equal_owner = np.array(equal_owner, np.intp)
+        self.strict_group = self.group_of[self.strict_owner]
+        self.equal_group = self.group_of[self.equal_owner]
+        self.strict_sum = np.zeros((self.strict_owner.size, j_n))
         self.strict_sum[np.arange(self.strict_owner.size), self.strict_owner] = 1.0
-        self.equal_sum = np.zeros((self.equal_owner.size, n_groups))
+        self.equal_sum = np.zeros((self.equal_owner.size, j_n))
         self.equal_sum[np.arange(self.equal_owner.size), self.equal_owner] = 1.0
         # The random annotator: the sequence's Dirichlet-multinomial probability.
-        k = self.outcomes
+        k = len(b.user.outcomes)
         self.null = np.array(
             [
                 gammaln(k)
-                - gammaln(g.n + k)
-                + sum(gammaln(np.sum(g.choices == c) + 1.0) for c in range(k))
-                for g in groups
+                - gammaln(a.n + k)
+                + sum(gammaln(np.sum(a.choices == c) + 1.0) for c in range(k))
+                for a in annotators
             ]
         )
-        self.n_groups = n_groups
 
     def prior_points(self, rng: np.random.Generator, c: int) -> NDArray[np.float64]:
-        """(c, r) chain points drawn from the prior."""
+        """(c, G, r) chain points drawn from the prior, for each of the G weight groups."""
         r = self.basis.shape[1]
         if self.relative:
-            return rng.standard_normal((c, r)) @ self.belief._prior_chol.T
-        return uniform_on_sphere(rng, (c,), r)
+            return rng.standard_normal((c, self.n_w, r)) @ self.belief._prior_chol.T
+        return uniform_on_sphere(rng, (c, self.n_w), r)
 
     def radial(self, v: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """(C,) prior log density of chain points and (C, r) their unit directions."""
-        return self.belief._radial(v)
+        """(C, G) prior log density of chain points (C, G, r) and their (C, G, r) directions."""
+        c, g, r = v.shape
+        prior, direction = self.belief._radial(v.reshape(c * g, r))
+        return prior.reshape(c, g), direction.reshape(c, g, r)
 
     def margins(self, direction: NDArray[np.float64]) -> tuple[Any, Any]:
-        """Every answer's margins at each chain's direction (the belief's orientation)."""
-        return self.belief._margins(direction, self.evidence)
+        """(n_strict, C) and (n_equal, C) margins of every answer at each chain's direction."""
+        xs, ys = [], []
+        for g, ev in enumerate(self.evidence):
+            x, y = self.belief._margins(np.ascontiguousarray(direction[:, g]), ev)
+            xs.append(x if self.relative else x.T)
+            ys.append(y if self.relative else y.T)
+        return np.concatenate(xs), np.concatenate(ys)
 
-    def per_group(
+    def per_annotator(
         self,
         x: NDArray[np.float64],
         y: NDArray[np.float64],
@@ -280,7 +298,11 @@ class _Posterior:
         """(C, J) each annotator's log-likelihood at each chain's (w, beta_j, delta_j)."""
         b = self.belief
         c = log_beta.shape[0]
-        out = np.zeros((c, self.n_groups))
+        lb_t = log_beta.T
+        ld_t = None if log_delta is None else log_delta.T
+        # The belief adds its scalar priors once per column, i.e. per answer: taken off below.
+        prior = np.asarray(b._scalar_prior(lb_t, ld_t)) * np.ones((1, c))
+        out = np.zeros((self.n_annotators, c))
         for margins, owner, summer, strict in (
             (x, self.strict_owner, self.strict_sum, True),
             (y, self.equal_owner, self.equal_sum, False),
@@ -288,27 +310,17 @@ class _Posterior:
             n = owner.size
             if n == 0:
                 continue
-            lb = log_beta[:, owner]  # (C, n)
-            ld = None if log_delta is None else log_delta[:, owner]
-            if self.relative:
-                # (n, C) margins: one answer per column of a single row.
-                flat = margins.reshape(1, n * c)
-                lb_f = lb.T.reshape(-1)
-                ld_f = None if ld is None else ld.T.reshape(-1)
-                empty = np.zeros((0, n * c))
-                sx, sy = (flat, empty) if strict else (empty, flat)
-                ll = b._loglik_margins(sx, sy, lb_f, ld_f) - b._scalar_prior(lb_f, ld_f)
-                per = np.asarray(ll).reshape(n, c).T
-            else:
-                flat = margins.reshape(c * n, 1)
-                lb_f = lb.reshape(-1)
-                ld_f = None if ld is None else ld.reshape(-1)
-                empty = np.zeros((c * n, 0))
-                sx, sy = (flat, empty) if strict else (empty, flat)
-                ll = b._loglik_margins(sx, sy, lb_f, ld_f) - b._scalar_prior(lb_f, ld_f)
-                per = np.asarray(ll).reshape(c, n)
-            out += per @ summer
-        return out
+            # Every (answer, chain) its own column: the relative model reads one answer per
+            # column of a single row, the thesis model one per row of a single column.
+            shape = (1, n * c) if self.relative else (n * c, 1)
+            flat = margins.reshape(shape)
+            empty = np.zeros((0, n * c) if self.relative else (n * c, 0))
+            lb = lb_t[owner].reshape(-1)
+            ld = None if ld_t is None else ld_t[owner].reshape(-1)
+            sx, sy = (flat, empty) if strict else (empty, flat)
+            ll = np.asarray(b._loglik_margins(sx, sy, lb, ld)).reshape(n, c)
+            out += summer.T @ ll - summer.sum(axis=0)[:, None] * prior
+        return out.T
 
     def scalar_prior(
         self, log_beta: NDArray[np.float64], log_delta: NDArray[np.float64] | None
@@ -321,120 +333,133 @@ class _Posterior:
             out -= 0.5 * ((log_delta - math.log(self.delta0)) / _LOG_DELTA_PRIOR_SD) ** 2
         return out
 
-    def directions(self, v: NDArray[np.float64]) -> NDArray[np.float64]:
+    def weights(self, v: NDArray[np.float64]) -> NDArray[np.float64]:
         """(..., d) unit weights of chain points ``v`` (..., r)."""
         return self.belief._direction(v) @ self.basis.T
 
 
-def _shape(z: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Cholesky factor of the chains' covariance, shrunk towards isotropy."""
-    c, r = z.shape
-    if c <= r:
-        return np.eye(r) / math.sqrt(r)
-    cov = np.cov(z.T).reshape(r, r)
-    iso = max(float(np.trace(cov)) / r, 1e-12)
-    cov = (1.0 - _SHRINKAGE) * cov + _SHRINKAGE * iso * np.eye(r)
-    return np.linalg.cholesky(cov + 1e-12 * np.eye(r))
+def _shapes(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(G, r, r) Cholesky factors of each weight group's chain covariance, shrunk to isotropy."""
+    c, g_n, r = v.shape
+    out = np.empty((g_n, r, r))
+    for g in range(g_n):
+        if c <= r:
+            out[g] = np.eye(r) / math.sqrt(r)
+            continue
+        cov = np.cov(v[:, g].T).reshape(r, r)
+        iso = max(float(np.trace(cov)) / r, 1e-12)
+        cov = (1.0 - _SHRINKAGE) * cov + _SHRINKAGE * iso * np.eye(r)
+        out[g] = np.linalg.cholesky(cov + 1e-12 * np.eye(r))
+    return out
 
 
-def _tune(sigma: float, accepted: int, total: int) -> float:
+def _tune(
+    sigma: NDArray[np.float64], accepted: NDArray[np.float64], total: int
+) -> NDArray[np.float64]:
+    """Multiplicative tuning of step sizes towards the target acceptance (frozen after burn-in)."""
     rate = accepted / max(total, 1)
-    return float(np.clip(sigma * math.exp(2.0 * (rate - TARGET_ACCEPTANCE)), *_SIGMA_RANGE))
+    return np.clip(sigma * np.exp(2.0 * (rate - TARGET_ACCEPTANCE)), *_SIGMA_RANGE)
 
 
 def _resample(rng: np.random.Generator, log_w: NDArray[np.float64]) -> NDArray[np.intp]:
-    """Systematic resampling: (C,) chain indices drawn in proportion to ``exp(log_w)``."""
-    c = log_w.shape[0]
-    w = np.exp(log_w - log_w.max())
-    cum = np.cumsum(w / w.sum())
+    """Systematic resampling of each column: (C, G) chain indices drawn in proportion to
+    ``exp(log_w)`` (C, G)."""
+    c, g_n = log_w.shape
+    w = np.exp(log_w - log_w.max(axis=0))
+    cum = np.cumsum(w / w.sum(axis=0), axis=0)
     cum[-1] = 1.0
-    return np.searchsorted(cum, (rng.random() + np.arange(c)) / c).astype(np.intp)
+    u = (rng.random(g_n) + np.arange(c)[:, None]) / c
+    return np.stack([np.searchsorted(cum[:, g], u[:, g]) for g in range(g_n)], axis=1).astype(
+        np.intp
+    )
 
 
 def _sample(
     post: _Posterior, rng: np.random.Generator, schedule: SamplerSchedule, mixture: bool
 ) -> _Fit:
-    """Metropolis-within-Gibbs over (w, beta_j, delta_j) with each annotator's class summed out."""
-    c, j_n = schedule.chains, post.n_groups
+    """Metropolis-within-Gibbs over (w, beta_j, delta_j) with each annotator's class summed out.
+
+    The burn-in is annealed: the likelihood comes in by powers ``tau`` rising to
+    1 over its first two thirds, and at each rise the chains are resampled by
+    the increment's weight (sequential Monte Carlo with Metropolis moves), so
+    that every chain finds the posterior's mode however far from the prior it is.
+    """
+    c, j_n, g_n = schedule.chains, post.n_annotators, post.n_w
     v = post.prior_points(rng, c)
-    per_scalars = post.infer_beta
-    if per_scalars:
-        log_beta = math.log(post.beta0) + post.beta_sd * rng.standard_normal((c, j_n))
-    else:
-        log_beta = np.full((c, j_n), math.log(post.beta0))
+    log_beta = np.full((c, j_n), math.log(post.beta0))
+    if post.infer_beta:
+        log_beta = log_beta + post.beta_sd * rng.standard_normal((c, j_n))
     log_delta = None
     if post.infer_delta:
         log_delta = math.log(post.delta0) + _LOG_DELTA_PRIOR_SD * rng.standard_normal((c, j_n))
-    log_prior_careful = math.log(PRIOR_CAREFUL)
-    log_prior_random = math.log1p(-PRIOR_CAREFUL) + post.null
+    log_careful = math.log(PRIOR_CAREFUL)
+    log_random = math.log1p(-PRIOR_CAREFUL) + post.null
 
     def combine(ll: NDArray[np.float64]) -> NDArray[np.float64]:
         """(C, J) each annotator's likelihood with their class summed out."""
-        if not mixture:
-            return ll
-        return np.logaddexp(log_prior_careful + ll, log_prior_random)
+        return np.logaddexp(log_careful + ll, log_random) if mixture else ll
 
     radial, direction = post.radial(v)
     x, y = post.margins(direction)
-    ll = post.per_group(x, y, log_beta, log_delta)
+    ll = post.per_annotator(x, y, log_beta, log_delta)
     prior_s = post.scalar_prior(log_beta, log_delta)
-    sigma, sigma_s = 0.5, 0.3
-    shape = _shape(v)
+    sigma = np.full(g_n, 0.5)
+    sigma_s = np.full(j_n, 0.3)
+    shapes = _shapes(v)
     n_iter = schedule.burn_in + schedule.draws * schedule.thin
     n_stages = max(1, schedule.burn_in // _ADAPT_EVERY)
     n_anneal = max(1, (2 * n_stages) // 3)
     tau = 0.0
+    moves_scalars = post.infer_beta or log_delta is not None
     out_w: list[NDArray[np.float64]] = []
     out_lb: list[NDArray[np.float64]] = []
     out_care: list[NDArray[np.float64]] = []
-    acc_w = acc_s = 0
+    acc_w = np.zeros(g_n)
+    acc_s = np.zeros(j_n)
     rec_acc = rec_total = 0
+
+    def take(a: NDArray[np.float64], rows: NDArray[np.intp]) -> NDArray[np.float64]:
+        return np.take_along_axis(a, rows, axis=0)
+
     for t in range(n_iter):
         if t < schedule.burn_in and t % _ADAPT_EVERY == 0:
-            # Annealed start: the likelihood comes in by powers, the chains resampled by
-            # each power's increment (sequential Monte Carlo), so that every chain finds
-            # the posterior's mode however far from the prior it is.
-            stage = t // _ADAPT_EVERY
-            new_tau = min(1.0, ((stage + 1) / n_anneal) ** 3)
+            new_tau = min(1.0, ((t // _ADAPT_EVERY + 1) / n_anneal) ** 3)
             if new_tau > tau:
-                idx = _resample(rng, (new_tau - tau) * combine(ll).sum(axis=1))
-                v, radial, ll, prior_s, log_beta = (
-                    v[idx],
-                    radial[idx],
-                    ll[idx],
-                    prior_s[idx],
-                    log_beta[idx],
-                )
+                idx = _resample(rng, (new_tau - tau) * (combine(ll) @ post.member))
+                v = take(v, idx[:, :, None])
+                radial = take(radial, idx)
+                by_annotator = idx[:, post.group_of]
+                ll, prior_s = take(ll, by_annotator), take(prior_s, by_annotator)
+                log_beta = take(log_beta, by_annotator)
                 if log_delta is not None:
-                    log_delta = log_delta[idx]
-                x, y = (x[:, idx], y[:, idx]) if post.relative else (x[idx], y[idx])
+                    log_delta = take(log_delta, by_annotator)
+                x = np.take_along_axis(x, idx.T[post.strict_group], axis=1)
+                y = np.take_along_axis(y, idx.T[post.equal_group], axis=1)
                 tau = new_tau
-        # w given the scalars.
-        prop = v + sigma * (rng.standard_normal(v.shape) @ shape.T)
+        # w given the scalars, each weight group on its own.
+        step = np.einsum("cgr,gsr->cgs", rng.standard_normal(v.shape), shapes)
+        prop = v + sigma[None, :, None] * step
         radial_p, dir_p = post.radial(prop)
         x_p, y_p = post.margins(dir_p)
-        ll_p = post.per_group(x_p, y_p, log_beta, log_delta)
-        cur = radial + tau * combine(ll).sum(axis=1)
-        new = radial_p + tau * combine(ll_p).sum(axis=1)
-        accept = np.log(rng.random(c)) < new - cur
-        v[accept] = prop[accept]
-        radial[accept] = radial_p[accept]
-        ll[accept] = ll_p[accept]
-        if post.relative:
-            x[:, accept] = x_p[:, accept]
-            y[:, accept] = y_p[:, accept]
-        else:
-            x[accept] = x_p[accept]
-            y[accept] = y_p[accept]
-        n_acc = int(accept.sum())
-        acc_w += n_acc
+        ll_p = post.per_annotator(x_p, y_p, log_beta, log_delta)
+        cur = radial + tau * (combine(ll) @ post.member)
+        new = radial_p + tau * (combine(ll_p) @ post.member)
+        accept = np.log(rng.random((c, g_n))) < new - cur
+        v = np.where(accept[:, :, None], prop, v)
+        radial = np.where(accept, radial_p, radial)
+        ll = np.where(accept[:, post.group_of], ll_p, ll)
+        x = np.where(accept.T[post.strict_group], x_p, x)
+        y = np.where(accept.T[post.equal_group], y_p, y)
+        acc_w += accept.sum(axis=0)
         # Each annotator's scalars given w: independent, accepted one by one.
-        if per_scalars or log_delta is not None:
-            lb_p = log_beta + sigma_s * rng.standard_normal((c, j_n)) if per_scalars else log_beta
+        if moves_scalars:
+            lb_p = log_beta
+            if post.infer_beta:
+                lb_p = log_beta + sigma_s * rng.standard_normal((c, j_n))
             ld_p = None
             if log_delta is not None:
                 ld_p = log_delta + sigma_s * rng.standard_normal((c, j_n))
-            ll_s = post.per_group(x, y, lb_p, ld_p)
+            ll_s = post.per_annotator(x, y, lb_p, ld_p)
             prior_p = post.scalar_prior(lb_p, ld_p)
             gain = tau * (combine(ll_s) - combine(ll)) + prior_p - prior_s
             ok = np.log(rng.random((c, j_n))) < gain
@@ -443,23 +468,24 @@ def _sample(
                 log_delta = np.where(ok, ld_p, log_delta)
             ll = np.where(ok, ll_s, ll)
             prior_s = np.where(ok, prior_p, prior_s)
-            acc_s += int(ok.sum())
+            acc_s += ok.sum(axis=0)
         if t < schedule.burn_in:
             if (t + 1) % _ADAPT_EVERY == 0:
                 sigma = _tune(sigma, acc_w, _ADAPT_EVERY * c)
-                sigma_s = _tune(sigma_s, acc_s, _ADAPT_EVERY * c * j_n)
-                acc_w = acc_s = 0
-                shape = _shape(v)
+                sigma_s = _tune(sigma_s, acc_s, _ADAPT_EVERY * c)
+                acc_w[:] = 0
+                acc_s[:] = 0
+                shapes = _shapes(v)
             continue
-        rec_acc += n_acc
-        rec_total += c
+        rec_acc += int(accept.sum())
+        rec_total += accept.size
         k = t - schedule.burn_in + 1
         if k % schedule.thin == 0:
-            out_w.append(post.directions(v))
+            out_w.append(post.weights(v))
             out_lb.append(log_beta.copy())
             if mixture:
-                care = log_prior_careful + ll
-                out_care.append(1.0 / (1.0 + np.exp(np.clip(log_prior_random - care, -700, 700))))
+                care = log_careful + ll
+                out_care.append(1.0 / (1.0 + np.exp(np.clip(log_random - care, -700, 700))))
             else:
                 out_care.append(np.ones((c, j_n)))
     return _Fit(
@@ -506,18 +532,21 @@ def _individual(
     mode: str | None,
     schedule: SamplerSchedule,
 ) -> dict[str, NDArray[np.float64]]:
-    """Each annotator's own posterior mean under the configuration's learner."""
-    out = {}
-    for n, a in enumerate(annotators):
-        post = _Posterior(
-            phi, [a], config, seed=seed, mode=mode, infer_beta=config.user_model.infer_beta
-        )
-        if a.n == 0:
-            out[a.name] = _unit_mean(post.directions(post.prior_points(_rng(seed, 0, n, 3), 200)))
-            continue
-        fit = _sample(post, _rng(seed, a.n, n, 1), schedule, mixture=False)
-        out[a.name] = _unit_mean(fit.samples)
-    return out
+    """Each annotator's own posterior mean under the configuration's learner (all in one run)."""
+    if not annotators:
+        return {}
+    post = _Posterior(
+        phi,
+        annotators,
+        config,
+        seed=seed,
+        mode=mode,
+        infer_beta=config.user_model.infer_beta,
+        shared=False,
+    )
+    n = sum(a.n for a in annotators)
+    fit = _sample(post, _rng(seed, n, 1), schedule, mixture=False)
+    return {a.name: _unit_mean(fit.samples[:, k]) for k, a in enumerate(annotators)}
 
 
 def _rng(seed: int, n_answers: int, *tags: int) -> np.random.Generator:
@@ -533,7 +562,7 @@ def _model(
     individual: dict[str, NDArray[np.float64]],
     lapse_of_model: float,
 ) -> PooledModel:
-    samples = fit.samples
+    samples = fit.samples[:, 0]
     samples.setflags(write=False)
     careful = fit.careful.mean(axis=0)
     beta = np.exp(fit.log_beta.mean(axis=0))
@@ -640,7 +669,7 @@ def fit_naive(
         _individual(phi, annotators, config, seed, mode, INDIVIDUAL_SCHEDULE) if individual else {}
     )
     beta = float(np.exp(fit.log_beta.mean()))
-    samples = fit.samples
+    samples = fit.samples[:, 0]
     samples.setflags(write=False)
     names = [a.name for a in annotators]
     return PooledModel(
