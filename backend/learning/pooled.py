@@ -66,18 +66,22 @@ from about beta / e to beta * e (k = 10 to 50 on a person's scale of 20); an ann
 answers need a rationality far below that is better explained as answering at random."""
 _SIGMA_RANGE = (1e-3, 5.0)
 _ADAPT_EVERY = 10
+_MAX_STAGES = 40
+"""Most powers of the likelihood in the annealed start (the last goes straight to 1)."""
 _SHRINKAGE = 0.1
 
 
 @dataclass(frozen=True)
 class SamplerSchedule:
-    """How long the pooled sampler runs: ``chains`` chains, ``burn_in`` adapting
-    iterations, then ``draws`` recorded states ``thin`` iterations apart each."""
+    """How long the pooled sampler runs: ``chains`` chains, an annealed start of
+    ``moves`` iterations per power of the likelihood, ``burn_in`` adapting iterations,
+    then ``draws`` recorded states ``thin`` iterations apart each."""
 
-    chains: int = 250
-    burn_in: int = 150
-    draws: int = 2
-    thin: int = 20
+    chains: int = 120
+    burn_in: int = 30
+    draws: int = 4
+    thin: int = 10
+    moves: int = 25
 
     @property
     def n_samples(self) -> int:
@@ -85,7 +89,7 @@ class SamplerSchedule:
 
 
 DEFAULT_SCHEDULE = SamplerSchedule()
-INDIVIDUAL_SCHEDULE = SamplerSchedule(chains=150, burn_in=120, draws=2, thin=15)
+INDIVIDUAL_SCHEDULE = SamplerSchedule(chains=100, burn_in=30, draws=4, thin=10, moves=15)
 """An annotator's own posterior: fewer answers, fewer chains suffice."""
 
 
@@ -175,6 +179,8 @@ class _Fit:
     careful: NDArray[np.float64]
     """(M, J) probability of "careful" given each sample (1 without the mixture)."""
     acceptance: float
+    stages: int = 0
+    """Powers of the likelihood the annealed start went through."""
 
 
 def _unit_mean(samples: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -374,125 +380,188 @@ def _resample(rng: np.random.Generator, log_w: NDArray[np.float64]) -> NDArray[n
     )
 
 
+class _Chains:
+    """The state of every chain: points, scalars, margins and likelihoods, moved together."""
+
+    def __init__(
+        self, post: _Posterior, rng: np.random.Generator, chains: int, mixture: bool
+    ) -> None:
+        self.post, self.rng, self.mixture = post, rng, mixture
+        c, j_n, g_n = chains, post.n_annotators, post.n_w
+        self.v = post.prior_points(rng, c)
+        log_beta = np.full((c, j_n), math.log(post.beta0))
+        if post.infer_beta:
+            log_beta = log_beta + post.beta_sd * rng.standard_normal((c, j_n))
+        self.log_beta = log_beta
+        self.log_delta: NDArray[np.float64] | None = None
+        if post.infer_delta:
+            self.log_delta = math.log(post.delta0) + _LOG_DELTA_PRIOR_SD * rng.standard_normal(
+                (c, j_n)
+            )
+        self.log_careful = math.log(PRIOR_CAREFUL)
+        self.log_random = math.log1p(-PRIOR_CAREFUL) + post.null
+        self.radial, direction = post.radial(self.v)
+        self.x, self.y = post.margins(direction)
+        self.ll = post.per_annotator(self.x, self.y, self.log_beta, self.log_delta)
+        self.prior_s = post.scalar_prior(self.log_beta, self.log_delta)
+        self.sigma = np.full(g_n, 0.5)
+        self.sigma_s = np.full(j_n, 0.3)
+        self.shapes = _shapes(self.v)
+        self.acc_w = np.zeros(g_n)
+        self.acc_s = np.zeros(j_n)
+        self.moves = 0
+
+    def combine(self, ll: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(C, J) each annotator's likelihood with their class summed out."""
+        if not self.mixture:
+            return ll
+        return np.logaddexp(self.log_careful + ll, self.log_random)
+
+    def group_loglik(self) -> NDArray[np.float64]:
+        """(C, G) each weight group's log-likelihood at each chain."""
+        return self.combine(self.ll) @ self.post.member
+
+    def careful(self) -> NDArray[np.float64]:
+        """(C, J) the probability that each annotator is careful, given each chain's state."""
+        if not self.mixture:
+            return np.ones(self.ll.shape)
+        gap = np.clip(self.log_random - self.log_careful - self.ll, -700.0, 700.0)
+        return 1.0 / (1.0 + np.exp(gap))
+
+    def resample(self, idx: NDArray[np.intp]) -> None:
+        """Keep chain ``idx[c, g]`` of each weight group as its chain ``c``."""
+        post = self.post
+        take = np.take_along_axis
+        self.v = take(self.v, idx[:, :, None], axis=0)
+        self.radial = take(self.radial, idx, axis=0)
+        by_annotator = idx[:, post.group_of]
+        self.ll = take(self.ll, by_annotator, axis=0)
+        self.prior_s = take(self.prior_s, by_annotator, axis=0)
+        self.log_beta = take(self.log_beta, by_annotator, axis=0)
+        if self.log_delta is not None:
+            self.log_delta = take(self.log_delta, by_annotator, axis=0)
+        self.x = take(self.x, idx.T[post.strict_group], axis=1)
+        self.y = take(self.y, idx.T[post.equal_group], axis=1)
+
+    def step(self, tau: float) -> None:
+        """One Metropolis-within-Gibbs iteration at likelihood power ``tau``."""
+        post, rng = self.post, self.rng
+        c, j_n, g_n = self.ll.shape[0], post.n_annotators, post.n_w
+        # w given the scalars, each weight group on its own.
+        move = np.einsum("cgr,gsr->cgs", rng.standard_normal(self.v.shape), self.shapes)
+        prop = self.v + self.sigma[None, :, None] * move
+        radial_p, dir_p = post.radial(prop)
+        x_p, y_p = post.margins(dir_p)
+        ll_p = post.per_annotator(x_p, y_p, self.log_beta, self.log_delta)
+        cur = self.radial + tau * self.group_loglik()
+        new = radial_p + tau * (self.combine(ll_p) @ post.member)
+        accept = np.log(rng.random((c, g_n))) < new - cur
+        self.v = np.where(accept[:, :, None], prop, self.v)
+        self.radial = np.where(accept, radial_p, self.radial)
+        self.ll = np.where(accept[:, post.group_of], ll_p, self.ll)
+        self.x = np.where(accept.T[post.strict_group], x_p, self.x)
+        self.y = np.where(accept.T[post.equal_group], y_p, self.y)
+        self.acc_w += accept.sum(axis=0)
+        self.moves += 1
+        if not (post.infer_beta or self.log_delta is not None):
+            return
+        # Each annotator's scalars given w: independent, accepted one by one.
+        lb_p = self.log_beta
+        if post.infer_beta:
+            lb_p = self.log_beta + self.sigma_s * rng.standard_normal((c, j_n))
+        ld_p = None
+        if self.log_delta is not None:
+            ld_p = self.log_delta + self.sigma_s * rng.standard_normal((c, j_n))
+        ll_s = post.per_annotator(self.x, self.y, lb_p, ld_p)
+        prior_p = post.scalar_prior(lb_p, ld_p)
+        gain = tau * (self.combine(ll_s) - self.combine(self.ll)) + prior_p - self.prior_s
+        ok = np.log(rng.random((c, j_n))) < gain
+        self.log_beta = np.where(ok, lb_p, self.log_beta)
+        if self.log_delta is not None and ld_p is not None:
+            self.log_delta = np.where(ok, ld_p, self.log_delta)
+        self.ll = np.where(ok, ll_s, self.ll)
+        self.prior_s = np.where(ok, prior_p, self.prior_s)
+        self.acc_s += ok.sum(axis=0)
+
+    def adapt(self) -> None:
+        """Tune the step sizes to the acceptance since the last call; reshape the proposals."""
+        c = self.ll.shape[0]
+        self.sigma = _tune(self.sigma, self.acc_w, self.moves * c)
+        self.sigma_s = _tune(self.sigma_s, self.acc_s, self.moves * c)
+        self.acc_w[:] = 0
+        self.acc_s[:] = 0
+        self.moves = 0
+        self.shapes = _shapes(self.v)
+
+
+def _next_power(loglik: NDArray[np.float64], tau: float) -> float:
+    """The next likelihood power after ``tau``: the largest whose reweighting keeps an effective
+    sample size of half the chains in every weight group (bisection), at most 1."""
+    c = loglik.shape[0]
+
+    def ess(step: float) -> float:
+        log_w = step * loglik
+        w = np.exp(log_w - log_w.max(axis=0))
+        return float(np.min(w.sum(axis=0) ** 2 / (w**2).sum(axis=0)))
+
+    room = 1.0 - tau
+    if ess(room) >= 0.5 * c:
+        return 1.0
+    lo, hi = 0.0, room
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        if ess(mid) >= 0.5 * c:
+            lo = mid
+        else:
+            hi = mid
+    return tau + max(lo, 1e-6 * room)
+
+
 def _sample(
     post: _Posterior, rng: np.random.Generator, schedule: SamplerSchedule, mixture: bool
 ) -> _Fit:
     """Metropolis-within-Gibbs over (w, beta_j, delta_j) with each annotator's class summed out.
 
-    The burn-in is annealed: the likelihood comes in by powers ``tau`` rising to
-    1 over its first two thirds, and at each rise the chains are resampled by
-    the increment's weight (sequential Monte Carlo with Metropolis moves), so
-    that every chain finds the posterior's mode however far from the prior it is.
+    The start is annealed (sequential Monte Carlo with Metropolis moves, Del
+    Moral et al., JRSS B 2006): the likelihood comes in by powers ``tau``
+    rising from 0 to 1, each step as large as keeps half the chains' worth of
+    effective samples; at each step the chains are resampled by the increment's
+    weight and moved ``schedule.moves`` times. So every chain finds the
+    posterior's mode however far from the prior it is. Then ``burn_in``
+    iterations at ``tau = 1`` and the recorded ones.
     """
-    c, j_n, g_n = schedule.chains, post.n_annotators, post.n_w
-    v = post.prior_points(rng, c)
-    log_beta = np.full((c, j_n), math.log(post.beta0))
-    if post.infer_beta:
-        log_beta = log_beta + post.beta_sd * rng.standard_normal((c, j_n))
-    log_delta = None
-    if post.infer_delta:
-        log_delta = math.log(post.delta0) + _LOG_DELTA_PRIOR_SD * rng.standard_normal((c, j_n))
-    log_careful = math.log(PRIOR_CAREFUL)
-    log_random = math.log1p(-PRIOR_CAREFUL) + post.null
-
-    def combine(ll: NDArray[np.float64]) -> NDArray[np.float64]:
-        """(C, J) each annotator's likelihood with their class summed out."""
-        return np.logaddexp(log_careful + ll, log_random) if mixture else ll
-
-    radial, direction = post.radial(v)
-    x, y = post.margins(direction)
-    ll = post.per_annotator(x, y, log_beta, log_delta)
-    prior_s = post.scalar_prior(log_beta, log_delta)
-    sigma = np.full(g_n, 0.5)
-    sigma_s = np.full(j_n, 0.3)
-    shapes = _shapes(v)
-    n_iter = schedule.burn_in + schedule.draws * schedule.thin
-    n_stages = max(1, schedule.burn_in // _ADAPT_EVERY)
-    n_anneal = max(1, (2 * n_stages) // 3)
+    chains = _Chains(post, rng, schedule.chains, mixture)
     tau = 0.0
-    moves_scalars = post.infer_beta or log_delta is not None
-    out_w: list[NDArray[np.float64]] = []
-    out_lb: list[NDArray[np.float64]] = []
-    out_care: list[NDArray[np.float64]] = []
-    acc_w = np.zeros(g_n)
-    acc_s = np.zeros(j_n)
-    rec_acc = rec_total = 0
-
-    def take(a: NDArray[np.float64], rows: NDArray[np.intp]) -> NDArray[np.float64]:
-        return np.take_along_axis(a, rows, axis=0)
-
-    for t in range(n_iter):
-        if t < schedule.burn_in and t % _ADAPT_EVERY == 0:
-            new_tau = min(1.0, ((t // _ADAPT_EVERY + 1) / n_anneal) ** 3)
-            if new_tau > tau:
-                idx = _resample(rng, (new_tau - tau) * (combine(ll) @ post.member))
-                v = take(v, idx[:, :, None])
-                radial = take(radial, idx)
-                by_annotator = idx[:, post.group_of]
-                ll, prior_s = take(ll, by_annotator), take(prior_s, by_annotator)
-                log_beta = take(log_beta, by_annotator)
-                if log_delta is not None:
-                    log_delta = take(log_delta, by_annotator)
-                x = np.take_along_axis(x, idx.T[post.strict_group], axis=1)
-                y = np.take_along_axis(y, idx.T[post.equal_group], axis=1)
-                tau = new_tau
-        # w given the scalars, each weight group on its own.
-        step = np.einsum("cgr,gsr->cgs", rng.standard_normal(v.shape), shapes)
-        prop = v + sigma[None, :, None] * step
-        radial_p, dir_p = post.radial(prop)
-        x_p, y_p = post.margins(dir_p)
-        ll_p = post.per_annotator(x_p, y_p, log_beta, log_delta)
-        cur = radial + tau * (combine(ll) @ post.member)
-        new = radial_p + tau * (combine(ll_p) @ post.member)
-        accept = np.log(rng.random((c, g_n))) < new - cur
-        v = np.where(accept[:, :, None], prop, v)
-        radial = np.where(accept, radial_p, radial)
-        ll = np.where(accept[:, post.group_of], ll_p, ll)
-        x = np.where(accept.T[post.strict_group], x_p, x)
-        y = np.where(accept.T[post.equal_group], y_p, y)
-        acc_w += accept.sum(axis=0)
-        # Each annotator's scalars given w: independent, accepted one by one.
-        if moves_scalars:
-            lb_p = log_beta
-            if post.infer_beta:
-                lb_p = log_beta + sigma_s * rng.standard_normal((c, j_n))
-            ld_p = None
-            if log_delta is not None:
-                ld_p = log_delta + sigma_s * rng.standard_normal((c, j_n))
-            ll_s = post.per_annotator(x, y, lb_p, ld_p)
-            prior_p = post.scalar_prior(lb_p, ld_p)
-            gain = tau * (combine(ll_s) - combine(ll)) + prior_p - prior_s
-            ok = np.log(rng.random((c, j_n))) < gain
-            log_beta = np.where(ok, lb_p, log_beta)
-            if log_delta is not None and ld_p is not None:
-                log_delta = np.where(ok, ld_p, log_delta)
-            ll = np.where(ok, ll_s, ll)
-            prior_s = np.where(ok, prior_p, prior_s)
-            acc_s += ok.sum(axis=0)
-        if t < schedule.burn_in:
-            if (t + 1) % _ADAPT_EVERY == 0:
-                sigma = _tune(sigma, acc_w, _ADAPT_EVERY * c)
-                sigma_s = _tune(sigma_s, acc_s, _ADAPT_EVERY * c)
-                acc_w[:] = 0
-                acc_s[:] = 0
-                shapes = _shapes(v)
-            continue
-        rec_acc += int(accept.sum())
-        rec_total += accept.size
-        k = t - schedule.burn_in + 1
-        if k % schedule.thin == 0:
-            out_w.append(post.weights(v))
-            out_lb.append(log_beta.copy())
-            if mixture:
-                care = log_careful + ll
-                out_care.append(1.0 / (1.0 + np.exp(np.clip(log_random - care, -700, 700))))
-            else:
-                out_care.append(np.ones((c, j_n)))
+    stages = 0
+    while tau < 1.0:
+        loglik = chains.group_loglik()
+        stages += 1
+        new_tau = _next_power(loglik, tau) if stages < _MAX_STAGES else 1.0
+        chains.resample(_resample(rng, (new_tau - tau) * loglik))
+        tau = new_tau
+        chains.adapt()
+        for _m in range(schedule.moves):
+            chains.step(tau)
+    chains.adapt()
+    for t in range(schedule.burn_in):
+        chains.step(1.0)
+        if (t + 1) % _ADAPT_EVERY == 0:
+            chains.adapt()
+    out_w, out_lb, out_care = [], [], []
+    for t in range(schedule.draws * schedule.thin):
+        chains.step(1.0)
+        if (t + 1) % schedule.thin == 0:
+            out_w.append(post.weights(chains.v))
+            out_lb.append(chains.log_beta.copy())
+            out_care.append(chains.careful())
+    accepted = int(chains.acc_w.sum())
     return _Fit(
         samples=np.concatenate(out_w),
         log_beta=np.concatenate(out_lb),
         careful=np.concatenate(out_care),
-        acceptance=rec_acc / max(rec_total, 1),
+        acceptance=accepted
+        / max(schedule.draws * schedule.thin * chains.ll.shape[0] * post.n_w, 1),
+        stages=stages,
     )
 
 

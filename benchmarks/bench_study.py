@@ -1,0 +1,203 @@
+"""A study of eight person-like annotators, two of them careless: the pooled model against its parts.
+
+On the 512 m demo world, for each mode and run (a mission 60-150 m long and a
+seed), :func:`backend.evaluation.study.simulate_study` runs 8 annotators on one
+shared set of 15 candidates, 30 answers each, in two conditions assigned in
+turn (mutual information, random); the last two annotators click A or B at
+random. Printed per mode, mean and worst over the runs:
+
+- alignment (cosine with the person's weights, over the features the
+  candidates vary) and the planned mission's regret (traversability, per cent)
+  or gap (concealment, points in the adversary's sight) of the pooled model,
+  the best and the mean individual annotator (their own sessions), a naive pool
+  (every answer in one belief with one rationality), and the pooled model of the
+  same study without the careless two;
+- the targets: pooled alignment at least the best individual's; pooled regret
+  within 1 point of the study's without the careless two; the careless two
+  with the lowest reliabilities in every run;
+- the two conditions on the pooled learning curve: alignment of the condition's
+  pooled model after 5, 10, 20 and 30 answers per annotator;
+
+and the speed of a fit of 8 x 30 answers (target well under 1 s).
+``--quick`` runs one run per mode for development.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+ANNOTATORS = 8
+CARELESS = 2
+CANDIDATES = 15
+ANSWERS = 30
+CURVE = (5, 10, 20, 30)
+FIT_LIMIT_S = 1.0
+REGRET_SLACK = 1.0
+
+
+def _row(values: list[float], fmt: str = "{:.4f}", worst: str = "min") -> str:
+    pick = min(values) if worst == "min" else max(values)
+    return f"mean {fmt.format(float(np.mean(values)))} worst {fmt.format(pick)}"
+
+
+def run_mode(world: Any, missions: list[Any], mode: str, conditions: Any) -> list[bool]:
+    from backend.evaluation.study import condition_curve, simulate_study, study_figures
+
+    t0 = time.perf_counter()
+    rows: dict[str, list[float]] = {k: [] for k in ("pooled", "best", "mean", "naive", "careful")}
+    scores: dict[str, list[float]] = {k: [] for k in rows}
+    margins, regret_gaps, lowest = [], [], []
+    curves: dict[str, dict[int, list[float]]] = {c.name: {n: [] for n in CURVE} for c in conditions}
+    failed = 0
+    for run, mission in enumerate(missions):
+        study = simulate_study(
+            world, mission, ANNOTATORS, CARELESS, conditions, CANDIDATES, ANSWERS, seed=run,
+            mode=mode,
+        )  # fmt: skip
+        f = study_figures(study)
+        ind = list(f.individual.values())
+        best = max(ind, key=lambda m: m.alignment)
+        rows["pooled"].append(f.pooled.alignment)
+        rows["best"].append(best.alignment)
+        rows["mean"].append(float(np.mean([m.alignment for m in ind])))
+        rows["naive"].append(f.naive.alignment)
+        rows["careful"].append(f.pooled_careful.alignment)
+        margins.append(f.pooled.alignment - best.alignment)
+        ind_scores = [m.score for m in ind if m.score is not None]
+        for key, score in (
+            ("pooled", f.pooled.score),
+            ("best", min(ind_scores) if ind_scores else None),
+            ("mean", float(np.mean(ind_scores)) if ind_scores else None),
+            ("naive", f.naive.score),
+            ("careful", f.pooled_careful.score),
+        ):
+            if score is None:
+                failed += 1
+            else:
+                scores[key].append(score)
+        if f.pooled.score is not None and f.pooled_careful.score is not None:
+            regret_gaps.append(f.pooled.score - f.pooled_careful.score)
+        lowest.append(f.careless_lowest)
+        for c in conditions:
+            for n, a in condition_curve(study, c.name, CURVE).items():
+                curves[c.name][n].append(a)
+        rel = " ".join(f"{r:.2f}" for r in f.reliability.values())
+        print(
+            f"  {mode} run {run + 1}: pooled {f.pooled.alignment:.4f}, best individual "
+            f"{best.alignment:.4f}, naive {f.naive.alignment:.4f}; score pooled "
+            f"{f.pooled.score}, without careless {f.pooled_careful.score}; reliabilities {rel}",
+            flush=True,
+        )
+    unit = "regret %" if mode == "traversability" else "gap points"
+    names = {
+        "pooled": "pooled",
+        "best": "best individual",
+        "mean": "mean individual",
+        "naive": "naive pool",
+        "careful": "pooled without the careless",
+    }
+    for key, label in names.items():
+        print(
+            f"{mode}, {len(missions)} studies: {label}: alignment {_row(rows[key])}; "
+            f"{unit} {_row(scores[key], '{:.2f}', 'max') if scores[key] else 'n/a'}"
+        )
+    ok_align = float(np.mean(margins)) >= 0.0
+    ok_regret = bool(regret_gaps) and float(np.mean(regret_gaps)) <= REGRET_SLACK
+    ok_low = all(lowest)
+    print(
+        f"{mode} targets: pooled alignment - best individual's {_row(margins, '{:+.4f}')} "
+        f"(>= 0 on average) {'ok' if ok_align else 'OVER'}; pooled {unit} - without the "
+        f"careless {_row(regret_gaps, '{:+.2f}', 'max') if regret_gaps else 'n/a'} (<= "
+        f"{REGRET_SLACK:g} on average) {'ok' if ok_regret else 'OVER'}; careless lowest in "
+        f"{sum(lowest)} of {len(lowest)} studies {'ok' if ok_low else 'OVER'}"
+        + (f"; {failed} plans failed" if failed else "")
+    )
+    for c in conditions:
+        points = ", ".join(
+            f"{n}: {np.mean(v):.4f} (worst {np.min(v):.4f})" for n, v in curves[c.name].items()
+        )
+        print(f"{mode} pooled learning curve, condition {c.name}: alignment after {points}")
+    print(f"  ({mode}: {time.perf_counter() - t0:.0f} s)", flush=True)
+    return [ok_align, ok_regret, ok_low]
+
+
+def speed(world: Any, mission: Any, conditions: Any) -> None:
+    """One fit of 8 x 30 answers (individual posteriors included, and without), and a curve."""
+    from backend.evaluation.study import simulate_study
+    from backend.learning.pooled import fit_pooled, pooled_curve
+    from benchmarks.common import median_seconds, verdict
+
+    study = simulate_study(
+        world, mission, ANNOTATORS, CARELESS, conditions, CANDIDATES, ANSWERS, seed=0,
+        belief_samples=200,
+    )  # fmt: skip
+    answers = study.answers()
+    phi, cfg, mode = study.features, study.config, study.setup.mode
+    full = median_seconds(lambda: fit_pooled(phi, answers, cfg, mode=mode), repeat=3)
+    bare = median_seconds(
+        lambda: fit_pooled(phi, answers, cfg, mode=mode, individual=False), repeat=3
+    )
+    every = ANNOTATORS * 5
+    t0 = time.perf_counter()
+    curve = pooled_curve(phi, study.timeline, cfg, mode=mode, every=every)
+    t_curve = time.perf_counter() - t0
+    print(
+        f"speed: fit_pooled of {ANNOTATORS} x {ANSWERS} answers {1000 * full:.0f} ms median with "
+        f"each annotator's own posterior (target < {FIT_LIMIT_S:g} s) {verdict(full, FIT_LIMIT_S)}, "
+        f"{1000 * bare:.0f} ms without; pooled_curve every {every} answers ({len(curve)} points) "
+        f"{t_curve:.1f} s"
+    )
+
+
+def main(argv: list[str]) -> int:
+    from backend.evaluation.experiment import EvaluationConfig, sample_missions
+    from backend.evaluation.study import StudyCondition
+    from backend.learning.config import LearnerConfig
+    from backend.world.demo import demo_world
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="one run per mode")
+    parser.add_argument("--runs", type=int, default=3, help="missions (and seeds) per mode")
+    ns = parser.parse_args(argv)
+    runs = 1 if ns.quick else ns.runs
+    t0 = time.perf_counter()
+    print(
+        f"(machine load average, 1 min: {os.getloadavg()[0]:.1f} at start, on {os.cpu_count()} cores)"
+    )
+    world = demo_world(seed=3, size=512)
+    cfg = EvaluationConfig(mission_min_m=60.0, mission_max_m=150.0, margin_m=30.0)
+    missions = sample_missions(world, runs, np.random.default_rng([0, 404]), cfg)
+    base = LearnerConfig.default()
+    conditions = (
+        StudyCondition("mutual_information", replace(base, acquisition="mutual_information")),
+        StudyCondition("random", replace(base, acquisition="random")),
+    )
+    print(
+        f"demo world {world.width} x {world.height} cells; {ANNOTATORS} annotators ({CARELESS} "
+        f"careless, answering at random), {CANDIDATES} shared candidates, {ANSWERS} answers each; "
+        f"conditions {', '.join(c.name for c in conditions)} in turn; {runs} studies per mode"
+    )
+    verdicts = []
+    for mode in ("traversability", "concealment"):
+        verdicts += run_mode(world, missions, mode, conditions)
+    speed(world, missions[0], conditions)
+    print(
+        f"bench_study: {time.perf_counter() - t0:.0f} s in all; targets {sum(verdicts)} of "
+        f"{len(verdicts)} ok; load average {os.getloadavg()[0]:.1f} at the end"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
