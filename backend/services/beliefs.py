@@ -6,10 +6,13 @@ that hold the GIL. Run in the server's threads, twenty annotators answering at
 once would stall each other and the event loop. So the work runs in worker
 processes ("slots"), each session always on the same slot (by its id), where
 the session's beliefs stay in memory between answers: one answer costs one
-sampler run. A slot that has not seen the session (after a restart, or when
-another server process took the previous answer) replays the stored answers
-from the prior; the belief is deterministic from (answers, seed), so the
-weights are the same either way.
+sampler run. Every belief a slot computes is also shared, as its chain state
+(``SamplingBelief.chain_bytes``), keyed by (session, answers), through Redis or
+the database when configured (:mod:`backend.store.chains`): a slot that has not
+seen the session (after a restart, or when another server process took the
+previous answer) continues from the shared state, and replays the stored
+answers from the prior only when there is none. The belief is deterministic
+from (answers, seed), so the weights are the same every way.
 
 While the annotator looks at a pair, the slot works out, at low priority, the
 belief and the next pair after each possible answer ("speculation"): the answer
@@ -23,6 +26,8 @@ speculated (tests, small tools).
 
 from __future__ import annotations
 
+import dataclasses
+import hashlib
 import multiprocessing
 import queue
 import threading
@@ -34,8 +39,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from backend.learning import SamplingBelief, select_query
+from backend.learning import LearnerConfig, SamplingBelief, select_batch, select_query
 from backend.lru import LruCache
+from backend.services import metrics
+from backend.store.chains import ChainSharing, ChainStore
 
 SPECULATED = ("a", "b", "skip")
 """The answers worked out ahead: the two sides, and skip (no sampler run, only the next pair).
@@ -47,18 +54,52 @@ Answer = tuple[int, int, str]
 
 @dataclass(frozen=True)
 class Selection:
-    """Ask for the next pair after a step: by ``acquisition``, never a pair of ``asked``."""
+    """Ask for the next pair after a step: by ``acquisition``, never a pair of ``asked``.
+
+    With a ``batch`` method, queries come in batches of ``batch_size``: the queries at
+    indices ``[s, s + batch_size)`` (``s`` a multiple of the size) are the batch chosen
+    by :func:`backend.learning.select_batch` from the belief after the first ``s``
+    answers, asked in its order while the belief goes on learning from each answer.
+    The batch is chosen again, the same, for each of its queries: a replay after a
+    restart asks the same pairs.
+    """
 
     acquisition: str
     asked: tuple[tuple[int, int], ...]
     """The pairs already asked, each (i, j) with i < j, sorted."""
     index: int
     """The position of the query to select (it seeds the acquisition's randomness)."""
+    batch: str | None = None
+    """None: one pair at a time; else a :data:`backend.learning.BATCH_METHODS` method."""
+    batch_size: int = 1
 
     @classmethod
-    def of(cls, acquisition: str, asked: Iterable[Iterable[int]], index: int) -> Selection:
+    def of(
+        cls,
+        acquisition: str,
+        asked: Iterable[Iterable[int]],
+        index: int,
+        *,
+        batch: str | None = None,
+        batch_size: int = 1,
+    ) -> Selection:
         pairs = sorted({tuple(sorted(int(x) for x in p)) for p in asked})
-        return cls(str(acquisition), tuple((p[0], p[1]) for p in pairs), int(index))
+        return cls(
+            str(acquisition),
+            tuple((p[0], p[1]) for p in pairs),
+            int(index),
+            None if batch is None else str(batch),
+            int(batch_size) if batch is not None else 1,
+        )
+
+    @classmethod
+    def of_learner(
+        cls, learner: LearnerConfig, asked: Iterable[Iterable[int]], index: int
+    ) -> Selection:
+        """The selection ``learner`` makes (its acquisition and batches)."""
+        return cls.of(
+            learner.acquisition, asked, index, batch=learner.batch, batch_size=learner.batch_size
+        )
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,7 +108,8 @@ class BeliefStep:
 
     The belief after ``answers`` (all of the session's, oldest first) over the
     candidates' ``features``, from the prior and ``seed``, and, with ``select``,
-    the next pair. Deterministic from these fields alone.
+    the next pair, by the session's ``learner`` (its belief, in ``mode``). Deterministic
+    from these fields alone.
     """
 
     session_id: str
@@ -78,6 +120,13 @@ class BeliefStep:
     group_names: tuple[str, ...]
     """The G feature names, for the summary."""
     select: Selection | None = None
+    learner: LearnerConfig = field(default_factory=LearnerConfig.thesis)
+    """The session's learner: its belief (features, annotator model) and selection."""
+    mode: str = "traversability"
+    """The session's mode (a concealment belief ties the costs of the hidden features)."""
+    times: tuple[float | None, ...] = ()
+    """Seconds each answer took (None where unknown), as evidence when the learner's user
+    model takes response times; empty otherwise."""
 
     def __post_init__(self) -> None:
         # Plain ints and strings: numpy scalars would make equal keys differ across processes.
@@ -87,21 +136,30 @@ class BeliefStep:
         object.__setattr__(self, "features", np.asarray(self.features, np.float64))
         object.__setattr__(self, "seed", int(self.seed))
         object.__setattr__(self, "group_names", tuple(str(g) for g in self.group_names))
+        object.__setattr__(self, "mode", str(self.mode))
+        object.__setattr__(
+            self, "times", tuple(None if t is None else float(t) for t in self.times)
+        )
 
     @property
-    def key(self) -> tuple[tuple[Answer, ...], Selection | None]:
+    def key(self) -> tuple[tuple[Answer, ...], Selection | None, tuple[float | None, ...]]:
         """What tells two steps of one session apart."""
-        return (self.answers, self.select)
+        return (self.answers, self.select, self.times)
+
+    def chain_key(self, n: int | None = None) -> str:
+        """The shared chain state's key after the first ``n`` answers (all by default)."""
+        answers = self.answers if n is None else self.answers[:n]
+        times = self.times[: len(answers)]
+        digest = hashlib.sha256(repr((self.seed, answers, times)).encode()).hexdigest()[:32]
+        return f"{self.session_id}:{digest}"
 
     def then(self, answer: Answer, select: Selection | None) -> BeliefStep:
-        """The step after one more answer."""
-        return BeliefStep(
-            session_id=self.session_id,
-            features=self.features,
+        """The step after one more answer (of unknown response time)."""
+        return dataclasses.replace(
+            self,
             answers=(*self.answers, answer),
-            seed=self.seed,
-            group_names=self.group_names,
             select=select,
+            times=(*self.times, None) if self.times else (),
         )
 
 
@@ -115,26 +173,101 @@ class StepResult:
     """The acquisition's pair (i, j), or None when every pair was asked (or none was asked for)."""
 
 
+def _times(step: BeliefStep, n: int) -> list[float | None] | None:
+    """The response times of the step's first ``n`` answers, or None when none is known."""
+    return list(step.times[:n]) if step.times else None
+
+
+def _prior(step: BeliefStep) -> SamplingBelief:
+    """The session's belief before any answer (its learner's configuration and seed)."""
+    return step.learner.belief(step.features.shape[1], seed=step.seed, mode=step.mode)
+
+
+def _summary(step: BeliefStep, belief: SamplingBelief) -> dict[str, Any]:
+    """The belief's summary, with the weights to plan with and the annotator model's spread.
+
+    Beside :meth:`SamplingBelief.summary`: ``weights`` (the learner's weights for a
+    costmap, :meth:`LearnerConfig.weights`, in feature order), ``beta_mean`` /
+    ``beta_std`` (the rationality's posterior) and ``equal_margin_mean`` /
+    ``equal_margin_std`` (the "about equal" margin's; 0 without "equal").
+    """
+    out = dict(belief.summary(list(step.group_names)))
+    beta = belief.beta_samples
+    margin = belief.delta_samples if belief.user.weak else np.zeros(1)
+    out["weights"] = [float(v) for v in step.learner.weights(belief)]
+    out["beta_mean"] = float(beta.mean())
+    out["beta_std"] = float(beta.std())
+    out["equal_margin_mean"] = float(margin.mean())
+    out["equal_margin_std"] = float(margin.std())
+    return out
+
+
+def _next_pair(
+    step: BeliefStep, belief: SamplingBelief, select: Selection, asked: set[frozenset[int]]
+) -> tuple[int, int]:
+    """The pair to ask at ``select.index``: the acquisition's best, or the batch's next."""
+    if select.batch is not None and select.batch_size > 1:
+        start = select.index - select.index % select.batch_size
+        if start < select.index and start <= len(step.answers):
+            # Later in a batch: the batch chosen at its start, from the belief then.
+            later = {frozenset((i, j)) for i, j, _ in step.answers[start:]}
+            asked_then = asked - later
+            times = list(step.times[:start]) if step.times else None
+            then = belief.update(step.features, list(step.answers[:start]), times)
+            k = step.features.shape[0]
+            size = min(select.batch_size, k * (k - 1) // 2 - len(asked_then))
+            batch = select_batch(
+                step.features, then, size, acquisition=select.acquisition,
+                method=select.batch, asked=asked_then,
+                rng=np.random.default_rng([step.seed, start, 1]),
+            )  # fmt: skip
+            offset = select.index - start
+            if offset < len(batch) and frozenset(batch[offset]) not in asked:
+                return batch[offset]
+        else:
+            # A batch starts here: its first pair is the batch's best.
+            k = step.features.shape[0]
+            size = min(select.batch_size, k * (k - 1) // 2 - len(asked))
+            batch = select_batch(
+                step.features, belief, size, acquisition=select.acquisition,
+                method=select.batch, asked=asked,
+                rng=np.random.default_rng([step.seed, select.index, 1]),
+            )  # fmt: skip
+            return batch[0]
+    i, j = select_query(
+        step.features,
+        belief,
+        acquisition=select.acquisition,
+        asked=asked,
+        rng=np.random.default_rng([step.seed, select.index, 1]),
+    )
+    return (int(i), int(j))
+
+
 @dataclass
 class HeldBeliefs:
     """The beliefs one process holds: per session, a few branches keyed by their answers.
 
-    The seam for sharing beliefs between processes: a store of (session, answers) ->
-    belief chain state (the database, Redis) would take the place of these LRUs.
+    With a ``shared`` store, every belief computed here is shared as its chain state
+    keyed by (session, answers), and a belief not held here is looked for there
+    first: after exactly the step's answers, or after all but the last one.
     """
 
     sessions: int = 512
     branches: int = 8
+    shared: ChainStore | None = None
     _held: LruCache[str, LruCache[tuple[Answer, ...], SamplingBelief]] = field(init=False)
 
     def __post_init__(self) -> None:
         self._held = LruCache(self.sessions)
 
-    def _nearest(self, session_id: str, answers: tuple[Answer, ...]) -> SamplingBelief | None:
-        """The held belief sharing the longest prefix with ``answers`` (None if none is held)."""
+    def _nearest(
+        self, session_id: str, answers: tuple[Answer, ...]
+    ) -> tuple[SamplingBelief | None, int]:
+        """The held belief sharing the longest prefix with ``answers``, and that prefix's length."""
         branches = self._held.get(session_id)
         if branches is None:
-            return None
+            return None, 0
 
         def shared(item: tuple[tuple[Answer, ...], SamplingBelief]) -> int:
             key, n = item[0], 0
@@ -143,14 +276,60 @@ class HeldBeliefs:
             return n
 
         held = branches.items()
-        return max(held, key=shared)[1] if held else None
+        if not held:
+            return None, 0
+        best = max(held, key=shared)
+        return best[1], shared(best)
+
+    def _fetch(self, step: BeliefStep, n: int) -> SamplingBelief | None:
+        """The shared belief after the step's first ``n`` answers, or None (missing or stale)."""
+        if self.shared is None:
+            return None
+        data = self.shared.get(step.chain_key(n))
+        if data is None:
+            return None
+        try:
+            return _prior(step).from_chain(
+                step.features, list(step.answers[:n]), data, _times(step, n)
+            )
+        except ValueError:
+            return None  # made by other code or settings: the answers decide, replay them
+
+    def belief(self, step: BeliefStep) -> SamplingBelief:
+        """The belief after the step's answers: held, shared, or updated from the nearest."""
+        answers = step.answers
+        n = len(answers)
+        base, known = self._nearest(step.session_id, answers)
+        if base is not None and known == n == base.n_answers:
+            return base
+        if n > 0:
+            # Exactly these answers (another process, or its speculation, got there first),
+            # else all but the last (the previous answer was taken elsewhere): one step.
+            for m in (n, n - 1):
+                if m <= known or m < 1:
+                    break
+                fetched = self._fetch(step, m)
+                if fetched is not None:
+                    base, known = fetched, m
+                    break
+        if base is None:
+            base = _prior(step)
+        if known == n == base.n_answers:
+            belief = base
+        else:
+            belief = base.update(step.features, answers, _times(step, n))
+        if self.shared is not None and n > 0 and belief is not base:
+            self.shared.put(
+                step.chain_key(),
+                session_id=step.session_id,
+                n_answers=n,
+                data=belief.chain_bytes(),
+            )
+        return belief
 
     def run(self, step: BeliefStep) -> StepResult:
-        """The belief after the step's answers (from the nearest held one) and its next pair."""
-        base = self._nearest(step.session_id, step.answers)
-        if base is None:
-            base = SamplingBelief(step.features.shape[1], seed=step.seed)
-        belief = base.update(step.features, list(step.answers))
+        """The belief after the step's answers (see :meth:`belief`) and its next pair."""
+        belief = self.belief(step)
         self._held.get_or_make(step.session_id, lambda: LruCache(self.branches)).put(
             step.answers, belief
         )
@@ -160,15 +339,8 @@ class HeldBeliefs:
             k = step.features.shape[0]
             asked = {frozenset(p) for p in select.asked}
             if len(asked) < k * (k - 1) // 2:
-                i, j = select_query(
-                    step.features,
-                    belief,
-                    acquisition=select.acquisition,
-                    asked=asked,
-                    rng=np.random.default_rng([step.seed, select.index, 1]),
-                )
-                pair = (int(i), int(j))
-        return StepResult(summary=belief.summary(list(step.group_names)), pair=pair)
+                pair = _next_pair(step, belief, select, asked)
+        return StepResult(summary=_summary(step, belief), pair=pair)
 
     def forget(self, session_id: str | None = None) -> None:
         if session_id is None:
@@ -178,9 +350,11 @@ class HeldBeliefs:
 
 
 # ---------------------------------------------------------------------- worker processes
-def _slot_main(high: Any, low: Any, results: Any) -> None:
+def _slot_main(high: Any, low: Any, results: Any, sharing: ChainSharing) -> None:
     """A worker process: take the next task, the urgent queue first, and send back its result."""
-    beliefs = HeldBeliefs()  # the learning code is loaded with this module, before any task
+    # The learning code is loaded with this module, before any task; the shared store's
+    # client (Redis, or an engine) is this process's own.
+    beliefs = HeldBeliefs(shared=sharing.open())
     dropped: set[int] = set()
     results.put((0, True, "ready"))
     while True:
@@ -214,13 +388,15 @@ def _slot_main(high: Any, low: Any, results: Any) -> None:
 class _Slot:
     """One worker process with an urgent and a speculative task queue."""
 
-    def __init__(self, ctx: Any) -> None:
+    def __init__(self, ctx: Any, sharing: ChainSharing) -> None:
         self._high, self._low, self._results = ctx.Queue(), ctx.Queue(), ctx.Queue()
         self._futures: dict[int, Future[Any]] = {}
         self._lock = threading.Lock()
         self._next = 1
         self.process = ctx.Process(
-            target=_slot_main, args=(self._high, self._low, self._results), daemon=True
+            target=_slot_main,
+            args=(self._high, self._low, self._results, sharing),
+            daemon=True,
         )
         self.process.start()
         ready = self._results.get(timeout=300)
@@ -238,6 +414,11 @@ class _Slot:
         future.task_id = task_id  # type: ignore[attr-defined]  # for drop()
         (self._high if urgent else self._low).put((task_id, kind, args))
         return future
+
+    def pending(self) -> int:
+        """Tasks sent to the worker whose result has not come back."""
+        with self._lock:
+            return len(self._futures)
 
     def drop(self, futures: Sequence[Future[Any]]) -> None:
         """Tell the worker to skip these queued speculative tasks (their results go unused)."""
@@ -271,11 +452,13 @@ class _Slot:
 
 
 class BeliefPool:
-    """Belief steps on ``workers`` pinned worker processes (0: in the calling thread)."""
+    """Belief steps on ``workers`` pinned worker processes (0: in the calling thread), sharing
+    chain states with other server processes as ``sharing`` says."""
 
-    def __init__(self, workers: int) -> None:
+    def __init__(self, workers: int, sharing: ChainSharing | None = None) -> None:
         self.workers = max(0, int(workers))
-        self._local = HeldBeliefs()
+        self.sharing = sharing or ChainSharing()
+        self._local = HeldBeliefs(shared=self.sharing.open())
         self._slots: list[_Slot] = []
         self._lock = threading.Lock()
         self._speculative: dict[str, dict[Any, Future[Any]]] = {}
@@ -287,7 +470,7 @@ class BeliefPool:
             if self._slots or self.workers == 0:
                 return
             ctx = multiprocessing.get_context("spawn")
-            self._slots = [_Slot(ctx) for _ in range(self.workers)]
+            self._slots = [_Slot(ctx, self.sharing) for _ in range(self.workers)]
 
     def _slot(self, session_id: str) -> _Slot | None:
         if self.workers == 0:
@@ -302,6 +485,7 @@ class BeliefPool:
         Runs on the session's worker (or here, without workers); a result speculated
         for exactly this step is taken instead of computing it again.
         """
+        metrics.BELIEF_STEPS.inc()
         slot = self._slot(step.session_id)
         if slot is None:
             return self._local.run(step)
@@ -313,7 +497,10 @@ class BeliefPool:
                 self._speculative.pop(step.session_id, None)
                 slot.drop([f for f in branches.values() if f is not ready])
         if ready is not None and not ready.cancelled():
+            metrics.SPECULATION_HITS.inc()
             return ready.result()
+        if branches:
+            metrics.SPECULATION_MISSES.inc()
         return slot.submit("step", (step,), urgent=True).result()
 
     def speculate(self, before: BeliefStep, pair: tuple[int, int], select: Selection) -> None:
@@ -324,9 +511,12 @@ class BeliefPool:
         ``pair``).
         """
         slot = self._slot(before.session_id)
-        if slot is None:
+        if slot is None or before.learner.user_model.response_time:
+            # With response times as evidence, a step depends on how long the answer takes,
+            # which cannot be known ahead.
             return
         futures = {}
+        metrics.SPECULATIONS.inc(len(SPECULATED))
         for choice in SPECULATED:
             branch = before.then((int(pair[0]), int(pair[1]), choice), select)
             futures[branch.key] = slot.submit("step", (branch,), urgent=False)
@@ -334,6 +524,10 @@ class BeliefPool:
             stale = self._speculative.get(before.session_id, {})
             self._speculative[before.session_id] = futures
         slot.drop(list(stale.values()))
+
+    def queue_depth(self) -> int:
+        """Belief tasks (asked for or speculative) queued or running in the workers."""
+        return sum(slot.pending() for slot in list(self._slots))
 
     def is_speculating(self, session_id: str) -> bool:
         with self._spec_lock:
@@ -355,3 +549,5 @@ class BeliefPool:
             slots, self._slots = self._slots, []
         for slot in slots:
             slot.stop()
+        if self._local.shared is not None:
+            self._local.shared.close()
