@@ -144,7 +144,16 @@ def speed(world: Any, mission: Any, conditions: Any) -> None:
     )  # fmt: skip
     answers = study.answers()
     phi, cfg, mode = study.features, study.config, study.setup.mode
+
+    def cpu(fn: Any) -> float:
+        t = time.process_time()
+        fn()
+        return time.process_time() - t
+
     full = median_seconds(lambda: fit_pooled(phi, answers, cfg, mode=mode), repeat=3)
+    full_cpu = float(
+        np.median([cpu(lambda: fit_pooled(phi, answers, cfg, mode=mode)) for _ in range(3)])
+    )
     bare = median_seconds(
         lambda: fit_pooled(phi, answers, cfg, mode=mode, individual=False), repeat=3
     )
@@ -153,10 +162,10 @@ def speed(world: Any, mission: Any, conditions: Any) -> None:
     curve = pooled_curve(phi, study.timeline, cfg, mode=mode, every=every)
     t_curve = time.perf_counter() - t0
     print(
-        f"speed: fit_pooled of {ANNOTATORS} x {ANSWERS} answers {1000 * full:.0f} ms median with "
-        f"each annotator's own posterior (target < {FIT_LIMIT_S:g} s) {verdict(full, FIT_LIMIT_S)}, "
-        f"{1000 * bare:.0f} ms without; pooled_curve every {every} answers ({len(curve)} points) "
-        f"{t_curve:.1f} s"
+        f"speed: fit_pooled of {ANNOTATORS} x {ANSWERS} answers {1000 * full:.0f} ms median "
+        f"({1000 * full_cpu:.0f} ms of CPU) with each annotator's own posterior (target < "
+        f"{FIT_LIMIT_S:g} s) {verdict(full, FIT_LIMIT_S)}, {1000 * bare:.0f} ms without; "
+        f"pooled_curve every {every} answers ({len(curve)} points) {t_curve:.1f} s"
     )
 
 
@@ -169,6 +178,7 @@ def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="one run per mode")
     parser.add_argument("--runs", type=int, default=3, help="missions (and seeds) per mode")
+    parser.add_argument("--speed-only", action="store_true", help="only the fit's speed")
     ns = parser.parse_args(argv)
     runs = 1 if ns.quick else ns.runs
     t0 = time.perf_counter()
@@ -189,7 +199,7 @@ def main(argv: list[str]) -> int:
         f"conditions {', '.join(c.name for c in conditions)} in turn; {runs} studies per mode"
     )
     verdicts = []
-    for mode in ("traversability", "concealment"):
+    for mode in () if ns.speed_only else ("traversability", "concealment"):
         verdicts += run_mode(world, missions, mode, conditions)
     speed(world, missions[0], conditions)
     print(

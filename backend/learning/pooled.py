@@ -25,7 +25,10 @@ The annotator's class is summed out, so the posterior over ``(w, beta_j,
 delta_j)`` is sampled by Metropolis-within-Gibbs on many chains side by side:
 ``w`` moves given the scalars (a random walk shaped by the chains' covariance,
 as the belief's sampler does), then every annotator's scalars move at once,
-accepted annotator by annotator (given ``w`` they are independent). An
+accepted annotator by annotator (given ``w`` they are independent). The chains
+start from the prior and the likelihood comes in by powers (sequential Monte
+Carlo, :func:`_sample`), so the fit needs no earlier state: it is one run
+over all the answers, not one step per answer as a session's belief is. An
 annotator's *reliability* is the posterior probability that they are careful
 (Rao-Blackwellised: the mean over the samples of that probability given the
 sample); their *lapse* is the posterior share of their answers that are random
@@ -89,7 +92,7 @@ class SamplerSchedule:
 
 
 DEFAULT_SCHEDULE = SamplerSchedule()
-INDIVIDUAL_SCHEDULE = SamplerSchedule(chains=100, burn_in=30, draws=4, thin=10, moves=15)
+INDIVIDUAL_SCHEDULE = SamplerSchedule(chains=64, burn_in=30, draws=4, thin=10, moves=15)
 """An annotator's own posterior: fewer answers, fewer chains suffice."""
 
 

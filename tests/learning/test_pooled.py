@@ -97,7 +97,7 @@ def test_a_careful_annotator_alone_gives_about_their_own_belief() -> None:
     belief = cfg.belief(D, seed=0).update(phi, ann.answers())
     m = fit_pooled(phi, [ann], cfg)
     assert _cos(m.mean, belief.mean) > 0.999
-    assert _cos(m.individual["careful0"], belief.mean) > 0.999
+    assert _cos(m.individual["careful0"], belief.mean) > 0.995  # fewer chains: a display value
     assert m.reliability["careful0"] > 0.95
 
 
