@@ -7,6 +7,7 @@ import pytest
 
 from backend.learning.config import LearnerConfig
 from backend.learning.pooled import (
+    PRIOR_CAREFUL,
     AnnotatorAnswers,
     PooledModel,
     fit_naive,
@@ -132,3 +133,14 @@ def test_bad_answers_are_refused_with_a_sentence() -> None:
         fit_pooled(phi, [_annotator("x", 1, n=2), _annotator("x", 2, n=2)], cfg)
     with pytest.raises(ValueError, match="choice"):
         AnnotatorAnswers("x", np.array([[0, 1]]), np.array([3]))
+
+
+def test_annotators_without_answers_keep_the_prior() -> None:
+    cfg, phi = LearnerConfig.default(), _phi()
+    empty = AnnotatorAnswers.of("empty", [])
+    m = fit_pooled(phi, [empty, _annotator("a", 1, n=4)], cfg)
+    assert m.reliability["empty"] == pytest.approx(PRIOR_CAREFUL)
+    assert m.n_annotators == 1 and m.n_answers == 4 and set(m.individual) == {"empty", "a"}
+    none = fit_pooled(phi, [], cfg)
+    assert none.n_answers == 0 and none.reliability == {} and none.individual == {}
+    assert pooled_curve(phi, [], cfg) == []
