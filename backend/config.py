@@ -40,6 +40,11 @@ class Settings(BaseSettings):
     """Cells a side of the demo world loaded as the first scene."""
     max_upload_bytes: int = 128 * 1024 * 1024
     """Largest scene file accepted by ``POST /api/scenes/upload``."""
+    open_enrolment: bool = True
+    """Anyone may start a labelling session of their own (``POST /api/sessions`` without the
+    admin token). Off: only the admin may, and annotators label through study invitations."""
+    uploads_admin_only: bool = False
+    """Scene and trajectory uploads need the admin token (they always keep their size limit)."""
     frontend_dir: Path = Path(__file__).resolve().parent.parent / "frontend"
     """Static pages served at ``/label``, ``/admin``, ``/plan`` and ``/static``."""
     prepare_on_start: bool = True

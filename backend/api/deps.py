@@ -60,4 +60,32 @@ def require_admin(
 
 AdminDep = Annotated[None, Depends(require_admin)]
 
+
+def admin_given(
+    runtime: RuntimeDep,
+    credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
+) -> bool:
+    """Whether the admin token was sent (an endpoint open to all that admins may do more on);
+    a wrong one is a 401 all the same."""
+    if credentials is None:
+        return False
+    require_admin(runtime, credentials)
+    return True
+
+
+IsAdminDep = Annotated[bool, Depends(admin_given)]
+
+
+def require_admin_for_uploads(
+    runtime: RuntimeDep,
+    credentials: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)],
+) -> None:
+    """401 without the admin token when the server keeps uploads to admins
+    (``uploads_admin_only``); anyone may upload otherwise."""
+    if runtime.settings.uploads_admin_only:
+        require_admin(runtime, credentials)
+
+
+UploadDep = Annotated[None, Depends(require_admin_for_uploads)]
+
 SessionTokenDep = Annotated[str | None, Depends(_session_token)]

@@ -6,7 +6,8 @@
   file, an unreachable goal) -> 400 with its one-sentence message;
 - :class:`NotFoundError` -> 404, :class:`ConflictError` -> 409 (with its
   ``status`` word and a ``Retry-After`` header when it has them),
-  :class:`UnauthorizedError` -> 401, :class:`PayloadTooLargeError` -> 413;
+  :class:`UnauthorizedError` -> 401, :class:`ForbiddenError` -> 403,
+  :class:`PayloadTooLargeError` -> 413;
 - a value the database cannot store (``DataError``: a NUL in a text on PostgreSQL, a
   number out of a column's range) -> 400;
 - anything else is our bug: logged with its traceback, answered with a 500
@@ -30,6 +31,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from backend.services.errors import (
     ConflictError,
+    ForbiddenError,
     NotFoundError,
     PayloadTooLargeError,
     UnauthorizedError,
@@ -68,6 +70,10 @@ def install_error_handlers(app: FastAPI) -> None:
             status_code=401,
             headers={"WWW-Authenticate": "Bearer"},
         )
+
+    @app.exception_handler(ForbiddenError)
+    async def forbidden(_request: Request, exc: ForbiddenError) -> JSONResponse:
+        return JSONResponse({"detail": _detail(exc, "Forbidden.")}, status_code=403)
 
     @app.exception_handler(PayloadTooLargeError)
     async def too_large(_request: Request, exc: PayloadTooLargeError) -> JSONResponse:

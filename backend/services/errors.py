@@ -44,6 +44,10 @@ class UnauthorizedError(Exception):
     """A missing or wrong token (401)."""
 
 
+class ForbiddenError(Exception):
+    """Something this server's settings keep from the caller, whoever they are (403)."""
+
+
 class PayloadTooLargeError(ValueError):
     """An upload over the configured size limit (413)."""
 

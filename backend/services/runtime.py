@@ -73,6 +73,9 @@ class Runtime:
     candidates: LruCache[str, Any] = field(default_factory=lambda: LruCache(512))
     """``backend.services.sessions.candidates.SessionCandidates`` by session id (the sessions
     service owns the type; the runtime only keeps the cache)."""
+    studies: LruCache[Hashable, Any] = field(default_factory=lambda: LruCache(64))
+    """``backend.services.studies``' shared candidate features and pooled fits, keyed by what
+    they are computed from (a study's answers), so a fit is made once per new answer."""
     beliefs: BeliefPool = field(default_factory=lambda: BeliefPool(0))
     session_locks: KeyedLocks = field(default_factory=KeyedLocks)
     live_viewer: LiveView | None = None
@@ -85,6 +88,7 @@ class Runtime:
         self.visibility.clear()
         self.costmaps.clear()
         self.candidates.clear()
+        self.studies.clear()
         self.beliefs.forget()
 
     def dispose(self) -> None:

@@ -265,11 +265,93 @@ class IocFitRow(Base):
     created_at: Mapped[datetime] = mapped_column(default=utcnow)
 
 
+class StudyRow(Base):
+    """One labelling task given to many annotators: its scene, mission and shared candidates.
+
+    Every session of the study (one per invitation) is given the same candidate
+    set, so that answers of different annotators are about the same trajectories.
+    """
+
+    __tablename__ = "studies"
+
+    id: Mapped[str] = mapped_column(ID, primary_key=True, default=new_id)
+    name: Mapped[str]
+    scene_id: Mapped[str] = mapped_column(ForeignKey("scenes.id", ondelete="CASCADE"), index=True)
+    mode: Mapped[str] = mapped_column(String(20))
+    start_x: Mapped[float]
+    start_y: Mapped[float]
+    goal_x: Mapped[float]
+    goal_y: Mapped[float]
+    adversary_x: Mapped[float | None]
+    adversary_y: Mapped[float | None]
+    n_requested: Mapped[int]
+    target_answers: Mapped[int]
+    """Answers each annotator gives; a study session is complete when it has them."""
+    repeats: Mapped[int]
+    """Earlier pairs each session asks again (mirrored A/B), to measure consistency."""
+    seed: Mapped[int]
+    features: Mapped[list[Any]]
+    """Group names, in the order of every weight vector of the study."""
+    message: Mapped[str | None] = mapped_column(Text)
+    """Why fewer candidates than requested were made, if so."""
+    created_at: Mapped[datetime] = mapped_column(default=utcnow, index=True)
+
+
+class StudyCandidateRow(Base):
+    """One trajectory of a study's shared candidate set (every session copies it)."""
+
+    __tablename__ = "study_candidates"
+    __table_args__ = (UniqueConstraint("study_id", "index"),)
+
+    id: Mapped[str] = mapped_column(ID, primary_key=True, default=new_id)
+    study_id: Mapped[str] = mapped_column(ForeignKey("studies.id", ondelete="CASCADE"))
+    index: Mapped[int]
+    points: Mapped[list[Any]]
+    """[[x, y], ...] metres, map frame (cell centres)."""
+
+
+class StudyConditionRow(Base):
+    """A condition of a study: a name and the learner options its sessions use."""
+
+    __tablename__ = "study_conditions"
+    __table_args__ = (UniqueConstraint("study_id", "index"), UniqueConstraint("study_id", "name"))
+
+    id: Mapped[str] = mapped_column(ID, primary_key=True, default=new_id)
+    study_id: Mapped[str] = mapped_column(ForeignKey("studies.id", ondelete="CASCADE"))
+    index: Mapped[int]
+    """The condition's place in the study's order (ties of the balanced assignment go first)."""
+    name: Mapped[str]
+    learner: Mapped[dict[str, Any]]
+    """The learner options of its sessions, e.g. ``{"acquisition": "mutual_information"}``."""
+
+
+class InvitationRow(Base):
+    """An annotator invited to a study: the one session made for them, and its condition."""
+
+    __tablename__ = "invitations"
+    __table_args__ = (UniqueConstraint("study_id", "annotator"),)
+
+    id: Mapped[str] = mapped_column(ID, primary_key=True, default=new_id)
+    study_id: Mapped[str] = mapped_column(ForeignKey("studies.id", ondelete="CASCADE"), index=True)
+    annotator: Mapped[str]
+    session_id: Mapped[str] = mapped_column(
+        ForeignKey("sessions.id", ondelete="CASCADE"), unique=True
+    )
+    condition_id: Mapped[str] = mapped_column(ForeignKey("study_conditions.id", ondelete="CASCADE"))
+    number: Mapped[int]
+    """0-based order of invitation within the study (it seeds the session)."""
+    repeat_plan: Mapped[list[Any]]
+    """[[position, source], ...]: the query at ``position`` asks the pair of the query at
+    ``source`` again, sides mirrored."""
+    created_at: Mapped[datetime] = mapped_column(default=utcnow)
+
+
 __all__ = [
     "AnswerRow",
     "Base",
     "CandidateRow",
     "CostmapRow",
+    "InvitationRow",
     "IocFitRow",
     "LabelSession",
     "MissionRow",
@@ -277,6 +359,9 @@ __all__ = [
     "SceneRow",
     "SceneSource",
     "SessionStatus",
+    "StudyCandidateRow",
+    "StudyConditionRow",
+    "StudyRow",
     "WeightSnapshot",
     "as_utc",
     "new_id",

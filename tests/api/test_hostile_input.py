@@ -130,15 +130,20 @@ def test_a_nul_character_in_a_scene_name_is_a_422(
     client: TestClient, admin: dict[str, str]
 ) -> None:
     before = len(client.get("/api/scenes").json())
-    r = client.post("/api/scenes", json={"name": "a\x00b", "demo": {"seed": 1, "size": 64}})
+    r = client.post(
+        "/api/scenes", json={"name": "a\x00b", "demo": {"seed": 1, "size": 64}}, headers=admin
+    )
     assert set(field_errors(r)) == {("body", "name")}
     assert len(client.get("/api/scenes").json()) == before
 
 
 @pytest.mark.parametrize("resolution", [5e-324, 1e-300, 0.0009])
-def test_a_demo_finer_than_a_millimetre_is_a_422(client: TestClient, resolution: float) -> None:
+def test_a_demo_finer_than_a_millimetre_is_a_422(
+    client: TestClient, admin: dict[str, str], resolution: float
+) -> None:
     before = len(client.get("/api/scenes").json())
-    r = client.post("/api/scenes", json={"demo": {"seed": 1, "size": 64, "resolution": resolution}})
+    demo = {"seed": 1, "size": 64, "resolution": resolution}
+    r = client.post("/api/scenes", json={"demo": demo}, headers=admin)
     assert set(field_errors(r)) == {("body", "demo", "resolution")}
     assert len(client.get("/api/scenes").json()) == before
 
@@ -158,8 +163,11 @@ def test_an_uploaded_map_finer_than_a_millimetre_is_a_400_and_leaves_nothing(
     assert len(client.get("/api/scenes").json()) == before
 
 
-def test_the_finest_demo_still_answers_visibility(client: TestClient) -> None:
-    r = client.post("/api/scenes", json={"demo": {"seed": 1, "size": 64, "resolution": 0.001}})
+def test_the_finest_demo_still_answers_visibility(
+    client: TestClient, admin: dict[str, str]
+) -> None:
+    demo = {"seed": 1, "size": 64, "resolution": 0.001}
+    r = client.post("/api/scenes", json={"demo": demo}, headers=admin)
     assert r.status_code == 201, r.text
     sid = r.json()["id"]
     v = client.post(

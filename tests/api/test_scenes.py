@@ -60,8 +60,11 @@ def test_the_demo_scene_is_there_from_the_start(
     assert s["origin"] == list(world.origin)
 
 
-def test_create_a_demo_scene(client: TestClient) -> None:
-    r = client.post("/api/scenes", json={"name": "tiny", "demo": {"seed": 7, "size": 64}})
+def test_create_a_demo_scene(client: TestClient, admin: dict[str, str]) -> None:
+    body = {"name": "tiny", "demo": {"seed": 7, "size": 64}}
+    refused = client.post("/api/scenes", json=body)
+    assert refused.status_code == 401 and "admin" in refused.json()["detail"]
+    r = client.post("/api/scenes", json=body, headers=admin)
     assert r.status_code == 201
     body = r.json()
     assert body["name"] == "tiny" and body["width"] == 64 and body["height"] == 64
@@ -69,8 +72,10 @@ def test_create_a_demo_scene(client: TestClient) -> None:
 
 
 @pytest.mark.parametrize("demo", [{"size": 10}, {"size": 99999}, {"seed": "x"}])
-def test_a_demo_outside_the_schema_is_a_422(client: TestClient, demo: dict[str, Any]) -> None:
-    assert client.post("/api/scenes", json={"demo": demo}).status_code == 422
+def test_a_demo_outside_the_schema_is_a_422(
+    client: TestClient, admin: dict[str, str], demo: dict[str, Any]
+) -> None:
+    assert client.post("/api/scenes", json={"demo": demo}, headers=admin).status_code == 422
 
 
 def test_upload_a_native_npz_keeps_its_arrays(
@@ -229,7 +234,9 @@ def test_delete_a_scene_needs_the_admin_token(
 ) -> None:
     from backend.world.demo import demo_world
 
-    sid = client.post("/api/scenes", json={"demo": {"size": 64, "seed": 2}}).json()["id"]
+    sid = client.post("/api/scenes", json={"demo": {"size": 64, "seed": 2}}, headers=admin).json()[
+        "id"
+    ]
     ground = open_ground(demo_world(seed=2, size=64))
     assert client.delete(f"/api/scenes/{sid}").status_code == 401
     assert (

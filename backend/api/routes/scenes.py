@@ -9,7 +9,7 @@ from typing import Annotated, Any
 from fastapi import APIRouter, File, Form, Query, Response, UploadFile
 from fastapi.concurrency import run_in_threadpool
 
-from backend.api.deps import AdminDep, DbDep, RuntimeDep
+from backend.api.deps import AdminDep, DbDep, RuntimeDep, UploadDep
 from backend.api.schemas.common import NO_NUL, error_responses
 from backend.api.schemas.public import list_of
 from backend.api.schemas.scenes import (
@@ -46,10 +46,10 @@ def list_scenes(db: DbDep) -> list[SceneView]:
     "",
     status_code=201,
     response_model=ScenePublic,
-    summary="Make a scene of the built-in demo world",
-    responses=error_responses(400),
+    summary="Make a scene of the built-in demo world (admin)",
+    responses=error_responses(400, 401),
 )
-def create_scene(body: SceneCreate, db: DbDep) -> SceneView:
+def create_scene(body: SceneCreate, db: DbDep, _admin: AdminDep) -> SceneView:
     return scenes.create_demo_scene(
         db,
         name=body.name,
@@ -73,6 +73,8 @@ Multipart, field `file`, one of:
 An optional form field `name` names the scene (default: the file's name).
 A malformed file -> 400 saying what is wrong with it (naming the uploaded
 file); nothing half-made is kept. A file over the server's limit -> 413.
+A server whose `uploads_admin_only` setting is on takes uploads only with the
+admin token (401 otherwise).
 """
 
 
@@ -82,11 +84,12 @@ file); nothing half-made is kept. A file over the server's limit -> 413.
     response_model=ScenePublic,
     summary="Upload a native .npz scene, a ROS bundle .zip or an OpenStreetMap .osm.pbf / .osm",
     description=UPLOAD_DESCRIPTION,
-    responses=error_responses(400, 413),
+    responses=error_responses(400, 401, 413),
 )
 async def upload_scene(
     db: DbDep,
     runtime: RuntimeDep,
+    _uploader: UploadDep,
     file: Annotated[
         UploadFile,
         File(description="A native .npz, a ROS bundle .zip, or an OpenStreetMap .osm.pbf / .osm."),
@@ -184,12 +187,13 @@ poses off the map -> 400 saying what was found. A file over the server's limit -
     response_model=RecordingPublic,
     summary="Read a robot's recorded drives (ROS bag, CSV, GeoJSON) onto the scene's grid",
     description=TRAJECTORIES_DESCRIPTION,
-    responses=error_responses(400, 404, 413),
+    responses=error_responses(400, 401, 404, 413),
 )
 async def upload_trajectories(
     scene_id: str,
     db: DbDep,
     runtime: RuntimeDep,
+    _uploader: UploadDep,
     file: Annotated[
         UploadFile,
         File(description="A .bag, .db3, .mcap, .zip of a bag folder, .csv or .geojson."),

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Response
 
-from backend.api.deps import AdminDep, DbDep, SessionTokenDep
+from backend.api.deps import AdminDep, DbDep, IsAdminDep, SessionTokenDep, SettingsDep
 from backend.api.schemas.common import QUERY_CONFLICT, error_responses
 from backend.api.schemas.public import list_of
 from backend.api.schemas.sessions import (
@@ -13,20 +13,21 @@ from backend.api.schemas.sessions import (
     QueryPublic,
     SessionCreate,
     SessionCreated,
+    SessionDetail,
     SessionExport,
     SessionListItem,
-    SessionPublic,
     UndoPublic,
     WeightsPublic,
 )
 from backend.services import sessions
+from backend.services.errors import ForbiddenError
 from backend.services.sessions.views import (
     AnswerView,
     CreatedSessionView,
     QueryView,
+    SessionDetailView,
     SessionExportView,
     SessionListItemView,
-    SessionView,
     UndoView,
     WeightsView,
 )
@@ -39,9 +40,19 @@ router = APIRouter(prefix="/sessions", tags=["sessions"])
     status_code=201,
     response_model=SessionCreated,
     summary="Start a labelling session (makes the candidates and returns the session token)",
-    responses=error_responses(400, 404),
+    description="Anyone may start a session of their own while the server's `open_enrolment` "
+    "setting is on (the default); with it off, only the admin token may (403 otherwise), and "
+    "annotators label through a study's invitations.",
+    responses=error_responses(400, 401, 403, 404),
 )
-def create_session(body: SessionCreate, db: DbDep) -> CreatedSessionView:
+def create_session(
+    body: SessionCreate, db: DbDep, settings: SettingsDep, is_admin: IsAdminDep
+) -> CreatedSessionView:
+    if not settings.open_enrolment and not is_admin:
+        raise ForbiddenError(
+            "This server does not let annotators start sessions of their own (open enrolment "
+            "is off); open the invitation link you were given, or ask the admin for one."
+        )
     return sessions.create_session(
         db,
         scene_id=body.scene_id,
@@ -72,11 +83,11 @@ def list_sessions(db: DbDep, _admin: AdminDep) -> list[SessionListItemView]:
 
 @router.get(
     "/{session_id}",
-    response_model=SessionPublic,
-    summary="A session's summary",
+    response_model=SessionDetail,
+    summary="A session's summary (with its study's name and this annotator's progress)",
     responses=error_responses(404),
 )
-def get_session(session_id: str, db: DbDep) -> SessionView:
+def get_session(session_id: str, db: DbDep) -> SessionDetailView:
     return sessions.describe_session(db, session_id)
 
 

@@ -82,6 +82,7 @@ def error_responses(*codes: int) -> dict[int | str, dict[str, object]]:
     meaning = {
         400: "The request is well-formed but the domain refuses it (the detail says why).",
         401: "The token is missing or wrong.",
+        403: "This server's settings do not allow it (the detail says which and what to do).",
         404: "An id in the path names nothing.",
         409: "The request conflicts with what is stored (a stale or repeated answer).",
         413: "The upload is larger than the server accepts.",

@@ -27,8 +27,10 @@ from backend.services.sessions.views import (
     QueryAnswerView,
     QueryDetailView,
     QueryView,
+    SessionDetailView,
     SessionExportView,
     SessionListItemView,
+    SessionStudyView,
     SessionView,
     TrajectoryView,
     UndoView,
@@ -166,6 +168,25 @@ _ANSWER = QueryAnswerView(
 
 # ---------------------------------------------------------------------- responses
 SessionPublic = public_model(SessionView, name="SessionPublic", examples=[_SESSION])
+SessionStudyPublic = public_model(
+    SessionStudyView,
+    name="SessionStudyPublic",
+    examples=[SessionStudyView("5d4c3b2a1f0e9d8c7b6a5f4e3d2c1b0a", "hill crossing", "mi", 12, 30)],
+)
+SessionDetail = public_model(
+    SessionDetailView,
+    name="SessionDetail",
+    examples=[
+        extended(_SESSION, SessionDetailView, study=None),
+        extended(
+            _SESSION,
+            SessionDetailView,
+            study=SessionStudyView(
+                "5d4c3b2a1f0e9d8c7b6a5f4e3d2c1b0a", "hill crossing", "mi", 12, 30
+            ),
+        ),
+    ],
+)
 SessionListItem = public_model(
     SessionListItemView,
     name="SessionListItem",

@@ -14,23 +14,45 @@ from backend.services.sessions.views import (
     ExportAnswerView,
     ExportCandidateView,
     ExportQueryView,
+    SessionDetailView,
     SessionExportView,
     SessionListItemView,
+    SessionStudyView,
     SessionView,
     extended,
 )
 from backend.store.models import as_utc
-from backend.store.repositories import SessionRepository
+from backend.store.repositories import SessionRepository, StudyRepository
 
 
-def describe_session(db: Session, session_id: str) -> SessionView:
-    """The summary of one session, with its answer and candidate counts."""
+def describe_session(db: Session, session_id: str) -> SessionDetailView:
+    """The summary of one session, with its answer and candidate counts, and its study.
+
+    A study's session says the study's name, its condition and this annotator's
+    progress, and nothing of any other annotator (blind labelling).
+    """
     row = get_session(db, session_id)
-    return SessionView.of(
-        row,
-        n_answers=SessionRepository(db).count_answers(session_id),
-        n_candidates=len(session_candidates(db, session_id).ids),
+    n_answers = SessionRepository(db).count_answers(session_id)
+    view = SessionView.of(
+        row, n_answers=n_answers, n_candidates=len(session_candidates(db, session_id).ids)
     )
+    study = None
+    of_study = StudyRepository(db).study_of_session(session_id)
+    if of_study is not None:
+        study_row, invitation = of_study
+        condition = next(
+            c.name
+            for c in StudyRepository(db).conditions(study_row.id)
+            if c.id == invitation.condition_id
+        )
+        study = SessionStudyView(
+            study_id=study_row.id,
+            name=study_row.name,
+            condition=condition,
+            n_answers=n_answers,
+            target_answers=study_row.target_answers,
+        )
+    return extended(view, SessionDetailView, study=study)
 
 
 def list_sessions(db: Session) -> list[SessionListItemView]:

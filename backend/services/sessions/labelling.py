@@ -20,7 +20,8 @@ functions take them as typed.
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -59,6 +60,7 @@ from backend.store.models import (
     utcnow,
 )
 from backend.store.repositories import SessionRepository
+from backend.world import World
 
 MAX_CANDIDATES = 200
 """Most candidate trajectories a session may compare: 19,900 pairs, which the acquisition's
@@ -68,6 +70,34 @@ _RETRIES = 5
 
 
 # ---------------------------------------------------------------------- creating
+def check_mission(
+    db: Session,
+    world: World,
+    mode: Mode,
+    start: Sequence[float],
+    goal: Sequence[float],
+    adversary: Sequence[float] | None,
+) -> Any:
+    """Refuse a start or goal the robot may not stand at (the planner's one check and its
+    sentence), an adversary off the map, or concealment without an adversary; return the
+    visibility layers' ``gamma`` of a concealment mission (None otherwise), which its
+    candidates' features need. A session and a study check a mission here alike."""
+    passability.check_standing(db, world, start, "start")
+    passability.check_standing(db, world, goal, "goal")
+    if mode == "concealment" and adversary is None:
+        raise ValueError(
+            "A concealment mission needs an adversary [x, y]: concealment is measured "
+            "from where the adversary stands."
+        )
+    if adversary is None:
+        return None
+    world.grid.cell_of(adversary, "adversary")
+    if mode != "concealment":
+        return None
+    params = VisibilityParams(adversary=(adversary[0], adversary[1]))
+    return visibility_layers(db, world, params).gamma
+
+
 def create_session(
     db: Session,
     *,
@@ -81,12 +111,19 @@ def create_session(
     acquisition: Acquisition = "mutual_information",
     seed: int = 0,
     trajectories: Sequence[Sequence[Sequence[float]]] = (),
+    shared: Sequence[Sequence[Sequence[float]]] | None = None,
+    attach: Callable[[LabelSession], Sequence[object]] | None = None,
 ) -> CreatedSessionView:
     """Check the request against the world, make the candidates and the first query.
 
     ``trajectories`` ([[x, y], ...] each, a robot's recorded drives say) join the
     generated candidates, after them (indices ``n_candidates`` on), resampled to the
     grid (:func:`backend.learning.candidates.given_candidates`).
+
+    ``shared`` (a study's candidate set, made once for every session of the study)
+    replaces the generated candidates: the session compares exactly these, in this
+    order. ``attach`` gives rows stored in the same transaction as the session (a
+    study's invitation).
 
     Raises ``ValueError`` naming what is wrong: the start, goal or adversary off the
     map, the start or goal where the robot may not stand (the planner's own check and
@@ -95,30 +132,22 @@ def create_session(
     candidates possible between the start and goal.
     """
     world = scenes.get_world(db, scene_id)
-    passability.check_standing(db, world, start, "start")
-    passability.check_standing(db, world, goal, "goal")
-    gamma = None
-    if mode == "concealment" and adversary is None:
-        raise ValueError(
-            "A concealment session needs an adversary [x, y]: concealment is measured "
-            "from where the adversary stands."
-        )
-    if adversary is not None:
-        world.grid.cell_of(adversary, "adversary")
-        if mode == "concealment":
-            params = VisibilityParams(adversary=(adversary[0], adversary[1]))
-            gamma = visibility_layers(db, world, params).gamma
-
+    gamma = check_mission(db, world, mode, start, goal, adversary)
     given = given_candidates(world, trajectories, start, goal, mode=mode, gamma=gamma)
-    made = make_candidates(
-        world, list(start), list(goal), k=n_candidates, seed=seed, mode=mode, gamma=gamma
-    )
-    candidates = [*made.trajectories, *given]
+    if shared is not None:
+        made_message = ""
+        made_trajectories = given_candidates(world, shared, start, goal, mode=mode, gamma=gamma)
+    else:
+        made = make_candidates(
+            world, list(start), list(goal), k=n_candidates, seed=seed, mode=mode, gamma=gamma
+        )
+        made_message, made_trajectories = made.message, made.trajectories
+    candidates = [*made_trajectories, *given]
     if len(candidates) < 2:
         raise ValueError(
             f"Only {len(candidates)} distinct trajectory could be made between the start and "
             f"the goal, and a query needs two; move them apart or into more open ground. "
-            f"{made.message or ''}".strip()
+            f"{made_message or ''}".strip()
         )
 
     token, token_hash = new_token()
@@ -138,7 +167,7 @@ def create_session(
         seed=seed,
         token_hash=token_hash,
         features=list(world.group_names),
-        message=made.message or None,
+        message=made_message or None,
         status="open",
     )
     repo = SessionRepository(db)
@@ -161,6 +190,8 @@ def create_session(
     first_query = next_query(row, first.pair, 0)
     assert first_query is not None  # two or more candidates always leave a pair
     repo.add_children(first_query)
+    if attach is not None:
+        repo.add_children(*attach(row))
     db.commit()
     belief.speculate(db, row, features, [], first_query, set())
     keep_candidates(db, row.id)
@@ -210,11 +241,16 @@ def _add_missing_query(db: Session, session_id: str) -> QueryRow:
                 db, state.row, cands.features, state.answer_tuples(),
                 next_index=index, asked=state.asked(),
             )  # fmt: skip
-            q = next_query(state.row, result.pair, index)
+            q = next_query(state.row, result.pair, index, state.plan, state.queries)
             if q is None:
                 if state.row.status != "complete":
                     state.row.status = "complete"
                     db.commit()
+                if state.plan is not None and index >= state.plan.limit:
+                    raise SessionCompleteError(
+                        f"Session '{session_id}' is complete: it has the {state.plan.limit} "
+                        "answers its study asks for. Thank you!"
+                    )
                 raise SessionCompleteError(
                     f"Session '{session_id}' is complete: every pair of its {len(cands.ids)} "
                     "candidates has been asked."
@@ -274,7 +310,7 @@ def _answer_once(
     answers = [*state.answer_tuples(), (q.a_index, q.b_index, choice)]
     asked = state.asked()
     result = belief.step(db, row, cands.features, answers, next_index=q.index + 1, asked=asked)
-    upcoming = next_query(row, result.pair, q.index + 1)
+    upcoming = next_query(row, result.pair, q.index + 1, state.plan, state.queries)
 
     now = utcnow()
     shown = as_utc(q.shown_at)

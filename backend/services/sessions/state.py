@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 from sqlalchemy.orm import Session
@@ -10,7 +11,7 @@ from sqlalchemy.orm import Session
 from backend.services.beliefs import Answer
 from backend.services.errors import found
 from backend.store.models import AnswerRow, LabelSession, QueryRow
-from backend.store.repositories import SessionRepository
+from backend.store.repositories import SessionRepository, StudyRepository
 
 
 def missing(session_id: str) -> str:
@@ -23,6 +24,25 @@ def get_session(db: Session, session_id: str) -> LabelSession:
     return found(SessionRepository(db).get(session_id), missing(session_id))
 
 
+@dataclass(frozen=True)
+class StudyPlan:
+    """What a study asks of one of its sessions: how many answers, and which pairs again."""
+
+    limit: int
+    """The study's target answers: no query is asked past it (the session is then complete)."""
+    repeats: Mapping[int, int] = field(default_factory=dict)
+    """By position: the earlier query whose pair is asked again there, sides mirrored."""
+
+    @classmethod
+    def of_session(cls, db: Session, session_id: str) -> StudyPlan | None:
+        """The plan of a study's session; None for a session of its own."""
+        found_plan = StudyRepository(db).plan_of_session(session_id)
+        if found_plan is None:
+            return None
+        limit, repeats = found_plan
+        return cls(limit=limit, repeats={int(p): int(s) for p, s in repeats})
+
+
 @dataclass
 class SessionState:
     """A session's row, queries and answers, read fresh together."""
@@ -32,6 +52,8 @@ class SessionState:
     """Ordered by index."""
     answers: dict[str, AnswerRow]
     """By query id."""
+    plan: StudyPlan | None = None
+    """The study's plan for this session (None: a session of its own)."""
 
     @classmethod
     def load(cls, db: Session, session_id: str) -> SessionState:
@@ -42,6 +64,7 @@ class SessionState:
             row=row,
             queries=repo.queries(session_id),
             answers={a.query_id: a for a in repo.answers(session_id)},
+            plan=StudyPlan.of_session(db, session_id),
         )
 
     @property
@@ -84,8 +107,32 @@ def shown_sides(
     return (int(j), int(i), True) if swapped else (int(i), int(j), False)
 
 
-def next_query(row: LabelSession, pair: tuple[int, int] | None, index: int) -> QueryRow | None:
-    """The query row at ``index`` for the acquisition's ``pair`` (None when all were asked)."""
+def next_query(
+    row: LabelSession,
+    pair: tuple[int, int] | None,
+    index: int,
+    plan: StudyPlan | None = None,
+    earlier: Sequence[QueryRow] = (),
+) -> QueryRow | None:
+    """The query row at ``index`` for the acquisition's ``pair`` (None when all were asked).
+
+    A study's session (``plan``) asks nothing past its target, and at a repeat
+    position asks the pair of an ``earlier`` query again with its sides mirrored
+    (whatever the acquisition picked).
+    """
+    if plan is not None:
+        if index >= plan.limit:
+            return None
+        source = plan.repeats.get(index)
+        if source is not None and source < len(earlier):
+            before = earlier[source]
+            return QueryRow(
+                session_id=row.id,
+                index=index,
+                a_index=before.b_index,
+                b_index=before.a_index,
+                swapped=not before.swapped,
+            )
     sides = shown_sides(row, pair, index)
     if sides is None:
         return None

@@ -105,6 +105,28 @@ class SessionListItemView(SessionView):
 
 
 @dataclass(frozen=True)
+class SessionStudyView:
+    """The study a session belongs to, as its annotator sees it (nothing of other annotators)."""
+
+    study_id: str
+    name: str = field(metadata={"doc": "The study's name, shown on the label page."})
+    condition: str = field(metadata={"doc": "The condition this session was assigned."})
+    n_answers: int = field(metadata={"doc": "Answers this annotator has given."})
+    target_answers: int = field(
+        metadata={"doc": "Answers the study asks of each annotator; the session ends there."}
+    )
+
+
+@dataclass(frozen=True)
+class SessionDetailView(SessionView):
+    """A session's summary, with its study when it belongs to one."""
+
+    study: SessionStudyView | None = field(
+        metadata={"doc": "The study and this annotator's progress; null for a session of its own."}
+    )
+
+
+@dataclass(frozen=True)
 class CreatedSessionView(SessionView):
     """A session just created: its summary and its token."""
 

@@ -9,6 +9,7 @@ from backend.store.repositories.costmaps import CostmapRepository, MissionReposi
 from backend.store.repositories.ioc import IocFitRepository
 from backend.store.repositories.scenes import SceneRepository, ping
 from backend.store.repositories.sessions import SessionActivity, SessionRepository
+from backend.store.repositories.studies import StudyAnswer, StudyRepository
 
 __all__ = [
     "CostmapRepository",
@@ -17,5 +18,7 @@ __all__ = [
     "SceneRepository",
     "SessionActivity",
     "SessionRepository",
+    "StudyAnswer",
+    "StudyRepository",
     "ping",
 ]
