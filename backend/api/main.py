@@ -30,6 +30,7 @@ from backend.api.routes import (
     queries,
     scenes,
     sessions,
+    studies,
     viewer,
 )
 from backend.services.runtime import Runtime
@@ -58,6 +59,7 @@ TAGS = [
     {"name": "costmaps", "description": "Nav2 costmaps from learned or given weights."},
     {"name": "plan", "description": "Missions: a path and its metrics over a costmap."},
     {"name": "ioc", "description": "The demonstration baseline (max-entropy IOC)."},
+    {"name": "studies", "description": "Many annotators, one task, one pooled model (admin)."},
 ]
 
 
@@ -172,7 +174,7 @@ def create_api(
         app.add_middleware(RequestLog)
 
     api = APIRouter(prefix="/api")
-    for module in (health, scenes, sessions, queries, costmaps, plan, missions, ioc):
+    for module in (health, scenes, sessions, studies, queries, costmaps, plan, missions, ioc):
         api.include_router(module.router)
     app.include_router(api)
     app.include_router(viewer.router)

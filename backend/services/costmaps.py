@@ -34,7 +34,7 @@ from backend.planning import (
     resolve_context,
     weight_vector,
 )
-from backend.services import scenes, sessions
+from backend.services import scenes, sessions, studies
 from backend.services.errors import found
 from backend.services.runtime import runtime_of
 from backend.services.visibility import VisibilityParams, visibility_layers
@@ -208,7 +208,8 @@ def _listed(w: NDArray[np.float64] | None) -> list[float] | None:
 def _layer_weights(
     db: Session, world: World, scene_id: str, layer: str, source: Mapping[str, Any]
 ) -> NDArray[np.float64]:
-    """The (G,) weights a layer source names: a session, an IOC fit, or explicit weights."""
+    """The (G,) weights a layer source names: a session, a study (its pooled model), an IOC
+    fit, or explicit weights."""
     if source.get("session_id") is not None:
         sid = str(source["session_id"])
         row, mean = sessions.session_weight_vector(db, sid)
@@ -221,6 +222,20 @@ def _layer_weights(
             raise ValueError(
                 f"Session '{sid}' learned {row.mode} weights, so it cannot be the {layer} layer; "
                 f"use it as the {row.mode} layer."
+            )
+        return mean
+    if source.get("study_id") is not None:
+        stid = str(source["study_id"])
+        study, mean = studies.study_weight_vector(db, stid)
+        if study.scene_id != scene_id:
+            raise ValueError(
+                f"Study '{stid}' was labelled on scene '{study.scene_id}', not on scene "
+                f"'{scene_id}'; use a study of this scene."
+            )
+        if study.mode != layer:
+            raise ValueError(
+                f"Study '{stid}' learned {study.mode} weights, so it cannot be the {layer} layer; "
+                f"use it as the {study.mode} layer."
             )
         return mean
     if source.get("ioc_id") is not None:
@@ -260,7 +275,7 @@ def resolve_recipe(db: Session, world: World, scene_id: str, fields: Mapping[str
             if factor > 0:
                 raise ValueError(
                     f"The {name} context weight is {factor:g} but no {name} layer was given; give "
-                    f"one (session_id, ioc_id or weights) or set context.{name} to 0."
+                    f"one (session_id, study_id, ioc_id or weights) or set context.{name} to 0."
                 )
             weights[name] = None
         else:

@@ -17,12 +17,16 @@ from backend.services.missions import ExecutionView, PlanView
 
 
 class LayerSource(BaseModel):
-    """Where a layer's weights come from: exactly one of a session, an IOC fit or explicit weights."""
+    """Where a layer's weights come from: exactly one of a session, a study, an IOC fit or
+    explicit weights."""
 
     session_id: str | None = Field(
         None, description="Use this labelling session's learned weights."
     )
     ioc_id: str | None = Field(None, description="Use the weights of this IOC fit.")
+    study_id: str | None = Field(
+        None, description="Use this study's pooled weights (every annotator's answers)."
+    )
     weights: dict[str, float] | None = Field(
         None,
         description="Reward weight for every group of the scene, none left out "
@@ -31,9 +35,12 @@ class LayerSource(BaseModel):
 
     @model_validator(mode="after")
     def _exactly_one(self) -> LayerSource:
-        given = [k for k in ("session_id", "ioc_id", "weights") if getattr(self, k) is not None]
+        keys = ("session_id", "study_id", "ioc_id", "weights")
+        given = [k for k in keys if getattr(self, k) is not None]
         if len(given) != 1:
-            raise ValueError("A layer takes exactly one of session_id, ioc_id or weights.")
+            raise ValueError(
+                "A layer takes exactly one of session_id, study_id, ioc_id or weights."
+            )
         return self
 
 
