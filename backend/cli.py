@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import os
 import sys
 import time
 from collections.abc import Callable, Sequence
@@ -919,6 +920,281 @@ def _simulate_person(
     if result["uncovered"]:
         notes.append("no candidate crosses: " + ", ".join(result["uncovered"]))
     print("; ".join(notes))
+
+
+@command(
+    "simulate-study",
+    "Run a study with simulated person-like annotators (some careless) through the API and "
+    "print the pooled weights, reliabilities, agreement and alignment with the true weights.",
+    arg("--url", default=None,
+        help="a running server (e.g. http://127.0.0.1:8000); default: the app in this process "
+             "over --data-dir"),
+    arg("--data-dir", default="data", help="the in-process app's data dir (its database too)"),
+    arg("--admin-token", default=None,
+        help="the server's admin token (default: STEALTHNAV_ADMIN_TOKEN; in process, its own)"),
+    arg("--scene", default=None, help="the scene id (default: the first scene)"),
+    arg("--world", default="demo",
+        help="with --url: the scene's world file, or 'demo' (of --size and --seed), "
+             "for the annotators to judge paths on"),
+    arg("--size", type=int, default=256, help="cells a side of the demo world"),
+    arg("--annotators", type=int, default=8, help="simulated annotators"),
+    arg("--careless", type=int, default=2, help="of them, how many answer at random"),
+    arg("--answers", type=int, default=30, help="answers each annotator gives"),
+    arg("--candidates", type=int, default=15, help="the study's shared candidates"),
+    arg("--repeats", type=int, default=2, help="earlier pairs each session asks again"),
+    arg("--conditions", default="mi=mutual_information",
+        help="NAME=ACQUISITION,... assigned in balance (e.g. mi=mutual_information,r=random)"),
+    arg("--true-weights", default=None,
+        help="everyone's true weights as GROUP=W,... (default: random, unit norm)"),
+    arg("--start", type=float, nargs=2, default=None, metavar=("X", "Y"),
+        help="metres (default: free ground near the lower-left corner)"),
+    arg("--goal", type=float, nargs=2, default=None, metavar=("X", "Y"),
+        help="metres (default: free ground near the upper-right corner)"),
+    arg("--seed", type=int, default=0,
+        help="seeds the demo world, the true weights, the study and every annotator"),
+)  # fmt: skip
+def _simulate_study(ns: argparse.Namespace) -> None:
+    # Loaded by this command alone (see the module docstring).
+    import numpy as np
+    from tqdm import tqdm
+
+    from backend.learning.alignment import alignment
+    from backend.learning.candidates import free_point_near
+    from backend.learning.expert import weights_vector
+
+    if ns.annotators < 1 or not 0 <= ns.careless <= ns.annotators:
+        raise CommandError("--annotators must be at least 1 and --careless between 0 and it.")
+    if ns.answers < 1 or ns.candidates < 2:
+        raise CommandError("--answers must be at least 1 and --candidates at least 2.")
+    conditions = []
+    for item in filter(None, (t.strip() for t in ns.conditions.split(","))):
+        name, _, acquisition = item.partition("=")
+        if not name or not acquisition:
+            raise CommandError(f"--conditions: '{item}' is not NAME=ACQUISITION.")
+        conditions.append({"name": name.strip(), "acquisition": acquisition.strip()})
+    with _study_client(ns) as (client, admin, world_of):
+        scenes_list = _ok(client.get("/api/scenes"))
+        if not scenes_list:
+            raise CommandError("The server has no scene; make one first.")
+        scene = (
+            next((s for s in scenes_list if s["id"] == ns.scene), None)
+            if ns.scene
+            else (scenes_list[0])
+        )
+        if scene is None:
+            raise CommandError(f"The server has no scene '{ns.scene}'.")
+        world = world_of(scene)
+        names = world.group_names
+        x0, x1, y0, y1 = world.grid.extent
+        corner = lambda fx, fy: free_point_near(world, [x0 + fx * (x1 - x0), y0 + fy * (y1 - y0)])  # noqa: E731
+        start = list(ns.start) if ns.start else list(corner(0.15, 0.15))
+        goal = list(ns.goal) if ns.goal else list(corner(0.85, 0.85))
+        if ns.true_weights:
+            true = weights_vector(_parse_weights(ns.true_weights, "--true-weights") or {}, names)
+        else:
+            true = np.random.default_rng([ns.seed, 5]).standard_normal(len(names))
+        true = true - true.mean()
+        if not np.linalg.norm(true) > 0:
+            raise CommandError("--true-weights are all equal; the annotators would prefer nothing.")
+        true = true / np.linalg.norm(true)
+        print("true weights:   " + _weights_line(names, true))
+        body = {
+            "name": f"simulated study (seed {ns.seed})", "scene_id": scene["id"],
+            "mode": "traversability", "start": start, "goal": goal,
+            "n_candidates": ns.candidates, "target_answers": ns.answers,
+            "repeats": ns.repeats, "conditions": conditions, "seed": ns.seed,
+        }  # fmt: skip
+        study = _ok(client.post("/api/studies", json=body, headers=admin))
+        careful = ns.annotators - ns.careless
+        who = [f"careful-{k + 1}" for k in range(careful)]
+        who += [f"careless-{k + 1}" for k in range(ns.careless)]
+        invitations = _ok(
+            client.post(
+                f"/api/studies/{study['id']}/invitations", json={"annotators": who}, headers=admin
+            )
+        )
+        print(
+            f"study {study['id']}: {study['n_candidates']} candidates, {ns.annotators} annotators "
+            f"({ns.careless} careless), {ns.answers} answers each"
+        )
+        people = [
+            _SimulatedAnnotator.make(
+                world, start, goal, true, inv, careless=k >= careful, seed=ns.seed * 1000 + k
+            )  # fmt: skip
+            for k, inv in enumerate(invitations)
+        ]
+        for person in people:
+            person.learn_candidates(client, admin)
+        bar = tqdm(total=ns.annotators * ns.answers, desc="answers", unit="answer",
+                   file=sys.stderr, leave=False)  # fmt: skip
+        left = list(people)
+        while left:  # one answer from each in turn, as annotators working side by side would
+            for person in list(left):
+                if not person.answer_one(client):
+                    left.remove(person)
+                else:
+                    bar.update(1)
+        bar.close()
+        weights = _ok(client.get(f"/api/studies/{study['id']}/weights", headers=admin))
+        agreement = _ok(client.get(f"/api/studies/{study['id']}/agreement", headers=admin))
+    pooled = np.array([weights["mean"][g] for g in names])
+    print("pooled weights: " + _weights_line(names, pooled))
+    print(f"pooled alignment {alignment(pooled, true, 'traversability'):.4f} over "
+          f"{weights['n_answers']} answers")  # fmt: skip
+    print(f"{'annotator':<12} {'condition':<10} {'reliability':>11} {'consistency':>11} "
+          f"{'alignment':>9}")  # fmt: skip
+    for name in who:
+        a = weights["annotators"].get(name)
+        if a is None:
+            print(f"{name:<12} (no informative answer)")
+            continue
+        own = np.array([a["mean"][g] for g in names])
+        c = agreement["consistency"].get(name)
+        print(f"{name:<12} {a['condition']:<10} {a['reliability']:>11.3f} "
+              f"{'-' if c is None else f'{c:.2f}':>11} "
+              f"{alignment(own, true, 'traversability'):>9.4f}")  # fmt: skip
+    alpha = agreement["krippendorff_alpha"]
+    print(
+        f"Krippendorff's alpha {'-' if alpha is None else f'{alpha:.3f}'} over "
+        f"{agreement['n_units']} pairs answered by two or more"
+    )
+
+
+def _weights_line(names: Sequence[str], w: Any) -> str:
+    return ", ".join(f"{g}={v:+.3f}" for g, v in zip(names, w, strict=True))
+
+
+def _ok(response: Any) -> Any:
+    """The JSON of a successful reply, or the server's sentence as a :class:`CommandError`."""
+    if response.status_code >= 400:
+        try:
+            detail = response.json().get("detail")
+        except ValueError:
+            detail = response.text[:200]
+        raise CommandError(f"the server said {response.status_code}: {detail}")
+    return response.json()
+
+
+class _study_client:  # noqa: N801  # used as a context manager, like open()
+    """(client, admin headers, world of a scene summary): the in-process app or a server."""
+
+    def __init__(self, ns: argparse.Namespace) -> None:
+        self.ns = ns
+        self.close: Callable[[], None] = lambda: None
+
+    def __enter__(self) -> tuple[Any, dict[str, str], Callable[[dict[str, Any]], Any]]:
+        ns = self.ns
+        if ns.url:
+            import httpx  # only a running server is asked over the network
+
+            token = ns.admin_token or os.environ.get("STEALTHNAV_ADMIN_TOKEN")
+            if not token:
+                raise CommandError(
+                    "--url needs the server's admin token: --admin-token or STEALTHNAV_ADMIN_TOKEN."
+                )
+            client = httpx.Client(base_url=ns.url.rstrip("/"), timeout=120.0)
+            self.close = client.close
+            world = load_world_arg(ns.world, demo_size=ns.size, demo_seed=ns.seed)
+
+            def remote_world(scene: dict[str, Any]) -> Any:
+                if scene.get("fingerprint") != world.fingerprint:
+                    raise CommandError(
+                        f"Scene '{scene['id']}' is not the world of --world {ns.world} (size "
+                        f"{ns.size}, seed {ns.seed}); give the scene's own world file or demo "
+                        "settings, so that the annotators judge the paths they are shown."
+                    )
+                return world
+
+            return client, {"Authorization": f"Bearer {token}"}, remote_world
+        from fastapi.testclient import TestClient  # the app in this process
+
+        from backend.app import create_app
+        from backend.config import Settings
+        from backend.services import scenes
+
+        settings = Settings(
+            data_dir=Path(ns.data_dir), demo_size=ns.size, demo_seed=ns.seed, log_requests=False
+        )
+        app = create_app(settings)
+        local = TestClient(app)
+        local.__enter__()  # starts the app: migrations, the demo scene, the belief workers
+        self.close = lambda: local.__exit__(None, None, None)
+        runtime = app.state.runtime
+        token = ns.admin_token or runtime.admin_token
+
+        def local_world(scene: dict[str, Any]) -> Any:
+            with runtime.session_factory() as db:
+                return scenes.get_world(db, scene["id"])
+
+        return local, {"Authorization": f"Bearer {token}"}, local_world
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+@dataclasses.dataclass
+class _SimulatedAnnotator:
+    """One simulated annotator of ``simulate-study``: a person-like annotator with noise of
+    their own, or a careless one clicking A or B at random."""
+
+    invitation: dict[str, Any]
+    person: Any
+    grid: Any
+    """The world's grid: a shown path's points back to its cells."""
+    rng: Any
+    careless: bool
+    points: dict[str, Any] = dataclasses.field(default_factory=dict)
+    """Trajectory id -> (N, 2) points of the session's candidates."""
+
+    @classmethod
+    def make(
+        cls, world: Any, start: Any, goal: Any, true: Any, invitation: dict[str, Any],
+        *, careless: bool, seed: int,
+    ) -> _SimulatedAnnotator:  # fmt: skip
+        # Loaded by simulate-study alone (see the module docstring).
+        import numpy as np
+
+        from backend.evaluation.people import SessionSetup, thesis_person_weights
+        from backend.learning.person import PersonLikeAnnotator, PersonNoise
+
+        rng = np.random.default_rng([seed, 11])
+        noise = PersonNoise(
+            steepness=float(25.0 * np.exp(rng.normal(0.0, 0.4))),
+            lapse=float(rng.uniform(0.02, 0.15)),
+            threshold=float(rng.uniform(0.01, 0.03)),
+        )
+        setup = SessionSetup(world, tuple(start), tuple(goal), "traversability", None,
+                             thesis_person_weights(world, true))  # fmt: skip
+        person = PersonLikeAnnotator.from_costmap(setup.judged_costmap(), noise, seed=seed)
+        return cls(invitation, person, world.grid, rng, careless)
+
+    def learn_candidates(self, client: Any, admin: dict[str, str]) -> None:
+        """Read the session's candidates (their points by trajectory id) from its export."""
+        import numpy as np  # loaded by simulate-study alone (see the module docstring)
+
+        sid = self.invitation["session_id"]
+        export = _ok(client.get(f"/api/sessions/{sid}/export", headers=admin))
+        for c in export["candidates"]:
+            self.points[c["trajectory_id"]] = np.asarray(c["points"], np.float64)
+
+    def answer_one(self, client: Any) -> bool:
+        """Answer the session's current pair; False when the session is complete."""
+        sid = self.invitation["session_id"]
+        r = client.get(f"/api/sessions/{sid}/query")
+        if r.status_code == 409:
+            return False
+        q = _ok(r)
+        if self.careless:
+            choice = "a" if self.rng.random() < 0.5 else "b"
+        else:
+            choice = self.person.answer(self._cells(q["a"]), self._cells(q["b"]))
+        _ok(client.post(f"/api/sessions/{sid}/answers",
+                        json={"query_id": q["query_id"], "choice": choice},
+                        headers={"X-Session-Token": self.invitation["token"]}))  # fmt: skip
+        return True
+
+    def _cells(self, side: dict[str, Any]) -> Any:
+        return self.grid.points_to_cells(self.points[side["trajectory_id"]])
 
 
 # ---------------------------------------------------------------------- entry

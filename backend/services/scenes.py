@@ -52,6 +52,9 @@ class SceneView:
         metadata={"doc": "Credit owed for the map data; show it with the map."}
     )
     created_at: datetime
+    fingerprint: str = field(
+        metadata={"doc": "A hash of the scene's arrays and metadata: equal for the same world."}
+    )
 
     @classmethod
     def of(cls, row: SceneRow) -> SceneView:
@@ -68,6 +71,7 @@ class SceneView:
             source=row.source,  # type: ignore[arg-type]  # written from SceneSource only
             attribution=row.attribution,
             created_at=as_utc(row.created_at),  # type: ignore[arg-type]  # SQLite drops the zone
+            fingerprint=row.fingerprint,
         )
 
 

@@ -131,6 +131,7 @@ ScenePublic = public_model(
             source="demo",
             attribution="",
             created_at=datetime(2026, 1, 1, 12, 0, tzinfo=UTC),
+            fingerprint="9c1d4e7f0a2b5c8d1e4f7a0b3c6d9e2f5a8b1c4d7e0f3a6b9c2d5e8f1a4b7c0d",
         )
     ],
 )
