@@ -1037,9 +1037,19 @@ def _simulate_study(ns: argparse.Namespace) -> None:
         bar.close()
         weights = _ok(client.get(f"/api/studies/{study['id']}/weights", headers=admin))
         agreement = _ok(client.get(f"/api/studies/{study['id']}/agreement", headers=admin))
-    pooled = np.array([weights["mean"][g] for g in names])
-    print("pooled weights: " + _weights_line(names, pooled))
-    print(f"pooled alignment {alignment(pooled, true, 'traversability'):.4f} over "
+    from backend.evaluation.people import thesis_person_weights  # the person's own weights
+
+    kind = weights["feature_kind"]
+    feats = weights["features"]
+    if kind == "metres":
+        # Metres features: minus each feature's cost per metre, as the person judges (no
+        # centring: the length is identifiable).
+        truth, how = thesis_person_weights(world, true), "concealment"
+    else:
+        truth, how = true, "traversability"
+    pooled = np.array([weights["mean"][g] for g in feats])
+    print(f"pooled weights ({kind} features, posterior mean): " + _weights_line(feats, pooled))
+    print(f"pooled alignment {alignment(pooled, truth, how):.4f} over "
           f"{weights['n_answers']} answers")  # fmt: skip
     print(f"{'annotator':<12} {'condition':<10} {'reliability':>11} {'consistency':>11} "
           f"{'alignment':>9}")  # fmt: skip
@@ -1048,11 +1058,11 @@ def _simulate_study(ns: argparse.Namespace) -> None:
         if a is None:
             print(f"{name:<12} (no informative answer)")
             continue
-        own = np.array([a["mean"][g] for g in names])
+        own = np.array([a["mean"][g] for g in feats])
         c = agreement["consistency"].get(name)
         print(f"{name:<12} {a['condition']:<10} {a['reliability']:>11.3f} "
               f"{'-' if c is None else f'{c:.2f}':>11} "
-              f"{alignment(own, true, 'traversability'):>9.4f}")  # fmt: skip
+              f"{alignment(own, truth, how):>9.4f}")  # fmt: skip
     alpha = agreement["krippendorff_alpha"]
     print(
         f"Krippendorff's alpha {'-' if alpha is None else f'{alpha:.3f}'} over "

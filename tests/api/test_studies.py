@@ -111,7 +111,9 @@ def test_making_a_study_needs_the_admin_token_and_gives_its_summary(
     assert study["name"] == "crossing" and study["n_candidates"] == 4
     assert study["target_answers"] == TARGET and study["repeats"] == REPEATS
     assert [c["name"] for c in study["conditions"]] == ["default"]
-    assert study["conditions"][0]["acquisition"] == "mutual_information"
+    # The default condition is the default learner (as a session of its own gets).
+    assert study["conditions"][0]["acquisition"] == "easy_information"
+    assert study["conditions"][0]["feature_kind"] == "metres"
     assert study["n_annotators"] == 0 and study["n_answers"] == 0 and study["progress"] == []
     listed = client.get("/api/studies", headers=admin).json()
     assert study["id"] in [s["id"] for s in listed]
@@ -129,6 +131,8 @@ def test_making_a_study_needs_the_admin_token_and_gives_its_summary(
         ({"mode": "stealth"}, 422, None),
         ({"n_candidates": 1}, 422, None),
         ({"conditions": [{"name": "x", "acquisition": "guessing"}]}, 422, None),
+        ({"conditions": [{"name": "x", "user_model": {"lapse": 2}}]}, 400, "lapse"),
+        ({"conditions": [{"name": "x", "user_model": {"rashness": 1}}]}, 400, "rashness"),
     ],
 )
 def test_a_study_the_domain_refuses_is_a_4xx_with_a_sentence(
@@ -159,7 +163,12 @@ def test_a_start_in_an_obstacle_is_refused_by_the_planners_check(
 def test_invitations_assign_conditions_in_balance_and_share_one_candidate_set(
     client: TestClient, admin: dict[str, str], make_study: Callable[..., dict[str, Any]]
 ) -> None:
-    study = make_study(conditions=[{"name": "mi"}, {"name": "random", "acquisition": "random"}])
+    study = make_study(
+        conditions=[
+            {"name": "mi", "acquisition": "mutual_information"},
+            {"name": "random", "acquisition": "random"},
+        ]
+    )
     first = invite(client, study, admin, "ann", "ben", "cat")
     assert [i["condition"] for i in first] == ["mi", "random", "mi"]
     (dan,) = invite(client, study, admin, "dan")
@@ -177,6 +186,28 @@ def test_invitations_assign_conditions_in_balance_and_share_one_candidate_set(
     assert summary["n_annotators"] == 4
     assert {c["name"]: c["n_annotators"] for c in summary["conditions"]} == {"mi": 2, "random": 2}
     assert [p["annotator"] for p in summary["progress"]] == ["ann", "ben", "cat", "dan"]
+
+
+def test_conditions_may_differ_in_their_learner_and_still_share_the_candidates(
+    client: TestClient, admin: dict[str, str], make_study: Callable[..., dict[str, Any]]
+) -> None:
+    study = make_study(name="learners", conditions=[
+        {"name": "metres"}, {"name": "thesis", "features": "thesis"}])  # fmt: skip
+    kinds = {c["name"]: c["feature_kind"] for c in study["conditions"]}
+    assert kinds == {"metres": "metres", "thesis": "thesis"}
+    assert study["features"][-1] == "ungrouped"  # the first condition's (metres) features
+    a, b = invite(client, study, admin, "ann", "ben")
+    ea, eb = (client.get(f"/api/sessions/{i['session_id']}/export", headers=admin).json()
+              for i in (a, b))  # fmt: skip
+    assert [c["points"] for c in ea["candidates"]] == [c["points"] for c in eb["candidates"]]
+    assert ea["session"]["learner"]["features"] == "metres"
+    assert eb["session"]["learner"]["features"] == "thesis"
+    assert len(ea["candidates"][0]["features"]) == len(eb["candidates"][0]["features"]) + 1
+    label_by(client, a, admin, ranked, n=3)
+    label_by(client, b, admin, ranked, n=3)
+    w = client.get(f"/api/studies/{study['id']}/weights", headers=admin).json()
+    assert w["feature_kind"] == "metres" and w["n_answers"] == 6
+    assert set(w["weights"]) == set(w["features"]) == set(study["features"])
 
 
 def test_invitation_refusals(
@@ -239,7 +270,7 @@ def test_a_study_session_is_blind_repeats_pairs_mirrored_and_ends_at_its_target(
 def test_weights_agreement_and_curve_of_a_labelled_study(
     client: TestClient, admin: dict[str, str], make_study: Callable[..., dict[str, Any]]
 ) -> None:
-    study = make_study(name="pooled", conditions=[{"name": "mi"}, {"name": "random",
+    study = make_study(name="pooled", conditions=[{"name": "mi", "acquisition": "mutual_information"}, {"name": "random",
                                                                    "acquisition": "random"}])  # fmt: skip
     ann, ben, cat = invite(client, study, admin, "ann", "ben", "cat")
     label_by(client, ann, admin, ranked)
@@ -421,22 +452,33 @@ def test_a_study_is_a_costmap_layer_and_plans(
     client: TestClient, scene_id: str, mission: dict[str, list[float]], admin: dict[str, str],
     make_study: Callable[..., dict[str, Any]],
 ) -> None:  # fmt: skip
-    study = make_study(name="layer")
-    ann, ben = invite(client, study, admin, "ann", "ben")
+    # A study of the thesis's learner: its layer is its pooled weights per group.
+    thesis = make_study(name="layer", conditions=[{"name": "t", "features": "thesis"}])
+    ann, ben = invite(client, thesis, admin, "ann", "ben")
     label_by(client, ann, admin, ranked, n=3)
     label_by(client, ben, admin, ranked, n=3)
-    body = {"scene_id": scene_id, "traversability": {"study_id": study["id"]},
+    body = {"scene_id": scene_id, "traversability": {"study_id": thesis["id"]},
             "context": {"traversability": 1.0, "concealment": 0.0}}  # fmt: skip
     r = client.post("/api/costmaps", json=body)
     assert r.status_code == 201, r.text
-    weights = client.get(f"/api/studies/{study['id']}/weights", headers=admin).json()["mean"]
-    same = client.post("/api/costmaps", json={**body, "traversability": {"weights": weights}})
+    pooled = client.get(f"/api/studies/{thesis['id']}/weights", headers=admin).json()
+    assert pooled["weights"] == pytest.approx(pooled["mean"])
+    same = client.post(
+        "/api/costmaps", json={**body, "traversability": {"weights": pooled["weights"]}}
+    )
     assert same.status_code == 201
     assert (client.get(f"/api/costmaps/{r.json()['id']}.npy").content
             == client.get(f"/api/costmaps/{same.json()['id']}.npy").content)  # fmt: skip
+    # The default (metres) learner's study plans with its costs per metre.
+    study = make_study(name="metres layer")
+    (cat,) = invite(client, study, admin, "cat")
+    label_by(client, cat, admin, ranked, n=3)
+    body = {**body, "traversability": {"study_id": study["id"]}}
+    assert client.post("/api/costmaps", json=body).status_code == 201
     plan = client.post("/api/plan", json={**body, "start": mission["start"],
                                           "goal": mission["goal"]})  # fmt: skip
-    assert plan.status_code == 200, plan.text and plan.json()["failure"] is None
+    assert plan.status_code == 200, plan.text
+    assert plan.json()["failure"] is None
     wrong = {**body, "concealment": {"study_id": study["id"]}, "adversary": mission["adversary"],
              "context": {"traversability": 0.5, "concealment": 0.5}}  # fmt: skip
     r = client.post("/api/costmaps", json=wrong)

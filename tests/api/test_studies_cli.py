@@ -38,7 +38,7 @@ def test_simulate_study_in_process_prints_the_pooled_model(
     assert main(["simulate-study", "--data-dir", str(tmp_path), *SMALL,
                  "--conditions", "mi=mutual_information,r=random"]) == 0  # fmt: skip
     out = capsys.readouterr().out
-    assert "true weights:" in out and "pooled weights:" in out
+    assert "true weights:" in out and "pooled weights (" in out
     assert re.search(r"pooled alignment -?[\d.]+ over 18 answers", out)
     rows = _report(out)
     assert set(rows) == {"careful-1", "careful-2", "careless-1"}

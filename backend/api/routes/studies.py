@@ -19,7 +19,7 @@ from backend.api.schemas.studies import (
     StudyExport,
     StudyPublic,
 )
-from backend.services import studies
+from backend.services import sessions, studies
 from backend.services.studies import (
     CSV_COLUMNS,
     AgreementView,
@@ -52,7 +52,19 @@ def create_study(body: StudyCreate, db: DbDep, _admin: AdminDep) -> StudyView:
         n_candidates=body.n_candidates,
         target_answers=body.target_answers,
         repeats=body.repeats,
-        conditions=[(c.name, c.acquisition) for c in body.conditions],
+        conditions=[
+            (
+                c.name,
+                sessions.learner_options(
+                    features=c.features,
+                    user_model=c.user_model,
+                    acquisition=c.acquisition,
+                    batch=c.batch,
+                    batch_size=c.batch_size,
+                ),
+            )
+            for c in body.conditions
+        ],
         seed=body.seed,
     )
 
