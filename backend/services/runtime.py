@@ -73,7 +73,7 @@ class Runtime:
     candidates: LruCache[str, Any] = field(default_factory=lambda: LruCache(512))
     """``backend.services.sessions.candidates.SessionCandidates`` by session id (the sessions
     service owns the type; the runtime only keeps the cache)."""
-    studies: LruCache[Hashable, Any] = field(default_factory=lambda: LruCache(64))
+    studies: LruCache[Hashable, Any] = field(default_factory=lambda: LruCache(256))
     """``backend.services.studies``' shared candidate features and pooled fits, keyed by what
     they are computed from (a study's answers), so a fit is made once per new answer."""
     beliefs: BeliefPool = field(default_factory=lambda: BeliefPool(0))

@@ -647,7 +647,7 @@ def _pooled(db: Session, study: StudyRow, answers: Sequence[StudyAnswer]) -> Poo
     features = _features(db, study)
     config = pooling_config(StudyRepository(db).conditions(study.id))
     return runtime_of(db).studies.get_or_make(
-        key, lambda: fit_pooled(features, annotators, config, seed=study.seed)
+        key, lambda: fit_pooled(features, annotators, config, seed=study.seed, mode=study.mode)
     )
 
 
@@ -805,9 +805,19 @@ def export_study(db: Session, study_id: str) -> StudyExportView:
     )
 
 
+CURVE_POINTS = 10
+"""Points of a condition's learning curve by default, over the answers its study plans for."""
+
+
 def study_curve(db: Session, study_id: str, *, every: int | None = None) -> CurveView:
     """The pooled model of each condition after every ``every`` of its answers (in the order
-    given; default: about 20 points per condition)."""
+    given) and after the last.
+
+    By default a point comes every 1/:data:`CURVE_POINTS` of the answers the
+    condition's annotators are to give (their number times the target), so the
+    points stay where they are as answers come in: each point is a fit of the
+    answers up to it, cached by exactly them, and a new answer costs one fit.
+    """
     study = get_study(db, study_id)
     answers = _answers(db, study)
     names = list(study.features)
@@ -815,6 +825,8 @@ def study_curve(db: Session, study_id: str, *, every: int | None = None) -> Curv
     repo = StudyRepository(db)
     conditions = repo.conditions(study.id)
     config = pooling_config(conditions)
+    invited = Counter(inv.condition_id for inv in repo.invitations(study.id))
+    cache = runtime_of(db).studies
     out: dict[str, list[CurvePointView]] = {}
     for c in conditions:
         seq = [
@@ -827,22 +839,43 @@ def study_curve(db: Session, study_id: str, *, every: int | None = None) -> Curv
             for a in answers
             if a.invitation.condition_id == c.id and a.answer.choice in CHOICE_CODES
         ]
-        step = every if every is not None else max(1, -(-len(seq) // 20))
-        key = ("curve", study.id, c.id, tuple(seq), step)
-        models: list[PooledModel] = runtime_of(db).studies.get_or_make(
-            key, partial(pooled_curve, features, seq, config, seed=study.seed, every=step)
-        )
-        out[c.name] = [
-            CurvePointView(
-                n_answers=int(m.n_answers), mean=_named(names, m.mean), std=_named(names, m.std)
+        planned = invited[c.id] * study.target_answers
+        step = every if every is not None else max(1, -(-planned // CURVE_POINTS))
+        ends = list(range(step, len(seq) + 1, step))
+        if seq and (not ends or ends[-1] != len(seq)):
+            ends.append(len(seq))
+        points = []
+        for end in ends:
+            upto = tuple(seq[:end])
+            model: PooledModel = cache.get_or_make(
+                ("curve", study.id, upto),
+                partial(_curve_point, features, upto, config, study),
             )
-            for m in models
-        ]
+            points.append(
+                CurvePointView(
+                    n_answers=int(model.n_answers),
+                    mean=_named(names, model.mean),
+                    std=_named(names, model.std),
+                )
+            )
+        out[c.name] = points
     return CurveView(
         mode=study.mode,  # type: ignore[arg-type]  # stored from a Mode
         features=names,
         conditions=out,
     )
+
+
+def _curve_point(
+    features: NDArray[np.float64],
+    upto: Sequence[tuple[str, int, int, int]],
+    config: LearnerConfig,
+    study: StudyRow,
+) -> PooledModel:
+    """The curve's point after the answers ``upto`` (its last point: :func:`pooled_curve`'s)."""
+    return pooled_curve(features, upto, config, seed=study.seed, every=len(upto), mode=study.mode)[
+        -1
+    ]
 
 
 # ---------------------------------------------------------------------- deleting

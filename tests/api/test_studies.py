@@ -312,6 +312,10 @@ def test_weights_agreement_and_curve_of_a_labelled_study(
     mi = curve["conditions"]["mi"]
     assert [p["n_answers"] for p in mi] == list(range(2, 2 * TARGET + 1, 2))
     assert set(mi[-1]["mean"]) == set(w["features"])
+    # By default a point every tenth of the answers planned (1 annotator x 6 here: each answer).
+    default = client.get(f"/api/studies/{study['id']}/curve", headers=admin).json()
+    assert [p["n_answers"] for p in default["conditions"]["random"]] == list(range(1, TARGET + 1))
+    assert default["conditions"]["mi"][-1] == mi[-1]  # the same fit of the same answers
     summary = client.get(f"/api/studies/{study['id']}", headers=admin).json()
     assert {c["name"]: c["n_answers"] for c in summary["conditions"]} == {
         "mi": 2 * TARGET, "random": TARGET}  # fmt: skip
@@ -400,6 +404,18 @@ def test_deleting_a_study_deletes_its_sessions(
     assert client.delete(f"/api/studies/{study['id']}", headers=admin).status_code == 204
     assert client.get(f"/api/studies/{study['id']}", headers=admin).status_code == 404
     assert client.get(f"/api/sessions/{inv['session_id']}").status_code == 404
+
+
+def test_deleting_a_study_session_takes_it_out_of_the_study(
+    client: TestClient, admin: dict[str, str], make_study: Callable[..., dict[str, Any]]
+) -> None:
+    study = make_study(name="one gone")
+    ann, ben = invite(client, study, admin, "ann", "ben")
+    label_by(client, ann, admin, ranked, n=2)
+    assert client.delete(f"/api/sessions/{ann['session_id']}", headers=admin).status_code == 204
+    summary = client.get(f"/api/studies/{study['id']}", headers=admin).json()
+    assert [p["annotator"] for p in summary["progress"]] == ["ben"] and summary["n_answers"] == 0
+    assert invite(client, study, admin, "ann")[0]["annotator"] == "ann"  # may be invited again
 
 
 def test_a_session_of_its_own_has_no_study(
