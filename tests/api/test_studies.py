@@ -562,3 +562,21 @@ def test_openapi_describes_every_study_endpoint_with_examples(client: TestClient
         assert schemas[name].get("examples"), name
     assert "study_id" in schemas["LayerSource"]["properties"]
     assert "403" in paths["/api/sessions"]["post"]["responses"]
+
+
+def test_a_nul_character_in_a_study_request_is_a_refusal(
+    client: TestClient, scene_id: str, mission: dict[str, list[float]], admin: dict[str, str],
+    make_study: Callable[..., dict[str, Any]],
+) -> None:  # fmt: skip
+    # SQLite looks the id up and finds nothing (404); PostgreSQL cannot even compare it (400).
+    for tail in ("", "/weights", "/answers.csv"):
+        r = client.get(f"/api/studies/a%00b{tail}", headers=admin)
+        assert r.status_code in (400, 404) and r.json()["detail"].endswith("."), r.text
+    body = {"name": "a\x00b", "scene_id": scene_id, "mode": "traversability",
+            "start": mission["start"], "goal": mission["goal"]}  # fmt: skip
+    assert client.post("/api/studies", json=body, headers=admin).status_code == 422
+    study = make_study(name="nul")
+    r = client.post(f"/api/studies/{study['id']}/invitations", json={"annotators": ["a\x00"]},
+                    headers=admin)  # fmt: skip
+    assert r.status_code == 422
+    assert client.get(f"/api/studies/{study['id']}", headers=admin).json()["n_annotators"] == 0
