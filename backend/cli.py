@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import os
 import sys
 import time
@@ -486,6 +487,78 @@ def _db(ns: argparse.Namespace) -> None:
     print(upgrade(data_dir=ns.data_dir))
 
 
+def _configured(data_dir: str | None) -> Any:
+    """The service's settings (environment, ``DATABASE_URL``) with ``--data-dir`` over them."""
+    from backend.config import Settings  # the service's settings, for its database and data dir
+
+    return Settings(data_dir=Path(data_dir)) if data_dir else Settings()
+
+
+@command(
+    "dump",
+    "Write every table of the database and every file of the data dir to one archive "
+    "(a gzipped tar with a manifest of checksums).",
+    arg("--out", required=True, help="the archive to write, e.g. stealthnav-2026-01-31.tar.gz"),
+    arg("--data-dir", default=None, help="runtime data: database, scenes, caches (default data)"),
+)
+def _dump(ns: argparse.Namespace) -> None:
+    # The store's archive code and the database engine, loaded by these commands alone.
+    from backend.store import make_engine
+    from backend.store.archive import dump
+
+    settings = _configured(ns.data_dir)
+    if not settings.data_dir.is_dir():
+        raise CommandError(f"There is no data dir at {settings.data_dir}; check --data-dir.")
+    engine = make_engine(settings.resolved_database_url)
+    try:
+        summary = dump(engine, settings.data_dir, Path(ns.out))
+    finally:
+        engine.dispose()
+    print(f"wrote {ns.out}: {summary.describe()}")
+
+
+@command(
+    "restore",
+    "Load an archive of 'stealthnav dump' into an empty database and data dir (checked "
+    "against its manifest first; stop the servers of that data first).",
+    arg("file", help="an archive written by 'stealthnav dump'"),
+    arg("--data-dir", default=None, help="runtime data: database, scenes, caches (default data)"),
+    arg(
+        "--replace",
+        action="store_true",
+        help="delete what the database and the data dir hold before restoring",
+    ),
+)
+def _restore(ns: argparse.Namespace) -> None:
+    from backend.store import make_engine  # as in dump
+    from backend.store.archive import restore
+
+    settings = _configured(ns.data_dir)
+    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    engine = make_engine(settings.resolved_database_url)
+    try:
+        summary = restore(Path(ns.file), engine, settings.data_dir, replace=ns.replace)
+    finally:
+        engine.dispose()
+    print(f"restored {ns.file}: {summary.describe()}")
+
+
+@command(
+    "backup",
+    "Copy the data dir's SQLite database to a file, safely while servers use it "
+    "(sqlite3's online backup; checked after).",
+    arg("--out", required=True, help="the copy to write, e.g. backup/stealthnav.db"),
+    arg("--data-dir", default=None, help="where the SQLite file lives (default data)"),
+)
+def _backup(ns: argparse.Namespace) -> None:
+    from backend.store.archive import backup_sqlite  # as in dump
+
+    settings = _configured(ns.data_dir)
+    counts = backup_sqlite(settings.resolved_database_url, Path(ns.out))
+    rows = sum(n for t, n in counts.items() if t != "alembic_version")
+    print(f"wrote {ns.out}: {rows} rows in {len(counts)} tables, integrity ok")
+
+
 # ---------------------------------------------------------------------- viewer
 @command(
     "render-query",
@@ -729,8 +802,9 @@ def _visibility(ns: argparse.Namespace) -> None:
     arg("--mode", choices=("traversability", "concealment"), default="traversability"),
     arg("--queries", type=int, default=30, help="answers to collect"),
     arg("--candidates", type=int, default=40, help="candidate trajectories"),
-    arg("--acquisition", default="mutual_information",
-        help="mutual_information, volume_removal, disagreement, regret, thompson or random"),
+    arg("--acquisition", default=None,
+        help="how pairs are chosen: easy_information, mutual_information, volume_removal, "
+             "disagreement, regret, thompson or random (default: the learner's)"),
     arg("--true-weights", default=None,
         help="the expert's weights as GROUP=W,... (default: random, unit norm)"),
     arg("--beta", type=float, default=30.0, help="the expert's rationality"),
@@ -746,6 +820,14 @@ def _visibility(ns: argparse.Namespace) -> None:
              "each path's cost on their own costmap (see backend/learning/person.py)"),
     arg("--learner", choices=("default", "thesis"), default=None,
         help="the learner's configuration (default: 'default' with --annotator person, else 'thesis')"),
+    arg("--features", choices=("thesis", "metres"), default=None,
+        help="the learner's features, as POST /api/sessions takes them (default: the learner's)"),
+    arg("--user-model", default=None, metavar="JSON",
+        help='the belief\'s annotator model settings, as POST /api/sessions takes them, e.g. '
+             '\'{"lapse": 0.1, "infer_beta": true}\' (the rest: the learner\'s)'),
+    arg("--batch", choices=("greedy", "medoids", "dpp"), default=None,
+        help="ask pairs in batches chosen together (a person-like annotator only)"),
+    arg("--batch-size", type=int, default=None, help="pairs per batch (default 3)"),
     arg("--k", type=float, default=25.0, help="person: steepness on the relative cost difference"),
     arg("--lapse", type=float, default=0.1, help="person: probability of a random click"),
     arg("--threshold", type=float, default=0.02,
@@ -756,7 +838,7 @@ def _simulate(ns: argparse.Namespace) -> None:
     import numpy as np
     from tqdm import tqdm
 
-    from backend.learning import SamplingBelief, SimulatedExpert, make_candidates, simulate_session
+    from backend.learning import SimulatedExpert, make_candidates, simulate_session
     from backend.learning.candidates import free_point_near
     from backend.learning.expert import weights_vector
 
@@ -787,9 +869,14 @@ def _simulate(ns: argparse.Namespace) -> None:
     true = true / norm
     print("true weights: " + ", ".join(f"{g}={w:+.3f}" for g, w in zip(names, true, strict=True)))
     print(f"start [{start[0]:g}, {start[1]:g}], goal [{goal[0]:g}, {goal[1]:g}]")
-    learner = ns.learner or ("default" if ns.annotator == "person" else "thesis")
-    if ns.annotator == "person" or learner == "default":
-        _simulate_person(ns, world, start, goal, true, learner)
+    learner = ns.learner or (
+        "thesis"
+        if ns.features == "thesis" or (ns.features is None and ns.annotator == "thesis")
+        else "default"
+    )
+    config = _learner_config(ns, learner)
+    if ns.annotator == "person" or config.features != "thesis" or config.batch is not None:
+        _simulate_person(ns, world, start, goal, true, learner, config)
         return
     cands = make_candidates(
         world, start, goal, k=ns.candidates, seed=ns.seed, mode=ns.mode, gamma=gamma
@@ -798,7 +885,7 @@ def _simulate(ns: argparse.Namespace) -> None:
     if len(cands) < 2:
         raise CommandError("A query needs at least two candidates.")
     expert = SimulatedExpert(true, beta=ns.beta, mode=ns.mode, seed=ns.seed)
-    belief = SamplingBelief(len(names), seed=ns.seed)
+    belief = config.belief(len(names), seed=ns.seed, mode=ns.mode)
     bar = tqdm(total=ns.queries, desc="answers", unit="answer", file=sys.stderr, leave=False)
 
     def report(n: int, answer: Any, b: Any, align: float) -> None:
@@ -810,7 +897,7 @@ def _simulate(ns: argparse.Namespace) -> None:
         )
 
     record = simulate_session(
-        cands.features, expert, queries=ns.queries, acquisition=ns.acquisition,
+        cands.features, expert, queries=ns.queries, acquisition=config.acquisition,
         belief=belief, seed=ns.seed, on_answer=report,
     )  # fmt: skip
     bar.close()
@@ -829,8 +916,42 @@ def _simulate(ns: argparse.Namespace) -> None:
     )
 
 
+def _learner_config(ns: argparse.Namespace, learner: str) -> Any:
+    """The ``LearnerConfig`` of ``simulate``'s flags: the ``learner`` preset with the options on it
+    (the rule of ``POST /api/sessions``)."""
+    # Loaded by this command alone (see the module docstring).
+    from backend.learning.config import LearnerConfig
+    from backend.services.sessions import learner_options
+
+    user_model = None
+    if ns.user_model is not None:
+        try:
+            user_model = json.loads(ns.user_model)
+        except json.JSONDecodeError as exc:
+            raise CommandError(
+                f"--user-model is not JSON ({exc.msg}); give e.g. '{{\"lapse\": 0.1}}'."
+            ) from None
+    try:
+        return learner_options(
+            features=ns.features,
+            user_model=user_model,
+            acquisition=ns.acquisition,
+            batch=ns.batch,
+            batch_size=ns.batch_size,
+            preset=LearnerConfig.default() if learner == "default" else LearnerConfig.thesis(),
+        )
+    except ValueError as exc:
+        raise CommandError(f"the learner's options: {exc}") from None
+
+
 def _simulate_person(
-    ns: argparse.Namespace, world: Any, start: Any, goal: Any, true: Any, learner: str
+    ns: argparse.Namespace,
+    world: Any,
+    start: Any,
+    goal: Any,
+    true: Any,
+    learner: str,
+    config: Any,
 ) -> None:
     """``simulate`` with a person-like annotator, or the new learner: a study session."""
     # Loaded by this command alone (see the module docstring).
@@ -842,17 +963,15 @@ def _simulate_person(
         run_session,
         thesis_person_weights,
     )
-    from backend.learning.config import LearnerConfig  # the study's pieces, for this command
-    from backend.learning.person import PersonNoise
+    from backend.learning.person import PersonNoise  # the person-like annotator, here alone
 
     if ns.annotator != "person":
         raise CommandError(
-            "The new learner is simulated with a person-like annotator; add --annotator person "
-            "(or use --learner thesis with the thesis's expert)."
+            "The new learner (metres features, or batches) is simulated with a person-like "
+            "annotator; add --annotator person (or use --learner thesis with the thesis's expert)."
         )
     if ns.candidates > 60:
         raise CommandError("--candidates: a person compares at most 60 candidates here.")
-    config = LearnerConfig.default() if learner == "default" else LearnerConfig.thesis()
     noise = PersonNoise(steepness=ns.k, lapse=ns.lapse, threshold=ns.threshold)
     sight = None
     if ns.mode == "concealment":
@@ -868,7 +987,9 @@ def _simulate_person(
     print(
         f"person: k {noise.steepness:g}, lapse {noise.lapse:g}, threshold "
         f"{100 * noise.threshold:g} %; learner: {learner} ({config.features} features, "
-        f"{config.acquisition})"
+        f"{config.acquisition}"
+        + (f", {config.batch} batches of {config.batch_size}" if config.batch else "")
+        + ")"
     )
     bar = tqdm(total=ns.queries, desc="answers", unit="answer", file=sys.stderr, leave=False)
 

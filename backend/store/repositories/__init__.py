@@ -6,12 +6,14 @@ gets a module of its own here.
 """
 
 from backend.store.repositories.costmaps import CostmapRepository, MissionRepository
+from backend.store.repositories.files import BeliefChainRepository, StoredFileRepository
 from backend.store.repositories.ioc import IocFitRepository
 from backend.store.repositories.scenes import SceneRepository, ping
 from backend.store.repositories.sessions import SessionActivity, SessionRepository
 from backend.store.repositories.studies import StudyAnswer, StudyRepository
 
 __all__ = [
+    "BeliefChainRepository",
     "CostmapRepository",
     "IocFitRepository",
     "MissionRepository",
@@ -20,5 +22,6 @@ __all__ = [
     "SessionRepository",
     "StudyAnswer",
     "StudyRepository",
+    "StoredFileRepository",
     "ping",
 ]
