@@ -1079,7 +1079,6 @@ def _simulate_study(ns: argparse.Namespace) -> None:
     import numpy as np
     from tqdm import tqdm
 
-    from backend.learning.alignment import alignment
     from backend.learning.candidates import free_point_near
     from backend.learning.expert import weights_vector
 
@@ -1158,22 +1157,21 @@ def _simulate_study(ns: argparse.Namespace) -> None:
         bar.close()
         weights = _ok(client.get(f"/api/studies/{study['id']}/weights", headers=admin))
         agreement = _ok(client.get(f"/api/studies/{study['id']}/agreement", headers=admin))
-    from backend.evaluation.people import thesis_person_weights  # the person's own weights
+    from backend.evaluation.people import SessionSetup, thesis_person_weights  # the truth
+    from backend.evaluation.study import weights_alignment  # the simulated studies' measure
+    from backend.learning.config import LearnerConfig  # the pooled model's learner
 
     kind = weights["feature_kind"]
     feats = weights["features"]
-    if kind == "metres":
-        # Metres features: minus each feature's cost per metre, as the person judges (no
-        # centring: the length is identifiable).
-        truth, how = thesis_person_weights(world, true), "concealment"
-    else:
-        truth, how = true, "traversability"
-    pooled = np.array([weights["mean"][g] for g in feats])
-    print(f"pooled weights ({kind} features, posterior mean): " + _weights_line(feats, pooled))
-    print(f"pooled alignment {alignment(pooled, truth, how):.4f} over "
+    setup = SessionSetup(world, (start[0], start[1]), (goal[0], goal[1]), "traversability",
+                         None, thesis_person_weights(world, true))  # fmt: skip
+    config = LearnerConfig.from_dict(study["conditions"][0]["learner"])
+    pooled = np.array([weights["weights"][g] for g in feats])
+    print(f"pooled weights ({kind} features): " + _weights_line(feats, pooled))
+    print(f"pooled alignment {weights_alignment(setup, config, pooled):.4f} over "
           f"{weights['n_answers']} answers")  # fmt: skip
     print(f"{'annotator':<12} {'condition':<10} {'reliability':>11} {'consistency':>11} "
-          f"{'alignment':>9}")  # fmt: skip
+          f"{'alignment':>9}  (of each one's own posterior mean)")  # fmt: skip
     for name in who:
         a = weights["annotators"].get(name)
         if a is None:
@@ -1183,7 +1181,7 @@ def _simulate_study(ns: argparse.Namespace) -> None:
         c = agreement["consistency"].get(name)
         print(f"{name:<12} {a['condition']:<10} {a['reliability']:>11.3f} "
               f"{'-' if c is None else f'{c:.2f}':>11} "
-              f"{alignment(own, truth, how):>9.4f}")  # fmt: skip
+              f"{weights_alignment(setup, config, own):>9.4f}")  # fmt: skip
     alpha = agreement["krippendorff_alpha"]
     print(
         f"Krippendorff's alpha {'-' if alpha is None else f'{alpha:.3f}'} over "
@@ -1266,13 +1264,13 @@ class _study_client:  # noqa: N801  # used as a context manager, like open()
 @dataclasses.dataclass
 class _SimulatedAnnotator:
     """One simulated annotator of ``simulate-study``: a person-like annotator with noise of
-    their own, or a careless one clicking A or B at random."""
+    their own, or a careless one clicking A or B at random (the simulated studies' people,
+    :mod:`backend.evaluation.study`)."""
 
     invitation: dict[str, Any]
     person: Any
     grid: Any
     """The world's grid: a shown path's points back to its cells."""
-    rng: Any
     careless: bool
     points: dict[str, Any] = dataclasses.field(default_factory=dict)
     """Trajectory id -> (N, 2) points of the session's candidates."""
@@ -1286,18 +1284,15 @@ class _SimulatedAnnotator:
         import numpy as np
 
         from backend.evaluation.people import SessionSetup, thesis_person_weights
-        from backend.learning.person import PersonLikeAnnotator, PersonNoise
+        from backend.evaluation.study import CARELESS, annotator_noise  # the studies' people
+        from backend.learning.person import PersonLikeAnnotator
 
         rng = np.random.default_rng([seed, 11])
-        noise = PersonNoise(
-            steepness=float(25.0 * np.exp(rng.normal(0.0, 0.4))),
-            lapse=float(rng.uniform(0.02, 0.15)),
-            threshold=float(rng.uniform(0.01, 0.03)),
-        )
+        noise = CARELESS if careless else annotator_noise(rng)
         setup = SessionSetup(world, tuple(start), tuple(goal), "traversability", None,
                              thesis_person_weights(world, true))  # fmt: skip
         person = PersonLikeAnnotator.from_costmap(setup.judged_costmap(), noise, seed=seed)
-        return cls(invitation, person, world.grid, rng, careless)
+        return cls(invitation, person, world.grid, careless)
 
     def learn_candidates(self, client: Any, admin: dict[str, str]) -> None:
         """Read the session's candidates (their points by trajectory id) from its export."""
@@ -1315,10 +1310,7 @@ class _SimulatedAnnotator:
         if r.status_code == 409:
             return False
         q = _ok(r)
-        if self.careless:
-            choice = "a" if self.rng.random() < 0.5 else "b"
-        else:
-            choice = self.person.answer(self._cells(q["a"]), self._cells(q["b"]))
+        choice = self.person.answer(self._cells(q["a"]), self._cells(q["b"]))
         _ok(client.post(f"/api/sessions/{sid}/answers",
                         json={"query_id": q["query_id"], "choice": choice},
                         headers={"X-Session-Token": self.invitation["token"]}))  # fmt: skip
