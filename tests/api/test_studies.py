@@ -580,3 +580,23 @@ def test_a_nul_character_in_a_study_request_is_a_refusal(
                     headers=admin)  # fmt: skip
     assert r.status_code == 422
     assert client.get(f"/api/studies/{study['id']}", headers=admin).json()["n_annotators"] == 0
+
+
+def test_deleting_a_scene_deletes_its_studies(
+    client: TestClient, admin: dict[str, str], open_ground: Callable[..., Any]
+) -> None:
+    from backend.world.demo import demo_world
+
+    scene = client.post("/api/scenes", json={"demo": {"size": 64, "seed": 4}}, headers=admin)
+    assert scene.status_code == 201, scene.text
+    pts = open_ground(demo_world(seed=4, size=64))
+    start, goal = pts[pts.sum(axis=1).argmin()].tolist(), pts[pts.sum(axis=1).argmax()].tolist()
+    study = client.post("/api/studies", headers=admin, json={
+        "name": "on a scene", "scene_id": scene.json()["id"], "mode": "traversability",
+        "start": start, "goal": goal, "n_candidates": 3}).json()  # fmt: skip
+    (inv,) = invite(client, study, admin, "ann")
+    label_by(client, inv, admin, ranked, n=1)
+    assert client.delete(f"/api/scenes/{scene.json()['id']}", headers=admin).status_code == 204
+    assert client.get(f"/api/studies/{study['id']}", headers=admin).status_code == 404
+    assert client.get(f"/api/sessions/{inv['session_id']}").status_code == 404
+    assert study["id"] not in [s["id"] for s in client.get("/api/studies", headers=admin).json()]
