@@ -558,9 +558,10 @@ def test_openapi_describes_every_study_endpoint_with_examples(client: TestClient
     assert not {(m, p) for m, p in contract if m not in paths.get(p, {})}
     schemas = spec["components"]["schemas"]
     for name in ("StudyCreate", "InvitationCreate", "StudyPublic", "InvitationPublic",
-                 "PooledWeightsPublic", "AgreementPublic", "CurvePublic", "SessionDetail"):  # fmt: skip
+                 "PooledWeightsPublic", "AgreementPublic", "CurvePublic", "SessionPublic"):  # fmt: skip
         assert schemas[name].get("examples"), name
     assert "study_id" in schemas["LayerSource"]["properties"]
+    assert "study" in schemas["SessionPublic"]["properties"]
     assert "403" in paths["/api/sessions"]["post"]["responses"]
 
 

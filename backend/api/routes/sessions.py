@@ -13,9 +13,9 @@ from backend.api.schemas.sessions import (
     QueryPublic,
     SessionCreate,
     SessionCreated,
-    SessionDetail,
     SessionExport,
     SessionListItem,
+    SessionPublic,
     SessionWeightsPublic,
     UndoPublic,
 )
@@ -93,7 +93,7 @@ def list_sessions(db: DbDep, _admin: AdminDep) -> list[SessionListItemView]:
 
 @router.get(
     "/{session_id}",
-    response_model=SessionDetail,
+    response_model=SessionPublic,
     summary="A session's summary (with its study's name and this annotator's progress)",
     responses=error_responses(404),
 )

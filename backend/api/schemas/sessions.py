@@ -252,15 +252,20 @@ _SESSION_WEIGHTS = SessionWeightsView(
 UserModelPublic = public_model(UserModelView, name="UserModelPublic")
 LearnerPublic = public_model(LearnerView, name="LearnerPublic")
 EstimatePublic = public_model(EstimateView, name="EstimatePublic")
-SessionPublic = public_model(SessionView, name="SessionPublic", examples=[_SESSION])
+SessionSummary = public_model(
+    SessionView,
+    name="SessionSummary",
+    examples=[_SESSION],
+    description="A labelling session's summary (as the export and the lists carry it).",
+)
 SessionStudyPublic = public_model(
     SessionStudyView,
     name="SessionStudyPublic",
     examples=[SessionStudyView("5d4c3b2a1f0e9d8c7b6a5f4e3d2c1b0a", "hill crossing", "mi", 12, 30)],
 )
-SessionDetail = public_model(
+SessionPublic = public_model(
     SessionDetailView,
-    name="SessionDetail",
+    name="SessionPublic",
     examples=[
         extended(_SESSION, SessionDetailView, study=None),
         extended(
