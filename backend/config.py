@@ -43,6 +43,11 @@ class Settings(BaseSettings):
     """Cells a side of the demo world loaded as the first scene."""
     max_upload_bytes: int = 128 * 1024 * 1024
     """Largest scene file accepted by ``POST /api/scenes/upload``."""
+    open_enrolment: bool = True
+    """Anyone may start a labelling session of their own (``POST /api/sessions`` without the
+    admin token). Off: only the admin may, and annotators label through study invitations."""
+    uploads_admin_only: bool = False
+    """Scene and trajectory uploads need the admin token (they always keep their size limit)."""
     frontend_dir: Path = Field(default_factory=pages_dir)
     """Static pages served at ``/label``, ``/admin``, ``/plan`` and ``/static`` (default: the
     pages installed with the package, :func:`backend.resources.pages_dir`)."""

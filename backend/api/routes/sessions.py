@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Response
 
-from backend.api.deps import AdminDep, DbDep, SessionTokenDep
+from backend.api.deps import AdminDep, DbDep, IsAdminDep, SessionTokenDep, SettingsDep
 from backend.api.schemas.common import QUERY_CONFLICT, error_responses
 from backend.api.schemas.public import list_of
 from backend.api.schemas.sessions import (
@@ -20,13 +20,14 @@ from backend.api.schemas.sessions import (
     UndoPublic,
 )
 from backend.services import sessions
+from backend.services.errors import ForbiddenError
 from backend.services.sessions.views import (
     AnswerView,
     CreatedSessionView,
     QueryView,
+    SessionDetailView,
     SessionExportView,
     SessionListItemView,
-    SessionView,
     SessionWeightsView,
     UndoView,
 )
@@ -39,13 +40,22 @@ router = APIRouter(prefix="/sessions", tags=["sessions"])
     status_code=201,
     response_model=SessionCreated,
     summary="Start a labelling session (makes the candidates and returns the session token)",
-    description="The learner is the best measured one unless `features`, `user_model`, "
-    "`acquisition` or `batch` say otherwise; a bad setting is a 400 naming it. The session "
-    "keeps its learner (`learner` in the reply), and its belief is rebuilt with it from the "
-    "answers after a restart.",
-    responses=error_responses(400, 404),
+    description="Anyone may start a session of their own while the server's `open_enrolment` "
+    "setting is on (the default); with it off, only the admin token may (403 otherwise), and "
+    "annotators label through a study's invitations. The learner is the best measured one "
+    "unless `features`, `user_model`, `acquisition` or `batch` say otherwise; a bad setting is "
+    "a 400 naming it. The session keeps its learner (`learner` in the reply), and its belief is "
+    "rebuilt with it from the answers after a restart.",
+    responses=error_responses(400, 401, 403, 404),
 )
-def create_session(body: SessionCreate, db: DbDep) -> CreatedSessionView:
+def create_session(
+    body: SessionCreate, db: DbDep, settings: SettingsDep, is_admin: IsAdminDep
+) -> CreatedSessionView:
+    if not settings.open_enrolment and not is_admin:
+        raise ForbiddenError(
+            "This server does not let annotators start sessions of their own (open enrolment "
+            "is off); open the invitation link you were given, or ask the admin for one."
+        )
     learner = sessions.learner_options(
         features=body.features,
         user_model=body.user_model,
@@ -84,10 +94,10 @@ def list_sessions(db: DbDep, _admin: AdminDep) -> list[SessionListItemView]:
 @router.get(
     "/{session_id}",
     response_model=SessionPublic,
-    summary="A session's summary",
+    summary="A session's summary (with its study's name and this annotator's progress)",
     responses=error_responses(404),
 )
-def get_session(session_id: str, db: DbDep) -> SessionView:
+def get_session(session_id: str, db: DbDep) -> SessionDetailView:
     return sessions.describe_session(db, session_id)
 
 

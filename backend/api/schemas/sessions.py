@@ -32,8 +32,10 @@ from backend.services.sessions.views import (
     QueryAnswerView,
     QueryDetailView,
     QueryView,
+    SessionDetailView,
     SessionExportView,
     SessionListItemView,
+    SessionStudyView,
     SessionView,
     SessionWeightsView,
     TrajectoryView,
@@ -250,7 +252,31 @@ _SESSION_WEIGHTS = SessionWeightsView(
 UserModelPublic = public_model(UserModelView, name="UserModelPublic")
 LearnerPublic = public_model(LearnerView, name="LearnerPublic")
 EstimatePublic = public_model(EstimateView, name="EstimatePublic")
-SessionPublic = public_model(SessionView, name="SessionPublic", examples=[_SESSION])
+SessionSummary = public_model(
+    SessionView,
+    name="SessionSummary",
+    examples=[_SESSION],
+    description="A labelling session's summary (as the export and the lists carry it).",
+)
+SessionStudyPublic = public_model(
+    SessionStudyView,
+    name="SessionStudyPublic",
+    examples=[SessionStudyView("5d4c3b2a1f0e9d8c7b6a5f4e3d2c1b0a", "hill crossing", "mi", 12, 30)],
+)
+SessionPublic = public_model(
+    SessionDetailView,
+    name="SessionPublic",
+    examples=[
+        extended(_SESSION, SessionDetailView, study=None),
+        extended(
+            _SESSION,
+            SessionDetailView,
+            study=SessionStudyView(
+                "5d4c3b2a1f0e9d8c7b6a5f4e3d2c1b0a", "hill crossing", "mi", 12, 30
+            ),
+        ),
+    ],
+)
 SessionListItem = public_model(
     SessionListItemView,
     name="SessionListItem",

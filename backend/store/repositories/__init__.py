@@ -10,6 +10,7 @@ from backend.store.repositories.files import BeliefChainRepository, StoredFileRe
 from backend.store.repositories.ioc import IocFitRepository
 from backend.store.repositories.scenes import SceneRepository, ping
 from backend.store.repositories.sessions import SessionActivity, SessionRepository
+from backend.store.repositories.studies import StudyAnswer, StudyRepository
 
 __all__ = [
     "BeliefChainRepository",
@@ -19,6 +20,8 @@ __all__ = [
     "SceneRepository",
     "SessionActivity",
     "SessionRepository",
+    "StudyAnswer",
+    "StudyRepository",
     "StoredFileRepository",
     "ping",
 ]
