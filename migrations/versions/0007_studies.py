@@ -1,7 +1,7 @@
 """Studies: one labelling task given to many annotators, its shared candidates, its conditions
 and the invitations that make one session each.
 
-Revision ID: 0005_studies
+Revision ID: 0007_studies
 Revises: 0006_session_learner
 Create Date: 2026-12-17 02:50:00.000000
 """
@@ -11,7 +11,7 @@ from collections.abc import Sequence
 import sqlalchemy as sa
 from alembic import op
 
-revision: str = "0005_studies"
+revision: str = "0007_studies"
 down_revision: str | None = "0006_session_learner"
 branch_labels: str | Sequence[str] | None = None
 depends_on: str | Sequence[str] | None = None
