@@ -1,7 +1,8 @@
 // The admin dashboard (/admin): sessions at a glance, one session in depth, sessions compared.
 //
 // Routes live in the hash: "#/" the sessions table, "#/session/<id>" one session,
-// "#/compare/<id>,<id>,..." several annotators side by side, "#/new" a labelling link.
+// "#/compare/<id>,<id>,..." several annotators side by side, "#/new" a labelling link;
+// "#/studies", "#/studies/new" and "#/study/<id>" the studies (studyview.js).
 
 import { ApiError, adminToken, api } from "./api.js";
 import { SERIES_COLOURS, barChart, lineChart, weightsChart } from "./chart.js";
@@ -10,6 +11,7 @@ import { MapView, costmapLegend, loadImage } from "./mapview.js";
 import { Notices } from "./notices.js";
 import { PointPicker, attributionLine, sceneOptions } from "./picker.js";
 import { agreement, answersCsv, medianSeconds, readExport, sessionRow } from "./records.js";
+import { newStudyView, studiesView, studyView } from "./studyview.js";
 
 const notices = new Notices($("#notices"));
 notices.watch(api);
@@ -136,6 +138,7 @@ async function listView() {
   drawStrip();
   replace(view,
     h("div", { class: "page-head" }, h("div", { class: "grow" }, h("h1", {}, "Labelling sessions"), count),
+      h("a", { class: "button", href: "#/studies", id: "studies-link" }, "Studies"),
       h("a", { class: "button", href: "#/new" }, "New labelling link"),
       h("button", { type: "button", class: "ghost", onclick: () => { adminToken.clear(); gate(); } }, "Sign out")),
     strip,
@@ -430,6 +433,11 @@ async function newLinkView() {
 }
 
 // ------------------------------------------------------------------ routing
+const TITLES = { session: "Session", compare: "Compare", new: "New link", studies: "Studies", study: "Study" };
+
+/** What the study views use of this page. */
+const dashboard = { view, notices, admin, scenesById, stat };
+
 async function route() {
   if (!adminToken.get()) {
     gate();
@@ -444,8 +452,11 @@ async function route() {
     if (page === "session" && arg) await sessionView(decodeURIComponent(arg));
     else if (page === "compare" && arg) await compareView(arg.split(",").map(decodeURIComponent).filter(Boolean));
     else if (page === "new") await newLinkView();
+    else if (page === "studies" && arg === "new") await newStudyView(dashboard);
+    else if (page === "studies") await studiesView(dashboard);
+    else if (page === "study" && arg) await studyView(dashboard, decodeURIComponent(arg));
     else await listView();
-    document.title = `${page === "session" ? "Session" : page === "compare" ? "Compare" : "Sessions"} · Stealthnav admin`;
+    document.title = `${TITLES[page] || "Sessions"} · Stealthnav admin`;
   } catch (err) {
     if (!(err instanceof ApiError && err.status === 401)) {
       replace(view, h("p", {}, h("a", { href: "#/" }, "← All sessions")), h("div", { class: "notice error", role: "alert" }, err.message));

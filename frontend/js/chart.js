@@ -143,9 +143,10 @@ export function weightsChart(el, weights, label = "Learned weights") {
 }
 
 /**
- * Lines over a shared x axis (answers 1..n), with a legend below.
+ * Lines over a shared x axis (answers 1..n), with a legend below. A series may carry `spread`
+ * (one ± value per point): drawn as a faint band around its line.
  * @param {HTMLElement} el
- * @param {{x: number[], series: {name: string, values: number[], colour?: string, dash?: string}[],
+ * @param {{x: number[], series: {name: string, values: number[], spread?: number[], colour?: string, dash?: string}[],
  *          domain?: number[], xLabel?: string, yLabel?: string, label?: string, height?: number}} config
  */
 export function lineChart(el, config) {
@@ -158,7 +159,10 @@ function renderLines(width, { x: xs, series, domain, xLabel = "", yLabel = "", l
   const right = 12;
   const top = 10;
   const bottom = xLabel ? 38 : 24;
-  const all = series.flatMap((se) => se.values).filter((v) => v !== null && v !== undefined);
+  const all = series.flatMap((se) => se.values.flatMap((v, k) => {
+    const sp = se.spread ? se.spread[k] : null;
+    return sp ? [v - sp, v + sp] : [v];
+  })).filter((v) => v !== null && v !== undefined && !Number.isNaN(v));
   let [lo, hi] = domain || [Math.min(0, ...all), Math.max(0, ...all)];
   if (hi - lo < 1e-9) hi = lo + 1;
   const xMin = xs.length ? xs[0] : 0;
@@ -185,6 +189,16 @@ function renderLines(width, { x: xs, series, domain, xLabel = "", yLabel = "", l
     const dash = se.dash ?? style.dash;
     const pts = xs.map((xv, k) => [xv, se.values[k]]).filter(([, v]) => v !== null && v !== undefined);
     if (!pts.length) return;
+    if (se.spread) {
+      // The spread (mean ± std) as a faint band behind the line.
+      const band = xs.map((xv, k) => [xv, se.values[k], se.spread[k]]).filter(([, v, sp]) => v !== null && v !== undefined && sp !== null && sp !== undefined);
+      if (band.length > 1) {
+        const clamp = (v) => Math.max(lo, Math.min(hi, v));
+        const upper = band.map(([xv, v, sp], k) => `${k ? "L" : "M"}${px(xv).toFixed(1)},${py(clamp(v + sp)).toFixed(1)}`);
+        const lower = [...band].reverse().map(([xv, v, sp]) => `L${px(xv).toFixed(1)},${py(clamp(v - sp)).toFixed(1)}`);
+        svg.append(s("path", { d: `${upper.join(" ")} ${lower.join(" ")} Z`, fill: colour, opacity: 0.12, stroke: "none", class: "spread" }));
+      }
+    }
     const d = pts.map(([xv, v], k) => `${k ? "L" : "M"}${px(xv).toFixed(1)},${py(v).toFixed(1)}`).join(" ");
     const line = s("path", { d, fill: "none", stroke: colour, "stroke-width": 2, "stroke-dasharray": dash || null, "stroke-linejoin": "round", class: "series" });
     line.append(s("title", {}, se.name));

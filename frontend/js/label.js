@@ -151,7 +151,9 @@ async function resume(id, tokenFromLink, targetFromLink) {
     fatal(err.message);
     return;
   }
-  const session = { ...saved, ...summary, id, token, target: targetFromLink || saved.target || 30 };
+  // A study's session asks for the study's number of answers, whatever the link says.
+  const target = summary.study ? summary.study.target_answers : targetFromLink || saved.target || 30;
+  const session = { ...saved, ...summary, id, token, target };
   store.save(id, session);
   await openSession(session);
 }
@@ -169,6 +171,7 @@ async function openSession(session) {
   $("#question-hint").textContent = hint;
   $("#n-target").textContent = ` / ${session.target}`;
   $("#who").textContent = [session.annotator, session.mode].filter(Boolean).join(" · ");
+  showStudy(session.study || null);
   const weightsHint = "Higher = preferred terrain, relative to the average group. Whiskers show the spread.";
   $("#weights-hint").textContent = session.mode === "concealment"
     ? "Higher = a better concealer. Bars show the mean, whiskers the spread."
@@ -302,6 +305,20 @@ function unloadViewer() {
   }
 }
 
+/**
+ * A session of a study: the study's name and this annotator's own progress. The page shows
+ * nothing of the other annotators (the study is blind), nor which condition this session is in.
+ */
+function showStudy(study) {
+  const line = $("#study-line");
+  line.hidden = !study;
+  document.body.dataset.study = study ? "true" : "false";
+  if (!study) return;
+  $("#study-name").textContent = study.name;
+  document.title = `${study.name} · Stealthnav`;
+  $("#question-hint").textContent += ` You are one of the annotators of this study; answer as you see it, on your own.`;
+}
+
 function showProgress(weights) {
   state.weights = weights;
   const n = weights.n_answers;
@@ -361,7 +378,7 @@ async function answer(choice, source) {
 /** After an answer or an undo: the new progress, then the next pair (or the done state). */
 async function refresh(weights) {
   showProgress(weights);
-  if (isFinished(weights, state.session.target) && !state.keepGoing) {
+  if (isFinished(weights, state.session.target, { untilTarget: Boolean(state.session.study) }) && !state.keepGoing) {
     finish();
     return;
   }
@@ -410,12 +427,14 @@ async function finish(reason) {
   const w = state.weights; // null when the session was over before any weights came
   const n = w ? w.n_answers : 0;
   const parts = [`${s.annotator}, you answered ${n} pair${n === 1 ? "" : "s"}`];
-  if (w && w.convergence >= CONVERGED) parts.push(` and the belief has converged (${fmtPct(w.convergence)}).`);
+  if (s.study) parts.push(` of the study “${s.study.name}”; your part is done and your answers are saved. You may close this page.`);
+  else if (w && w.convergence >= CONVERGED) parts.push(` and the belief has converged (${fmtPct(w.convergence)}).`);
   else parts.push(reason ? `. ${reason}` : `; the target of ${s.target} is reached (convergence ${fmtPct(w ? w.convergence : null)}).`);
   $("#done-text").textContent = parts.join("");
   $("#done-plan").href = `/plan?scene=${encodeURIComponent(s.scene_id)}&${s.mode}=${encodeURIComponent(s.id)}`;
   if (w) weightsChart($("#done-weights"), w, "Learned weights");
-  $("#done-more").hidden = Boolean(reason);
+  $("#done-more").hidden = Boolean(reason) || Boolean(s.study);
+  $("#done-another").hidden = Boolean(s.study);
   const layer = { session_id: s.id };
   const body = {
     scene_id: s.scene_id,

@@ -30,7 +30,10 @@ export function isDoublePress(last, choice, now, source) {
   return source === "key" && last.choice === choice && now - last.at < DOUBLE_PRESS_MS;
 }
 
-/** Whether a session is done: `target` answers given, or the belief converged (a `WeightsPublic`). */
-export function isFinished(weights, target) {
-  return weights.n_answers >= target || weights.convergence >= CONVERGED;
+/**
+ * Whether a session is done: `target` answers given, or the belief converged (a `WeightsPublic`).
+ * `untilTarget`: only the target counts (a study's session: every annotator gives as many answers).
+ */
+export function isFinished(weights, target, { untilTarget = false } = {}) {
+  return weights.n_answers >= target || (!untilTarget && weights.convergence >= CONVERGED);
 }

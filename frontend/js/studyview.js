@@ -1,0 +1,434 @@
+// The dashboard's studies (/admin#/studies): the list, a new study, one study in depth.
+//
+// A study is one labelling task given to many annotators, in balanced conditions, pooled into one
+// model. Its page shows who has answered how much, the pooled weights and how they moved, how far
+// each annotator is trusted, how they agree, and who looks careless, with the reason in words.
+
+import { api } from "./api.js";
+import { SERIES_COLOURS, barChart, lineChart } from "./chart.js";
+import { $, fmtAgo, fmtPct, groupLabel, h, replace, saveBlob } from "./dom.js";
+import { PointPicker, attributionLine, sceneOptions } from "./picker.js";
+import { agreementMatrix, annotatorRows, conditionProgress, curveSeries, inviteeNames, pooledBars } from "./study.js";
+
+/** The query selections a condition may use (the session's `acquisition`). */
+const ACQUISITIONS = [
+  ["mutual_information", "Mutual information"],
+  ["volume_removal", "Volume removal"],
+  ["disagreement", "Disagreement"],
+  ["regret", "Regret"],
+  ["thompson", "Thompson"],
+  ["random", "Random"],
+];
+
+const acquisitionName = (value) => (ACQUISITIONS.find(([v]) => v === value) || [value, value])[1];
+
+/**
+ * The pages' shared pieces the study views need from the dashboard.
+ * @typedef {{view: HTMLElement, notices: object, admin: (fn: () => Promise<any>) => Promise<any>,
+ *            scenesById: () => Promise<object>, stat: (label: string, value: string) => HTMLElement}} Dashboard
+ */
+
+const sid = (id) => encodeURIComponent(id);
+
+// ------------------------------------------------------------------ the list
+/** @param {Dashboard} ui */
+export async function studiesView(ui) {
+  const [studies, scenes] = await Promise.all([ui.admin(() => api.get("/api/studies", { admin: true })), ui.scenesById()]);
+  const body = studies.length
+    ? studies.map((st) => h("tr", { class: "clickable", dataset: { id: st.id }, onclick: () => { location.hash = `#/study/${sid(st.id)}`; } },
+      h("td", {}, h("a", { href: `#/study/${sid(st.id)}`, onclick: (e) => e.stopPropagation() }, st.name)),
+      h("td", {}, scenes[st.scene_id]?.name ?? `Scene ${st.scene_id}`),
+      h("td", {}, h("span", { class: `mode-tag ${st.mode}` }, st.mode)),
+      h("td", {}, st.conditions.map((c) => c.name).join(", ")),
+      h("td", { class: "num" }, String(st.n_annotators)),
+      h("td", { class: "num" }, String(totalAnswers(st))),
+      h("td", { class: "nowrap" }, fmtAgo(st.created_at))))
+    : h("tr", {}, h("td", { colspan: 7, class: "empty" }, "No study yet. A study gives one labelling task to many annotators and pools their answers into one model."));
+  replace(ui.view,
+    h("p", {}, h("a", { href: "#/" }, "← All sessions")),
+    h("div", { class: "page-head" },
+      h("div", { class: "grow" }, h("h1", {}, "Studies"), h("span", { class: "muted small" }, `${studies.length} stud${studies.length === 1 ? "y" : "ies"}`)),
+      h("a", { class: "button primary", href: "#/studies/new", id: "new-study" }, "New study")),
+    h("div", { class: "table-wrap" }, h("table", { id: "studies-table" },
+      h("caption", { class: "sr-only" }, "Studies"),
+      h("thead", {}, h("tr", {}, ["Study", "Scene", "Mode", "Conditions"].map((t) => h("th", {}, t)), h("th", { class: "num" }, "Annotators"), h("th", { class: "num" }, "Answers"), h("th", {}, "Created"))),
+      h("tbody", {}, body))));
+  document.body.dataset.studiesListed = "true";
+}
+
+function totalAnswers(st) {
+  return st.conditions.reduce((n, c) => n + (c.n_answers ?? 0), 0);
+}
+
+// ------------------------------------------------------------------ a new study
+/** @param {Dashboard} ui */
+export async function newStudyView(ui) {
+  const scenes = await api.get("/api/scenes");
+  const name = h("input", { id: "study-name", required: true, maxlength: 200, placeholder: "e.g. Forest crossing, spring" });
+  const sceneSel = h("select", { id: "study-scene" });
+  sceneOptions(sceneSel, scenes);
+  const mode = h("select", { id: "study-mode" }, h("option", { value: "traversability" }, "Traversability"), h("option", { value: "concealment" }, "Concealment"));
+  const nCandidates = h("input", { id: "study-candidates", type: "number", min: 2, max: 300, value: 15 });
+  const target = h("input", { id: "study-target", type: "number", min: 1, max: 500, value: 30 });
+  const conditions = h("div", { class: "conditions", id: "study-conditions" });
+  const addCondition = (cname = "", acquisition = "mutual_information") => {
+    const n = conditions.children.length + 1;
+    const nameInput = h("input", { class: "condition-name", value: cname, placeholder: `condition ${n}`, "aria-label": `Condition ${n} name`, maxlength: 80 });
+    const acq = h("select", { class: "condition-acquisition", "aria-label": `Condition ${n} query selection` }, ACQUISITIONS.map(([v, t]) => h("option", { value: v }, t)));
+    acq.value = acquisition;
+    const row = h("div", { class: "condition-row" }, nameInput, acq,
+      h("button", { type: "button", class: "ghost small", "aria-label": `Remove condition ${n}`, onclick: () => { row.remove(); } }, "✕"));
+    conditions.append(row);
+    return row;
+  };
+  addCondition("mi", "mutual_information");
+  const pickerEl = h("div");
+  const status = h("div", { class: "study-status", role: "status" });
+  const submit = h("button", { type: "submit", class: "primary", id: "create-study" }, "Create study");
+  const form = h("form", { class: "card stack", id: "study-form", novalidate: true },
+    h("div", { class: "field" }, h("label", { for: "study-name" }, "Name"), name),
+    h("div", { class: "field" }, h("label", { for: "study-scene" }, "Scene"), sceneSel),
+    h("div", { class: "field" }, h("label", { for: "study-mode" }, "What to judge"), mode),
+    h("div", { class: "form-pair" },
+      h("div", { class: "field" }, h("label", { for: "study-candidates" }, "Candidates"), nCandidates),
+      h("div", { class: "field" }, h("label", { for: "study-target" }, "Answers per annotator"), target)),
+    h("fieldset", {}, h("legend", {}, "Conditions"),
+      h("p", { class: "muted small" }, "Annotators are spread over the conditions in balance as they are invited; with one condition everyone gets the same."),
+      conditions,
+      h("button", { type: "button", class: "small", id: "add-condition", onclick: () => addCondition("", "random").querySelector("input").focus() }, "Add a condition")),
+    h("div", { class: "row" }, submit), status);
+  const attribution = h("div");
+  replace(ui.view,
+    h("p", {}, h("a", { href: "#/studies" }, "← All studies")),
+    h("div", { class: "page-head" }, h("div", { class: "grow" }, h("h1", {}, "New study"),
+      h("p", { class: "muted small" }, "Every annotator of the study sees the same candidate trajectories, so that their answers can be pooled and compared."))),
+    h("div", { class: "link-grid" }, form, h("section", { class: "card" }, h("h2", { id: "study-points-title" }, "Start, goal and adversary"), pickerEl, attribution)));
+  const picker = new PointPicker(pickerEl, { idPrefix: "study", maxHeight: () => Math.max(260, window.innerHeight - 260) });
+  const sync = () => {
+    const concealment = mode.value === "concealment";
+    picker.enable(concealment ? ["start", "goal", "adversary"] : ["start", "goal"]);
+    $("#study-points-title").textContent = concealment ? "Start, goal and adversary" : "Start and goal";
+  };
+  const showScene = async () => {
+    const summary = scenes.find((s) => String(s.id) === sceneSel.value);
+    replace(attribution, attributionLine(summary));
+    await picker.setScene(summary);
+    sync();
+  };
+  sceneSel.addEventListener("change", showScene);
+  mode.addEventListener("change", sync);
+  name.focus();
+  await showScene();
+
+  form.addEventListener("submit", async (event) => {
+    event.preventDefault();
+    replace(status);
+    if (!name.value.trim()) {
+      replace(status, h("div", { class: "notice error" }, "Give the study a name, so that annotators and exports can tell it from others."));
+      name.focus();
+      return;
+    }
+    const conds = [...conditions.querySelectorAll(".condition-row")].map((row, i) => ({
+      name: row.querySelector(".condition-name").value.trim() || `condition ${i + 1}`,
+      acquisition: row.querySelector(".condition-acquisition").value,
+    }));
+    const pts = picker.get();
+    const body = {
+      name: name.value.trim(),
+      scene_id: sceneSel.value,
+      mode: mode.value,
+      start: pts.start,
+      goal: pts.goal,
+      n_candidates: Number(nCandidates.value) || 15,
+      target_answers: Number(target.value) || 30,
+    };
+    if (conds.length) body.conditions = conds;
+    if (mode.value === "concealment") body.adversary = pts.adversary;
+    submit.disabled = true;
+    replace(status, h("span", { class: "spinner" }), " Making the study's candidate trajectories…");
+    try {
+      const created = await ui.admin(() => api.post("/api/studies", body, { admin: true }));
+      picker.map.destroy();
+      ui.notices.show("study-made", "ok", `The study “${created.name}” is ready; invite its annotators.`, { timeoutMs: 5000 });
+      location.hash = `#/study/${sid(created.id)}`;
+    } catch (err) {
+      replace(status, h("div", { class: "notice error" }, err.message));
+      const which = ["adversary", "start", "goal"].find((p) => new RegExp(`\\b${p}\\b`, "i").test(err.message));
+      if (which && picker.enabled.has(which)) picker.select(which);
+    } finally {
+      submit.disabled = false;
+    }
+  });
+}
+
+// ------------------------------------------------------------------ one study
+/** @param {Dashboard} ui */
+export async function studyView(ui, id) {
+  const base = `/api/studies/${sid(id)}`;
+  const [study, scenes] = await Promise.all([ui.admin(() => api.get(base, { admin: true })), ui.scenesById()]);
+  const scene = scenes[study.scene_id];
+  const invite = inviteCard(ui, study, () => drawModel());
+  const statsEl = h("div", { class: "stats", id: "study-stats" });
+  const flagsEl = h("div", { id: "study-flags" });
+  const progressEl = h("div", { id: "study-progress" });
+  const pooledEl = h("div", { id: "pooled-weights" });
+  const curveEl = h("div", { id: "pooled-curve" });
+  const conditionCurves = h("div", { class: "condition-curves", id: "condition-curves" });
+  const individualEl = h("div", { id: "annotator-weights" });
+  const matrixEl = h("div", { id: "agreement-matrix" });
+  const exportJson = h("button", { type: "button", id: "study-export-json", onclick: () => download(ui, `${base}/export`, `study-${id}.json`) }, "Export JSON");
+  const exportCsv = h("button", { type: "button", id: "study-export-csv", onclick: () => download(ui, `${base}/answers.csv`, `study-${id}-answers.csv`) }, "Answers CSV");
+
+  replace(ui.view,
+    h("p", {}, h("a", { href: "#/studies" }, "← All studies")),
+    h("div", { class: "page-head" },
+      h("div", { class: "grow" }, h("h1", {}, study.name),
+        h("p", { class: "muted small" }, [
+          `${scene ? scene.name : `Scene ${study.scene_id}`} · ${study.mode} · ${study.n_candidates} candidates · ${study.target_answers} answers per annotator`,
+          ` · start [${study.start.join(", ")}] → goal [${study.goal.join(", ")}]`,
+          study.adversary ? ` · adversary [${study.adversary.join(", ")}]` : "",
+        ].join(""))),
+      h("div", { class: "row actions" }, exportJson, exportCsv,
+        h("button", { type: "button", id: "study-refresh", onclick: () => drawModel() }, "Refresh"))),
+    statsEl,
+    flagsEl,
+    h("div", { class: "study-grid" },
+      h("section", { class: "card area-progress", "aria-labelledby": "progress-title" },
+        h("div", { class: "card-head" }, h("h2", { id: "progress-title" }, "Progress and quality"), h("span", { class: "muted small" }, "per condition and annotator")),
+        progressEl),
+      invite,
+      h("section", { class: "card area-pooled", "aria-labelledby": "pooled-title" },
+        h("div", { class: "card-head" }, h("h2", { id: "pooled-title" }, "Pooled weights"), h("span", { class: "muted small" }, "mean ± spread, every annotator weighed by reliability")),
+        pooledEl),
+      h("section", { class: "card area-curve", "aria-labelledby": "curve-title" },
+        h("div", { class: "card-head" }, h("h2", { id: "curve-title" }, "Pooled weights after each answer"), h("span", { class: "muted small" }, "band = spread")),
+        curveEl),
+      h("section", { class: "card area-conditions", "aria-labelledby": "conditions-title" },
+        h("div", { class: "card-head" }, h("h2", { id: "conditions-title" }, "Learning curve per condition"), h("span", { class: "muted small" }, "the condition's pooled weights over its answers")),
+        conditionCurves),
+      h("section", { class: "card area-agreement", "aria-labelledby": "agreement-title" },
+        h("div", { class: "card-head" }, h("h2", { id: "agreement-title" }, "Agreement on shared pairs")),
+        matrixEl),
+      h("section", { class: "card area-individual", "aria-labelledby": "individual-title" },
+        h("div", { class: "card-head" }, h("h2", { id: "individual-title" }, "Each annotator's own weights")),
+        individualEl)));
+
+  async function drawModel() {
+    ui.view.setAttribute("aria-busy", "true");
+    try {
+      const [st, weights, agreement, curve, sessions] = await Promise.all([
+        ui.admin(() => api.get(base, { admin: true })),
+        ui.admin(() => api.get(`${base}/weights`, { admin: true })),
+        ui.admin(() => api.get(`${base}/agreement`, { admin: true })),
+        ui.admin(() => api.get(`${base}/curve`, { admin: true })),
+        ui.admin(() => api.get("/api/sessions", { admin: true })),
+      ]);
+      const bySession = new Map(sessions.map((s) => [s.id, s]));
+      const conditionOf = new Map(st.invitations.map((inv) => [inv.annotator, inv.condition]));
+      const rows = annotatorRows(weights, agreement, bySession, conditionOf, st.target_answers);
+      drawStats(ui, statsEl, st, weights, agreement, rows);
+      drawFlags(flagsEl, rows);
+      drawProgress(progressEl, st, rows, bySession);
+      drawPooled(pooledEl, weights);
+      drawCurves(curveEl, conditionCurves, weights, curve, st);
+      drawAgreement(matrixEl, agreement, rows);
+      drawIndividual(individualEl, weights, rows);
+      document.body.dataset.studyDrawn = String(weights.n_answers);
+    } finally {
+      ui.view.setAttribute("aria-busy", "false");
+    }
+  }
+  await drawModel();
+}
+
+async function download(ui, path, filename) {
+  try {
+    const blob = await ui.admin(() => api.blob(path, { admin: true }));
+    saveBlob(blob, filename);
+  } catch (err) {
+    ui.notices.error(err.message);
+  }
+}
+
+function inviteCard(ui, study, onInvited) {
+  const names = h("textarea", { id: "invite-names", rows: 3, placeholder: "One name per line (or separated by commas)", "aria-describedby": "invite-hint" });
+  const out = h("div", { class: "invite-out", id: "invite-links", role: "status" });
+  const button = h("button", { type: "submit", class: "primary", id: "invite-button" }, "Invite");
+  const form = h("form", { class: "stack", id: "invite-form" },
+    h("div", { class: "field" }, h("label", { for: "invite-names" }, "Annotators to invite"), names,
+      h("span", { class: "hint", id: "invite-hint" }, "Each gets a labelling link of their own; conditions are assigned in balance.")),
+    h("div", { class: "row" }, button), out);
+  form.addEventListener("submit", async (event) => {
+    event.preventDefault();
+    const { names: list, repeated } = inviteeNames(names.value);
+    if (!list.length) {
+      replace(out, h("div", { class: "notice error" }, "Type at least one annotator's name."));
+      names.focus();
+      return;
+    }
+    button.disabled = true;
+    replace(out, h("span", { class: "spinner" }), ` Inviting ${list.length}…`);
+    try {
+      const made = await ui.admin(() => api.post(`/api/studies/${sid(study.id)}/invitations`, { annotators: list }, { admin: true }));
+      names.value = "";
+      replace(out,
+        repeated.length ? h("p", { class: "muted small" }, `Typed twice, invited once: ${repeated.join(", ")}.`) : null,
+        h("p", { class: "small" }, "Send each annotator their own link; it opens their session directly. A link is shown here only once."),
+        h("ul", { class: "invite-list" }, made.map((inv) => {
+          const link = new URL(inv.url, location.origin).href;
+          const field = h("input", { readonly: true, value: link, "aria-label": `Labelling link of ${inv.annotator}`, class: "grow invite-link", dataset: { annotator: inv.annotator } });
+          return h("li", {}, h("div", { class: "invite-who" }, h("b", {}, inv.annotator), h("span", { class: "muted small" }, ` · ${inv.condition}`)),
+            h("div", { class: "row" }, field, h("button", { type: "button", class: "small", onclick: async () => {
+              await navigator.clipboard?.writeText(link).catch(() => field.select());
+              ui.notices.show("copied", "ok", `${inv.annotator}'s link copied.`, { timeoutMs: 2500 });
+            } }, "Copy")));
+        })));
+      onInvited();
+    } catch (err) {
+      replace(out, h("div", { class: "notice error" }, err.message));
+    } finally {
+      button.disabled = false;
+    }
+  });
+  return h("section", { class: "card area-invite", "aria-labelledby": "invite-title" },
+    h("div", { class: "card-head" }, h("h2", { id: "invite-title" }, "Invite annotators")), form);
+}
+
+function drawStats(ui, el, study, weights, agreement, rows) {
+  const flagged = rows.filter((r) => r.reasons.length).length;
+  replace(el,
+    ui.stat("Annotators", String(weights.n_annotators)),
+    ui.stat("Answers", String(weights.n_answers)),
+    ui.stat("Krippendorff's α", agreement.krippendorff_alpha === null ? "—" : agreement.krippendorff_alpha.toFixed(2)),
+    ui.stat("Conditions", String(study.conditions.length)),
+    ui.stat("Flagged", String(flagged)));
+}
+
+function drawFlags(el, rows) {
+  const flagged = rows.filter((r) => r.reasons.length);
+  replace(el, flagged.length
+    ? h("div", { class: "notice warn flags", role: "status" }, h("div", { class: "notice-text" },
+      h("b", {}, `${flagged.length} annotator${flagged.length === 1 ? "" : "s"} to look at`),
+      h("ul", {}, flagged.map((r) => h("li", { dataset: { annotator: r.annotator } }, h("b", {}, r.annotator), ": ", r.reasons.join(" "))))))
+    : null);
+}
+
+function meter(fraction, label) {
+  const pct = fraction === null ? 0 : Math.round(100 * fraction);
+  return h("div", { class: "conv" }, h("div", { class: "meter", role: "meter", "aria-label": label, "aria-valuemin": 0, "aria-valuemax": 100, "aria-valuenow": pct },
+    h("span", { style: { width: `${pct}%` } })), h("span", { class: "mono small" }, fraction === null ? "—" : `${pct}%`));
+}
+
+function drawProgress(el, study, rows, bySession) {
+  const perCondition = conditionProgress(rows, study.conditions, study.target_answers);
+  const condTable = h("table", { id: "condition-progress" },
+    h("thead", {}, h("tr", {}, h("th", {}, "Condition"), h("th", {}, "Query selection"), h("th", { class: "num" }, "Annotators"), h("th", { class: "num" }, "Answers"), h("th", {}, "Of the target"))),
+    h("tbody", {}, perCondition.map((c) => {
+      const cond = study.conditions.find((x) => x.name === c.name);
+      return h("tr", { dataset: { condition: c.name } }, h("td", {}, c.name), h("td", {}, acquisitionName(cond.acquisition)),
+        h("td", { class: "num" }, String(c.annotators)), h("td", { class: "num" }, String(c.answers)), h("td", {}, meter(c.progress.fraction, `${c.name}: share of the target answered`)));
+    })));
+  const annTable = h("table", { id: "annotator-progress" },
+    h("thead", {}, h("tr", {}, h("th", {}, "Annotator"), h("th", {}, "Condition"), h("th", {}, "Answers"), h("th", {}, "Reliability"), h("th", { class: "num" }, "Consistency"), h("th", { class: "num" }, "Agreement"), h("th", {}, "Last activity"))),
+    h("tbody", {}, rows.length ? rows.map((r) => {
+      const s = bySession.get(r.session_id);
+      return h("tr", { dataset: { annotator: r.annotator }, class: r.reasons.length ? "flagged" : "" },
+        h("td", {}, h("a", { href: `#/session/${sid(r.session_id)}` }, r.annotator), r.reasons.length ? h("span", { class: "flag", title: r.reasons.join(" ") }, " ⚑ flagged") : null),
+        h("td", {}, r.condition ?? "—"),
+        h("td", { class: "answers-cell" }, h("span", { class: "mono small" }, `${r.answers} / ${r.progress.target}`), meter(r.progress.fraction, `${r.annotator}: answers of the target`)),
+        h("td", { class: "reliability" }, meter(r.reliability, `${r.annotator}: reliability`)),
+        h("td", { class: "num consistency" }, r.consistency === null ? h("span", { class: "muted small", title: "No repeated pair answered yet" }, "—") : fmtPct(r.consistency)),
+        h("td", { class: "num" }, r.agreement && r.agreement.shared ? h("span", { title: `${r.agreement.same} of ${r.agreement.shared} shared pairs answered alike` }, fmtPct(r.agreement.fraction)) : h("span", { class: "muted small" }, "—")),
+        h("td", { class: "nowrap" }, s ? fmtAgo(s.last_activity) : "—"));
+    }) : h("tr", {}, h("td", { colspan: 7, class: "empty" }, "Nobody is invited yet."))));
+  replace(el, h("div", { class: "table-wrap" }, condTable), h("div", { class: "table-wrap" }, annTable),
+    h("p", { class: "muted small" }, "Reliability: how far the pooled model trusts the annotator's answers. Consistency: the share of repeated pairs answered the same way. Agreement: with the other annotators, on the pairs both answered."));
+}
+
+function drawPooled(el, weights) {
+  if (!weights.n_answers) {
+    replace(el, h("p", { class: "empty" }, "No answers yet."));
+    return;
+  }
+  const bars = pooledBars(weights, groupLabel);
+  barChart(el, {
+    categories: bars.categories,
+    series: [{ name: "pooled", values: bars.values, errors: bars.errors, colour: "#1d3b53" }],
+    domain: [-1, 1],
+    label: `Pooled weights of ${weights.n_annotators} annotators, ${weights.n_answers} answers`,
+  });
+}
+
+function drawCurves(curveEl, conditionsEl, weights, curve, study) {
+  const feats = weights.features;
+  if (!curve.pooled.length) {
+    replace(curveEl, h("p", { class: "empty" }, "No answers yet."));
+    replace(conditionsEl, h("p", { class: "empty" }, "No answers yet."));
+    return;
+  }
+  lineChart(curveEl, {
+    ...curveSeries(curve.pooled, feats, groupLabel),
+    domain: [-1, 1],
+    xLabel: "answers (all annotators, in the order given)",
+    label: `Pooled weights after each of ${weights.n_answers} answers`,
+    height: 240,
+  });
+  replace(conditionsEl, study.conditions.map((c) => {
+    const points = curve.conditions[c.name] || [];
+    const chart = h("div", { class: "condition-curve", dataset: { condition: c.name } });
+    const fig = h("figure", {}, h("figcaption", {}, h("b", {}, c.name), h("span", { class: "muted small" }, ` · ${acquisitionName(c.acquisition)}`)), chart);
+    if (!points.length) replace(chart, h("p", { class: "muted small" }, "No answers in this condition yet."));
+    return { fig, chart, points };
+  }).map(({ fig, chart, points }) => {
+    if (points.length) {
+      queueMicrotask(() => lineChart(chart, {
+        ...curveSeries(points, feats, groupLabel),
+        domain: [-1, 1],
+        xLabel: "answers in this condition",
+        label: "The condition's pooled weights over its answers",
+        height: 180,
+      }));
+    }
+    return fig;
+  }));
+}
+
+function drawAgreement(el, agreement, rows) {
+  const names = rows.map((r) => r.annotator);
+  const alpha = agreement.krippendorff_alpha;
+  const cells = agreementMatrix(agreement.pairs, names);
+  const dot = (i) => h("span", { class: "dot", style: { background: SERIES_COLOURS[i % SERIES_COLOURS.length] } });
+  const table = h("table", { id: "study-agreement" },
+    h("thead", {}, h("tr", {}, h("th", {}, "Annotator"), names.map((n, i) => h("th", { class: "num", title: n }, dot(i), ` ${i + 1}`)))),
+    h("tbody", {}, names.map((n, i) => h("tr", { dataset: { annotator: n } }, h("th", { scope: "row" }, dot(i), ` ${i + 1}. ${n}`), cells[i].map((c) => {
+      if (c === null) return h("td", { class: "num muted" }, "—");
+      if (!c.shared) return h("td", { class: "num" }, h("span", { class: "muted small" }, "none shared"));
+      return h("td", { class: "num", title: `${c.same} of ${c.shared} shared pairs answered alike` }, h("b", {}, fmtPct(c.fraction)), h("span", { class: "muted small" }, ` of ${c.shared}`));
+    })))));
+  replace(el,
+    h("p", { class: "alpha", id: "study-alpha" }, "Krippendorff's α ", h("b", {}, alpha === null ? "—" : alpha.toFixed(2)),
+      h("span", { class: "muted small" }, alpha === null ? " (no pair answered by two annotators yet)" : ` · ${alphaWords(alpha)}`)),
+    names.length ? h("div", { class: "table-wrap" }, table) : null,
+    h("p", { class: "muted small" }, "Every annotator sees the same candidates, so pairs recur across annotators; a pair shown the other way round counts as the same. Skips are left out."));
+}
+
+/** Krippendorff's own reading of α: ≥ 0.8 reliable, ≥ 0.667 tentative, below that not. */
+function alphaWords(alpha) {
+  if (alpha >= 0.8) return "the annotators agree well";
+  if (alpha >= 0.667) return "tentative agreement";
+  if (alpha > 0) return "weak agreement";
+  return "no agreement beyond chance";
+}
+
+function drawIndividual(el, weights, rows) {
+  if (!rows.length || !weights.n_answers) {
+    replace(el, h("p", { class: "empty" }, "No answers yet."));
+    return;
+  }
+  const feats = weights.features;
+  const series = [{ name: "pooled", values: feats.map((f) => weights.mean[f]), colour: "#1d3b53" },
+    ...rows.map((r, i) => ({ name: r.annotator, values: feats.map((f) => weights.annotators[r.annotator].mean[f] ?? null), colour: SERIES_COLOURS[i % SERIES_COLOURS.length] }))];
+  const chart = h("div", { class: "individual-chart" });
+  replace(el, chart, h("ul", { class: "legend" }, series.map((se) => h("li", {}, h("span", { class: "dot", style: { background: se.colour } }), se.name))));
+  barChart(chart, { categories: feats.map(groupLabel), series, domain: [-1, 1], label: "Each annotator's own weights beside the pooled ones" });
+}
