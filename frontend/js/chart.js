@@ -196,7 +196,7 @@ function renderLines(width, { x: xs, series, domain, xLabel = "", yLabel = "", l
         const clamp = (v) => Math.max(lo, Math.min(hi, v));
         const upper = band.map(([xv, v, sp], k) => `${k ? "L" : "M"}${px(xv).toFixed(1)},${py(clamp(v + sp)).toFixed(1)}`);
         const lower = [...band].reverse().map(([xv, v, sp]) => `L${px(xv).toFixed(1)},${py(clamp(v - sp)).toFixed(1)}`);
-        svg.append(s("path", { d: `${upper.join(" ")} ${lower.join(" ")} Z`, fill: colour, opacity: 0.12, stroke: "none", class: "spread" }));
+        svg.append(s("path", { d: `${upper.join(" ")} ${lower.join(" ")} Z`, fill: colour, opacity: 0.09, stroke: "none", class: "spread" }));
       }
     }
     const d = pts.map(([xv, v], k) => `${k ? "L" : "M"}${px(xv).toFixed(1)},${py(v).toFixed(1)}`).join(" ");

@@ -6,10 +6,11 @@
 /** Below this reliability the pooled model barely counts an annotator: the dashboard says so. */
 export const LOW_RELIABILITY = 0.5;
 /**
- * Below this share of repeated pairs answered the same way, an annotator is flagged. Someone
- * answering at random among "A", "B" and "about equal" repeats an answer a third of the time.
+ * Below this share of repeated pairs answered the same way, an annotator is flagged: a careful
+ * one repeats most answers, while one clicking A or B at random repeats half of them (a third
+ * when "about equal" is among the clicks). With two repeats, one answer changed is flagged.
  */
-export const LOW_CONSISTENCY = 0.5;
+export const LOW_CONSISTENCY = 0.6;
 /** Below this agreement with the others (on enough shared pairs), an annotator is flagged. */
 export const LOW_AGREEMENT = 0.5;
 /** Shared pairs needed before an agreement says anything about an annotator. */
@@ -44,22 +45,27 @@ export function progressOf(done, target) {
 }
 
 /**
- * The agreement matrix of a study's `pairs` (GET /api/studies/{id}/agreement): one row and one
- * column per annotator, in `names` order; a cell is `{shared, same, fraction}` or null on the
- * diagonal. Annotators who shared no pair get `{shared: 0, same: 0, fraction: null}`.
+ * The agreement matrix of a study's `pairs` (GET /api/studies/{id}/agreement: `{a, b, n_shared,
+ * agreement}` each): one row and one column per annotator, in `names` order; a cell is
+ * `{shared, same, fraction}`, or null on the diagonal. Annotators who shared no pair get
+ * `{shared: 0, same: 0, fraction: null}`.
  */
 export function agreementMatrix(pairs, names) {
   const byPair = new Map();
   for (const p of pairs) {
-    byPair.set(`${p.first}\u0000${p.second}`, p);
-    byPair.set(`${p.second}\u0000${p.first}`, p);
+    byPair.set(`${p.a}\u0000${p.b}`, p);
+    byPair.set(`${p.b}\u0000${p.a}`, p);
   }
   return names.map((a) => names.map((b) => {
     if (a === b) return null;
     const p = byPair.get(`${a}\u0000${b}`);
-    if (!p) return { shared: 0, same: 0, fraction: null };
-    return { shared: p.shared, same: p.same, fraction: p.shared ? p.same / p.shared : null };
+    return p ? cell(p) : { shared: 0, same: 0, fraction: null };
   }));
+}
+
+function cell(p) {
+  const fraction = p.n_shared ? p.agreement : null;
+  return { shared: p.n_shared, same: fraction === null ? 0 : Math.round(fraction * p.n_shared), fraction };
 }
 
 /**
@@ -69,11 +75,12 @@ export function agreementMatrix(pairs, names) {
 export function agreementWithOthers(pairs, names) {
   const out = new Map(names.map((n) => [n, { shared: 0, same: 0, fraction: null }]));
   for (const p of pairs) {
-    for (const who of [p.first, p.second]) {
+    const c = cell(p);
+    for (const who of [p.a, p.b]) {
       const o = out.get(who);
       if (!o) continue;
-      o.shared += p.shared;
-      o.same += p.same;
+      o.shared += c.shared;
+      o.same += c.same;
     }
   }
   for (const o of out.values()) o.fraction = o.shared ? o.same / o.shared : null;
@@ -103,31 +110,26 @@ export function flagReasons(a, { minReliability = LOW_RELIABILITY, minConsistenc
 }
 
 /**
- * One row per annotator of a study, for the progress and quality tables.
- * @param {object} weights GET /api/studies/{id}/weights
- * @param {object|null} agreement GET /api/studies/{id}/agreement
- * @param {Map<string, object>|object} sessions session id -> session summary (n_answers, ...)
- * @param {Map<string, string>|object} conditionOf annotator -> condition name
- * @param {number} target answers each annotator is asked for
+ * One row per annotator of a study, in the order they were invited, for the progress and
+ * quality tables: the study's `progress` (GET /api/studies/{id}) joined with the pooled model's
+ * reliability (GET .../weights; null before the annotator gave an informative answer) and the
+ * agreement's consistency and pairs (GET .../agreement).
  */
-export function annotatorRows(weights, agreement, sessions, conditionOf, target) {
-  const get = (m, k) => (m instanceof Map ? m.get(k) : m[k]);
-  const names = Object.keys(weights.annotators);
+export function annotatorRows(study, weights, agreement) {
+  const names = study.progress.map((p) => p.annotator);
   const withOthers = agreement ? agreementWithOthers(agreement.pairs, names) : new Map();
-  return names.map((name) => {
-    const a = weights.annotators[name];
-    const s = get(sessions, a.session_id);
-    const answers = s ? s.n_answers : 0;
-    const consistency = agreement ? (agreement.consistency[name] ?? null) : null;
+  return study.progress.map((p) => {
+    const pooled = weights ? weights.annotators[p.annotator] : undefined;
     const row = {
-      annotator: name,
-      session_id: a.session_id,
-      condition: get(conditionOf, name) ?? null,
-      answers,
-      progress: progressOf(answers, target),
-      reliability: a.reliability,
-      consistency,
-      agreement: withOthers.get(name) || null,
+      annotator: p.annotator,
+      session_id: p.session_id,
+      condition: p.condition,
+      answers: p.n_answers,
+      complete: p.complete,
+      progress: progressOf(p.n_answers, p.target_answers),
+      reliability: pooled ? pooled.reliability : null,
+      consistency: agreement ? (agreement.consistency[p.annotator] ?? null) : null,
+      agreement: withOthers.get(p.annotator) || null,
     };
     row.reasons = flagReasons(row);
     return row;
@@ -135,14 +137,13 @@ export function annotatorRows(weights, agreement, sessions, conditionOf, target)
 }
 
 /**
- * Progress per condition: annotators, answers and the share of the target reached
- * (`target` answers from each annotator of the condition).
+ * Progress per condition of a study's `conditions` (`{name, n_annotators, n_answers}`): the share
+ * of its target reached, each annotator counted up to `target` answers.
  */
 export function conditionProgress(rows, conditions, target) {
   return conditions.map((c) => {
-    const mine = rows.filter((r) => r.condition === c.name);
-    const answers = mine.reduce((n, r) => n + Math.min(r.answers, target), 0);
-    return { name: c.name, annotators: mine.length, answers: mine.reduce((n, r) => n + r.answers, 0), progress: progressOf(answers, mine.length * target) };
+    const done = rows.filter((r) => r.condition === c.name).reduce((n, r) => n + Math.min(r.answers, target), 0);
+    return { name: c.name, annotators: c.n_annotators, answers: c.n_answers, progress: progressOf(done, c.n_annotators * target) };
   });
 }
 

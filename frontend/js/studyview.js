@@ -20,6 +20,9 @@ const ACQUISITIONS = [
   ["random", "Random"],
 ];
 
+/** How often an open study's page reads its numbers again. */
+const REFRESH_MS = 20000;
+
 const acquisitionName = (value) => (ACQUISITIONS.find(([v]) => v === value) || [value, value])[1];
 
 /**
@@ -41,7 +44,7 @@ export async function studiesView(ui) {
       h("td", {}, h("span", { class: `mode-tag ${st.mode}` }, st.mode)),
       h("td", {}, st.conditions.map((c) => c.name).join(", ")),
       h("td", { class: "num" }, String(st.n_annotators)),
-      h("td", { class: "num" }, String(totalAnswers(st))),
+      h("td", { class: "num" }, String(st.n_answers)),
       h("td", { class: "nowrap" }, fmtAgo(st.created_at))))
     : h("tr", {}, h("td", { colspan: 7, class: "empty" }, "No study yet. A study gives one labelling task to many annotators and pools their answers into one model."));
   replace(ui.view,
@@ -56,10 +59,6 @@ export async function studiesView(ui) {
   document.body.dataset.studiesListed = "true";
 }
 
-function totalAnswers(st) {
-  return st.conditions.reduce((n, c) => n + (c.n_answers ?? 0), 0);
-}
-
 // ------------------------------------------------------------------ a new study
 /** @param {Dashboard} ui */
 export async function newStudyView(ui) {
@@ -70,6 +69,7 @@ export async function newStudyView(ui) {
   const mode = h("select", { id: "study-mode" }, h("option", { value: "traversability" }, "Traversability"), h("option", { value: "concealment" }, "Concealment"));
   const nCandidates = h("input", { id: "study-candidates", type: "number", min: 2, max: 300, value: 15 });
   const target = h("input", { id: "study-target", type: "number", min: 1, max: 500, value: 30 });
+  const repeats = h("input", { id: "study-repeats", type: "number", min: 0, max: 50, value: 2 });
   const conditions = h("div", { class: "conditions", id: "study-conditions" });
   const addCondition = (cname = "", acquisition = "mutual_information") => {
     const n = conditions.children.length + 1;
@@ -92,6 +92,7 @@ export async function newStudyView(ui) {
     h("div", { class: "form-pair" },
       h("div", { class: "field" }, h("label", { for: "study-candidates" }, "Candidates"), nCandidates),
       h("div", { class: "field" }, h("label", { for: "study-target" }, "Answers per annotator"), target)),
+    h("div", { class: "field" }, h("label", { for: "study-repeats" }, "Pairs asked again ", h("span", { class: "hint" }, "(sides swapped, to measure each annotator's consistency)")), repeats),
     h("fieldset", {}, h("legend", {}, "Conditions"),
       h("p", { class: "muted small" }, "Annotators are spread over the conditions in balance as they are invited; with one condition everyone gets the same."),
       conditions,
@@ -141,6 +142,7 @@ export async function newStudyView(ui) {
       goal: pts.goal,
       n_candidates: Number(nCandidates.value) || 15,
       target_answers: Number(target.value) || 30,
+      repeats: Number.isFinite(repeats.valueAsNumber) ? repeats.valueAsNumber : 2,
     };
     if (conds.length) body.conditions = conds;
     if (mode.value === "concealment") body.adversary = pts.adversary;
@@ -172,7 +174,6 @@ export async function studyView(ui, id) {
   const flagsEl = h("div", { id: "study-flags" });
   const progressEl = h("div", { id: "study-progress" });
   const pooledEl = h("div", { id: "pooled-weights" });
-  const curveEl = h("div", { id: "pooled-curve" });
   const conditionCurves = h("div", { class: "condition-curves", id: "condition-curves" });
   const individualEl = h("div", { id: "annotator-weights" });
   const matrixEl = h("div", { id: "agreement-matrix" });
@@ -200,11 +201,9 @@ export async function studyView(ui, id) {
       h("section", { class: "card area-pooled", "aria-labelledby": "pooled-title" },
         h("div", { class: "card-head" }, h("h2", { id: "pooled-title" }, "Pooled weights"), h("span", { class: "muted small" }, "mean ± spread, every annotator weighed by reliability")),
         pooledEl),
-      h("section", { class: "card area-curve", "aria-labelledby": "curve-title" },
-        h("div", { class: "card-head" }, h("h2", { id: "curve-title" }, "Pooled weights after each answer"), h("span", { class: "muted small" }, "band = spread")),
-        curveEl),
       h("section", { class: "card area-conditions", "aria-labelledby": "conditions-title" },
-        h("div", { class: "card-head" }, h("h2", { id: "conditions-title" }, "Learning curve per condition"), h("span", { class: "muted small" }, "the condition's pooled weights over its answers")),
+        h("div", { class: "card-head" }, h("h2", { id: "conditions-title" }, "Learning curve per condition"),
+          h("span", { class: "muted small" }, "the condition's pooled weights after each of its answers; band = spread")),
         conditionCurves),
       h("section", { class: "card area-agreement", "aria-labelledby": "agreement-title" },
         h("div", { class: "card-head" }, h("h2", { id: "agreement-title" }, "Agreement on shared pairs")),
@@ -213,32 +212,39 @@ export async function studyView(ui, id) {
         h("div", { class: "card-head" }, h("h2", { id: "individual-title" }, "Each annotator's own weights")),
         individualEl)));
 
+  let drawing = null;
   async function drawModel() {
+    if (!drawing) drawing = redraw().finally(() => { drawing = null; });
+    return drawing;
+  }
+  async function redraw() {
     ui.view.setAttribute("aria-busy", "true");
     try {
-      const [st, weights, agreement, curve, sessions] = await Promise.all([
+      const [st, weights, agreement, curve] = await Promise.all([
         ui.admin(() => api.get(base, { admin: true })),
         ui.admin(() => api.get(`${base}/weights`, { admin: true })),
         ui.admin(() => api.get(`${base}/agreement`, { admin: true })),
         ui.admin(() => api.get(`${base}/curve`, { admin: true })),
-        ui.admin(() => api.get("/api/sessions", { admin: true })),
       ]);
-      const bySession = new Map(sessions.map((s) => [s.id, s]));
-      const conditionOf = new Map(st.invitations.map((inv) => [inv.annotator, inv.condition]));
-      const rows = annotatorRows(weights, agreement, bySession, conditionOf, st.target_answers);
+      const rows = annotatorRows(st, weights, agreement);
       drawStats(ui, statsEl, st, weights, agreement, rows);
       drawFlags(flagsEl, rows);
-      drawProgress(progressEl, st, rows, bySession);
+      drawProgress(progressEl, st, rows);
       drawPooled(pooledEl, weights);
-      drawCurves(curveEl, conditionCurves, weights, curve, st);
+      drawCurves(conditionCurves, curve, st);
       drawAgreement(matrixEl, agreement, rows);
       drawIndividual(individualEl, weights, rows);
-      document.body.dataset.studyDrawn = String(weights.n_answers);
+      document.body.dataset.studyDrawn = String(st.n_answers);
     } finally {
       ui.view.setAttribute("aria-busy", "false");
     }
   }
   await drawModel();
+  // While the study is open its numbers follow the annotators' answers on their own.
+  const timer = setInterval(() => {
+    if (!statsEl.isConnected) clearInterval(timer);
+    else if (!document.hidden) drawModel().catch((err) => ui.notices.error(err.message));
+  }, REFRESH_MS);
 }
 
 async function download(ui, path, filename) {
@@ -297,8 +303,8 @@ function inviteCard(ui, study, onInvited) {
 function drawStats(ui, el, study, weights, agreement, rows) {
   const flagged = rows.filter((r) => r.reasons.length).length;
   replace(el,
-    ui.stat("Annotators", String(weights.n_annotators)),
-    ui.stat("Answers", String(weights.n_answers)),
+    ui.stat("Annotators", String(study.n_annotators)),
+    ui.stat("Answers", String(study.n_answers)),
     ui.stat("Krippendorff's α", agreement.krippendorff_alpha === null ? "—" : agreement.krippendorff_alpha.toFixed(2)),
     ui.stat("Conditions", String(study.conditions.length)),
     ui.stat("Flagged", String(flagged)));
@@ -319,7 +325,7 @@ function meter(fraction, label) {
     h("span", { style: { width: `${pct}%` } })), h("span", { class: "mono small" }, fraction === null ? "—" : `${pct}%`));
 }
 
-function drawProgress(el, study, rows, bySession) {
+function drawProgress(el, study, rows) {
   const perCondition = conditionProgress(rows, study.conditions, study.target_answers);
   const condTable = h("table", { id: "condition-progress" },
     h("thead", {}, h("tr", {}, h("th", {}, "Condition"), h("th", {}, "Query selection"), h("th", { class: "num" }, "Annotators"), h("th", { class: "num" }, "Answers"), h("th", {}, "Of the target"))),
@@ -329,18 +335,16 @@ function drawProgress(el, study, rows, bySession) {
         h("td", { class: "num" }, String(c.annotators)), h("td", { class: "num" }, String(c.answers)), h("td", {}, meter(c.progress.fraction, `${c.name}: share of the target answered`)));
     })));
   const annTable = h("table", { id: "annotator-progress" },
-    h("thead", {}, h("tr", {}, h("th", {}, "Annotator"), h("th", {}, "Condition"), h("th", {}, "Answers"), h("th", {}, "Reliability"), h("th", { class: "num" }, "Consistency"), h("th", { class: "num" }, "Agreement"), h("th", {}, "Last activity"))),
+    h("thead", {}, h("tr", {}, h("th", {}, "Annotator"), h("th", {}, "Condition"), h("th", {}, "Answers"), h("th", {}, "Reliability"), h("th", { class: "num" }, "Consistency"), h("th", { class: "num" }, "Agreement"))),
     h("tbody", {}, rows.length ? rows.map((r) => {
-      const s = bySession.get(r.session_id);
       return h("tr", { dataset: { annotator: r.annotator }, class: r.reasons.length ? "flagged" : "" },
         h("td", {}, h("a", { href: `#/session/${sid(r.session_id)}` }, r.annotator), r.reasons.length ? h("span", { class: "flag", title: r.reasons.join(" ") }, " ⚑ flagged") : null),
         h("td", {}, r.condition ?? "—"),
-        h("td", { class: "answers-cell" }, h("span", { class: "mono small" }, `${r.answers} / ${r.progress.target}`), meter(r.progress.fraction, `${r.annotator}: answers of the target`)),
-        h("td", { class: "reliability" }, meter(r.reliability, `${r.annotator}: reliability`)),
+        h("td", { class: "answers-cell" }, h("div", { class: "cell-line" }, h("span", { class: "mono small" }, `${r.answers} / ${r.progress.target}`), meter(r.progress.fraction, `${r.annotator}: answers of the target`))),
+        h("td", { class: "reliability" }, r.reliability === null ? h("span", { class: "muted small", title: "No informative answer yet" }, "—") : meter(r.reliability, `${r.annotator}: reliability`)),
         h("td", { class: "num consistency" }, r.consistency === null ? h("span", { class: "muted small", title: "No repeated pair answered yet" }, "—") : fmtPct(r.consistency)),
-        h("td", { class: "num" }, r.agreement && r.agreement.shared ? h("span", { title: `${r.agreement.same} of ${r.agreement.shared} shared pairs answered alike` }, fmtPct(r.agreement.fraction)) : h("span", { class: "muted small" }, "—")),
-        h("td", { class: "nowrap" }, s ? fmtAgo(s.last_activity) : "—"));
-    }) : h("tr", {}, h("td", { colspan: 7, class: "empty" }, "Nobody is invited yet."))));
+        h("td", { class: "num" }, r.agreement && r.agreement.shared ? h("span", { title: `${r.agreement.same} of ${r.agreement.shared} shared pairs answered alike` }, fmtPct(r.agreement.fraction)) : h("span", { class: "muted small" }, "—")));
+    }) : h("tr", {}, h("td", { colspan: 6, class: "empty" }, "Nobody is invited yet."))));
   replace(el, h("div", { class: "table-wrap" }, condTable), h("div", { class: "table-wrap" }, annTable),
     h("p", { class: "muted small" }, "Reliability: how far the pooled model trusts the annotator's answers. Consistency: the share of repeated pairs answered the same way. Agreement: with the other annotators, on the pairs both answered."));
 }
@@ -359,38 +363,26 @@ function drawPooled(el, weights) {
   });
 }
 
-function drawCurves(curveEl, conditionsEl, weights, curve, study) {
-  const feats = weights.features;
-  if (!curve.pooled.length) {
-    replace(curveEl, h("p", { class: "empty" }, "No answers yet."));
-    replace(conditionsEl, h("p", { class: "empty" }, "No answers yet."));
-    return;
-  }
-  lineChart(curveEl, {
-    ...curveSeries(curve.pooled, feats, groupLabel),
-    domain: [-1, 1],
-    xLabel: "answers (all annotators, in the order given)",
-    label: `Pooled weights after each of ${weights.n_answers} answers`,
-    height: 240,
-  });
-  replace(conditionsEl, study.conditions.map((c) => {
+function drawCurves(el, curve, study) {
+  const feats = curve.features;
+  const figures = study.conditions.map((c) => {
     const points = curve.conditions[c.name] || [];
     const chart = h("div", { class: "condition-curve", dataset: { condition: c.name } });
-    const fig = h("figure", {}, h("figcaption", {}, h("b", {}, c.name), h("span", { class: "muted small" }, ` · ${acquisitionName(c.acquisition)}`)), chart);
     if (!points.length) replace(chart, h("p", { class: "muted small" }, "No answers in this condition yet."));
-    return { fig, chart, points };
-  }).map(({ fig, chart, points }) => {
-    if (points.length) {
-      queueMicrotask(() => lineChart(chart, {
-        ...curveSeries(points, feats, groupLabel),
-        domain: [-1, 1],
-        xLabel: "answers in this condition",
-        label: "The condition's pooled weights over its answers",
-        height: 180,
-      }));
-    }
-    return fig;
-  }));
+    const fig = h("figure", {}, h("figcaption", {}, h("b", {}, c.name), h("span", { class: "muted small" }, ` · ${acquisitionName(c.acquisition)} · ${c.n_annotators} annotator${c.n_annotators === 1 ? "" : "s"}`)), chart);
+    return { fig, chart, points, c };
+  });
+  replace(el, figures.map((f) => f.fig));
+  for (const { chart, points, c } of figures) {
+    if (!points.length) continue;
+    lineChart(chart, {
+      ...curveSeries(points, feats, groupLabel),
+      domain: [-1, 1],
+      xLabel: "answers in this condition",
+      label: `Pooled weights of condition ${c.name} after each of its answers`,
+      height: 220,
+    });
+  }
 }
 
 function drawAgreement(el, agreement, rows) {
@@ -402,14 +394,14 @@ function drawAgreement(el, agreement, rows) {
     h("thead", {}, h("tr", {}, h("th", {}, "Annotator"), names.map((n, i) => h("th", { class: "num", title: n }, dot(i), ` ${i + 1}`)))),
     h("tbody", {}, names.map((n, i) => h("tr", { dataset: { annotator: n } }, h("th", { scope: "row" }, dot(i), ` ${i + 1}. ${n}`), cells[i].map((c) => {
       if (c === null) return h("td", { class: "num muted" }, "—");
-      if (!c.shared) return h("td", { class: "num" }, h("span", { class: "muted small" }, "none shared"));
-      return h("td", { class: "num", title: `${c.same} of ${c.shared} shared pairs answered alike` }, h("b", {}, fmtPct(c.fraction)), h("span", { class: "muted small" }, ` of ${c.shared}`));
+      if (!c.shared) return h("td", { class: "num muted", dataset: { shared: 0 }, title: "No pair answered by both yet" }, "·");
+      return h("td", { class: "num", dataset: { shared: c.shared }, title: `${c.same} of ${c.shared} shared pairs answered alike` }, h("b", {}, fmtPct(c.fraction)), h("span", { class: "muted small" }, ` of ${c.shared}`));
     })))));
   replace(el,
     h("p", { class: "alpha", id: "study-alpha" }, "Krippendorff's α ", h("b", {}, alpha === null ? "—" : alpha.toFixed(2)),
       h("span", { class: "muted small" }, alpha === null ? " (no pair answered by two annotators yet)" : ` · ${alphaWords(alpha)}`)),
     names.length ? h("div", { class: "table-wrap" }, table) : null,
-    h("p", { class: "muted small" }, "Every annotator sees the same candidates, so pairs recur across annotators; a pair shown the other way round counts as the same. Skips are left out."));
+    h("p", { class: "muted small" }, "A cell: the share of the pairs both annotators answered that they answered alike (· none shared yet). Every annotator sees the same candidates, so pairs recur; a pair shown the other way round counts as the same. Skips are left out."));
 }
 
 /** Krippendorff's own reading of α: ≥ 0.8 reliable, ≥ 0.667 tentative, below that not. */
@@ -427,7 +419,9 @@ function drawIndividual(el, weights, rows) {
   }
   const feats = weights.features;
   const series = [{ name: "pooled", values: feats.map((f) => weights.mean[f]), colour: "#1d3b53" },
-    ...rows.map((r, i) => ({ name: r.annotator, values: feats.map((f) => weights.annotators[r.annotator].mean[f] ?? null), colour: SERIES_COLOURS[i % SERIES_COLOURS.length] }))];
+    ...rows.map((r, i) => ({ r, i })).filter(({ r }) => weights.annotators[r.annotator]).map(({ r, i }) => ({
+      name: r.annotator, values: feats.map((f) => weights.annotators[r.annotator].mean[f] ?? null), colour: SERIES_COLOURS[i % SERIES_COLOURS.length],
+    }))];
   const chart = h("div", { class: "individual-chart" });
   replace(el, chart, h("ul", { class: "legend" }, series.map((se) => h("li", {}, h("span", { class: "dot", style: { background: se.colour } }), se.name))));
   barChart(chart, { categories: feats.map(groupLabel), series, domain: [-1, 1], label: "Each annotator's own weights beside the pooled ones" });

@@ -3,14 +3,19 @@
 Starts its own server on the demo world, lets three annotators answer pairs through the API
 (each preferring terrain by a fixed linear taste, so the curves look like real ones), then
 photographs the labelling page, the dashboard, a session, the comparison and the planner in
-headless Chromium at 1280 x 800, and the labelling page at 390 x 844.
+headless Chromium at 1280 x 800, and the labelling page at 390 x 844; then a study of five
+annotators (one answering at random) on the dashboard, and a study session's labelling page.
+``--study`` takes only the study's pictures.
 """
 
 from __future__ import annotations
 
 import json
+import math
+import random
 import sys
 import tempfile
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -77,6 +82,123 @@ def labelled(
     return made  # type: ignore[no-any-return]
 
 
+def photograph(
+    browser: Any,
+    server: LiveServer,
+    out: Path,
+    path: str,
+    name: str,
+    ready: str,
+    size: tuple[int, int] = (1280, 800),
+    full: bool = False,
+    admin: bool = False,
+) -> None:
+    """Open ``path`` in a fresh context, wait for ``ready``, and save ``out/page-<name>.png``."""
+    ctx = browser.new_context(viewport={"width": size[0], "height": size[1]}, base_url=server.url)
+    if admin:
+        ctx.add_init_script(
+            f"sessionStorage.setItem('stealthnav.adminToken', '{server.admin_token}')"
+        )
+    page = ctx.new_page()
+    page.goto(path)
+    page.wait_for_selector(ready, state="attached", timeout=120_000)
+    for y in range(0, 3000, 300):  # lazy thumbnails draw as they scroll into view
+        page.evaluate(f"window.scrollTo(0, {y})")
+        page.wait_for_timeout(60)
+    page.evaluate("window.scrollTo(0, 0)")
+    page.wait_for_timeout(2500)
+    # viser's own notice about software WebGL (headless has no GPU) is not ours to show.
+    for frame in page.frames[1:]:
+        note = frame.get_by_text("Software WebGL rendering detected")
+        if note.count():
+            close = note.locator("xpath=ancestor::*[.//button][1]//button").first
+            close.evaluate("b => b.click()")
+    page.wait_for_timeout(300)
+    page.screenshot(path=str(out / f"page-{name}.png"), full_page=full)
+    ctx.close()
+    print(f"wrote {out / f'page-{name}.png'}")
+
+
+def studied(
+    api: httpx.Client, scene: dict[str, Any], annotators: dict[str, float | None], n: int
+) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """A traversability study of two conditions whose annotators answer ``n`` pairs each.
+
+    ``annotators`` maps a name to how sharply they follow the taste (a larger number is more
+    careful), or None for one who answers at random.
+    """
+    mission = passable_mission(api, scene)
+    study = (
+        api.post(
+            "/api/studies",
+            json={
+                "name": "Hill crossing",
+                "scene_id": scene["id"],
+                "mode": "traversability",
+                "start": mission["start"],
+                "goal": mission["goal"],
+                "n_candidates": 15,
+                "target_answers": n,
+                "conditions": [
+                    {"name": "mi", "acquisition": "mutual_information"},
+                    {"name": "random", "acquisition": "random"},
+                ],
+            },  # fmt: skip
+        )
+        .raise_for_status()
+        .json()
+    )
+    invited = (
+        api.post(f"/api/studies/{study['id']}/invitations", json={"annotators": list(annotators)})
+        .raise_for_status()
+        .json()
+    )
+    rng = random.Random(5)
+    taste = TASTES["traversability"]
+    for inv in invited:
+        session = {"id": inv["session_id"], "token": inv["token"]}
+        feats = {
+            c["trajectory_id"]: c["features"]
+            for c in api.get(f"/api/sessions/{session['id']}/export").json()["candidates"]
+        }
+        sharpness = annotators[inv["annotator"]]
+        for _ in range(n):
+            q = api.get(f"/api/sessions/{session['id']}/query").raise_for_status().json()
+            if sharpness is None:
+                choice = rng.choice(["a", "b"])
+            else:
+                ra, rb = (
+                    sum(taste.get(g, 0.0) * v for g, v in feats[q[s]["trajectory_id"]].items())
+                    for s in ("a", "b")
+                )
+                # A person slips now and then: less often the larger the difference they see.
+                p_a = 1 / (1 + math.exp(-sharpness * (ra - rb)))
+                choice = "a" if rng.random() < p_a else "b"
+            post_answer(api, session, q["query_id"], choice)
+    return study, invited
+
+
+def study_pictures(browser: Any, server: LiveServer, api: httpx.Client, out: Path) -> None:
+    """The dashboard's view of a study of five annotators (one careless), and a study session."""
+    scene = api.get("/api/scenes").raise_for_status().json()[0]
+    people = {"Ana Lima": 40.0, "Ben Ode": 25.0, "Cy Park": 30.0, "Dee Fox": 15.0, "Cal Ruiz": None}
+    study, _ = studied(api, scene, people, 12)
+    shot = partial(photograph, browser, server, out)
+    shot(
+        f"/admin#/study/{study['id']}",
+        "admin-study",
+        "body[data-study-drawn]",
+        admin=True,
+        full=True,
+    )
+    late = (
+        api.post(f"/api/studies/{study['id']}/invitations", json={"annotators": ["Eve Late"]})
+        .raise_for_status()
+        .json()[0]
+    )
+    shot(late["url"], "label-study", "body[data-first-pair='drawn']")
+
+
 def main(out: Path) -> None:
     from playwright.sync_api import sync_playwright
 
@@ -94,40 +216,7 @@ def main(out: Path) -> None:
         with sync_playwright() as p:
             browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
 
-            def shot(
-                path: str,
-                name: str,
-                ready: str,
-                size: tuple[int, int] = (1280, 800),
-                full: bool = False,
-                admin: bool = False,
-            ) -> None:
-                ctx = browser.new_context(
-                    viewport={"width": size[0], "height": size[1]}, base_url=server.url
-                )
-                if admin:
-                    ctx.add_init_script(
-                        f"sessionStorage.setItem('stealthnav.adminToken', '{server.admin_token}')"
-                    )
-                page = ctx.new_page()
-                page.goto(path)
-                page.wait_for_selector(ready, state="attached", timeout=120_000)
-                for y in range(0, 3000, 300):  # lazy thumbnails draw as they scroll into view
-                    page.evaluate(f"window.scrollTo(0, {y})")
-                    page.wait_for_timeout(60)
-                page.evaluate("window.scrollTo(0, 0)")
-                page.wait_for_timeout(2500)
-                # viser's own notice about software WebGL (headless has no GPU) is not ours to show.
-                for frame in page.frames[1:]:
-                    note = frame.get_by_text("Software WebGL rendering detected")
-                    if note.count():
-                        close = note.locator("xpath=ancestor::*[.//button][1]//button").first
-                        close.evaluate("b => b.click()")
-                page.wait_for_timeout(300)
-                page.screenshot(path=str(out / f"page-{name}.png"), full_page=full)
-                ctx.close()
-                print(f"wrote {out / f'page-{name}.png'}")
-
+            shot = partial(photograph, browser, server, out)
             label = f"/label?session={fresh['id']}&token={fresh['token']}"
             shot(label, "label", "body[data-first-pair='drawn']")
             shot(label, "label-phone", "body[data-first-pair='drawn']", size=(390, 844), full=True)
@@ -174,8 +263,27 @@ def main(out: Path) -> None:
             page.screenshot(path=str(out / "page-plan.png"))
             print(f"wrote {out / 'page-plan.png'}")
             ctx.close()
+            study_pictures(browser, server, api, out)
             browser.close()
 
 
+def main_study(out: Path) -> None:
+    """Only the study's pictures (``--study``), on a server of their own."""
+    from playwright.sync_api import sync_playwright
+
+    out.mkdir(parents=True, exist_ok=True)
+    with (
+        tempfile.TemporaryDirectory() as tmp,
+        LiveServer(Path(tmp)) as server,
+        server.client() as api,
+        sync_playwright() as p,
+    ):
+        browser = p.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        study_pictures(browser, server, api, out)
+        browser.close()
+
+
 if __name__ == "__main__":
-    main(Path(sys.argv[1]) if len(sys.argv) > 1 else ROOT / "docs" / "images")
+    args = [a for a in sys.argv[1:] if a != "--study"]
+    target = Path(args[0]) if args else ROOT / "docs" / "images"
+    (main_study if "--study" in sys.argv[1:] else main)(target)
