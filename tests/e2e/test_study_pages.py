@@ -12,6 +12,7 @@ import csv
 import io
 import json
 import re
+import time
 from collections.abc import Callable
 from typing import Any
 from urllib.parse import parse_qs, urlparse
@@ -23,8 +24,8 @@ from .live_server import LiveServer
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.xdist_group("browser")]
 
-TARGET = 5
-"""Answers each annotator gives: a handful keeps the test short."""
+TARGET = 6
+"""Answers each annotator gives: a handful keeps the test short (two of them repeats)."""
 
 TASTE = {"road": 1.0, "grass": 0.5, "sand": 0.1, "tree_bush": -0.4, "rock": -0.5, "water": -1.0}
 """How the careful annotators judge (a linear taste over the demo world's groups)."""
@@ -52,6 +53,10 @@ def careless(_a: dict[str, float], _b: dict[str, float], i: int) -> str:
 
 
 KEYS = {"a": "1", "b": "2", "equal": "3"}
+
+DOUBLE_PRESS_S = 0.6
+"""The label page counts the same key twice within half a second once (a bounce): a person
+answering A twice in a row presses it a moment apart."""
 
 
 def label_through_link(
@@ -88,13 +93,17 @@ def label_through_link(
         expect(page.locator("#study-name")).to_have_text(study["name"])
         expect(page.locator("#n-target")).to_have_text(f" / {TARGET}")
         answered: list[tuple[str, str]] = []
+        pressed = 0.0
         for i in range(TARGET):
             expect(page.locator("#n-answers")).to_have_text(str(i))
             query_id = page.get_attribute("body", "data-query-id")
             q = api.get(f"/api/sessions/{session_id}/query").raise_for_status().json()
             assert q["query_id"] == query_id, "the page shows the session's current pair"
             choice = choose(features[q["a"]["trajectory_id"]], features[q["b"]["trajectory_id"]], i)
+            if answered and answered[-1][1] == choice:
+                time.sleep(max(0.0, pressed + DOUBLE_PRESS_S - time.monotonic()))
             page.keyboard.press(KEYS[choice])
+            pressed = time.monotonic()
             answered.append((query_id, choice))
             if i + 1 < TARGET:
                 page.wait_for_function("q => document.body.dataset.queryId !== q", arg=query_id)
