@@ -424,7 +424,9 @@ async function finish(reason) {
   state.finished = true;
   show("done");
   const s = state.session;
-  const w = state.weights; // null when the session was over before any weights came
+  // A session opened when it was already over has not read its weights yet.
+  if (!state.weights) state.weights = await api.get(`/api/sessions/${encodeURIComponent(s.id)}/weights`).catch(() => null);
+  const w = state.weights; // null when they cannot be read
   const n = w ? w.n_answers : 0;
   const parts = [`${s.annotator}, you answered ${n} pair${n === 1 ? "" : "s"}`];
   if (s.study) parts.push(` of the study “${s.study.name}”; your part is done and your answers are saved. You may close this page.`);

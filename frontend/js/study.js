@@ -11,10 +11,6 @@ export const LOW_RELIABILITY = 0.5;
  * when "about equal" is among the clicks). With two repeats, one answer changed is flagged.
  */
 export const LOW_CONSISTENCY = 0.6;
-/** Below this agreement with the others (on enough shared pairs), an annotator is flagged. */
-export const LOW_AGREEMENT = 0.5;
-/** Shared pairs needed before an agreement says anything about an annotator. */
-export const MIN_SHARED = 3;
 
 /**
  * The names typed into the invitation box: one per line or separated by commas, trimmed, empty
@@ -42,6 +38,12 @@ export function inviteeNames(text) {
 /** "12 of 30" and the fraction, capped at 1 (null when there is no target). */
 export function progressOf(done, target) {
   return { done, target, fraction: target > 0 ? Math.min(1, done / target) : null };
+}
+
+/** How far a whole study is (a `StudyView`): each annotator counted up to the study's target. */
+export function studyProgress(study) {
+  const t = study.target_answers;
+  return progressOf(study.progress.reduce((n, p) => n + Math.min(p.n_answers, t), 0), study.progress.length * t);
 }
 
 /**
@@ -91,20 +93,17 @@ const pct = (f) => `${Math.round(100 * f)}%`;
 
 /**
  * Why an annotator looks unreliable, in words: one sentence per reason (none: not flagged).
- * @param {{reliability: number|null, consistency: number|null, repeats?: number,
- *          agreement?: {shared: number, same: number, fraction: number|null}}} a
+ * Disagreeing with the others is not a reason of its own: the others may be the careless ones,
+ * and the pooled model's reliability already weighs each annotator against the consensus.
+ * @param {{reliability: number|null, consistency: number|null}} a
  */
-export function flagReasons(a, { minReliability = LOW_RELIABILITY, minConsistency = LOW_CONSISTENCY, minAgreement = LOW_AGREEMENT } = {}) {
+export function flagReasons(a, { minReliability = LOW_RELIABILITY, minConsistency = LOW_CONSISTENCY } = {}) {
   const reasons = [];
   if (a.reliability !== null && a.reliability !== undefined && a.reliability < minReliability) {
     reasons.push(`Low reliability (${pct(a.reliability)}): the answers fit the others' consensus little better than chance, so the pooled model barely counts them.`);
   }
   if (a.consistency !== null && a.consistency !== undefined && a.consistency < minConsistency) {
     reasons.push(`Inconsistent: only ${pct(a.consistency)} of the repeated pairs got the same answer the second time.`);
-  }
-  const ag = a.agreement;
-  if (ag && ag.shared >= MIN_SHARED && ag.fraction !== null && ag.fraction < minAgreement) {
-    reasons.push(`Disagrees with the others: the same answer on ${ag.same} of ${ag.shared} shared pairs (${pct(ag.fraction)}).`);
   }
   return reasons;
 }

@@ -8,7 +8,7 @@ import { api } from "./api.js";
 import { SERIES_COLOURS, barChart, lineChart } from "./chart.js";
 import { $, fmtAgo, fmtPct, groupLabel, h, replace, saveBlob } from "./dom.js";
 import { PointPicker, attributionLine, sceneOptions } from "./picker.js";
-import { agreementMatrix, annotatorRows, conditionProgress, curveSeries, inviteeNames, pooledBars } from "./study.js";
+import { agreementMatrix, annotatorRows, conditionProgress, curveSeries, inviteeNames, pooledBars, studyProgress } from "./study.js";
 
 /** The query selections a condition may use (the session's `acquisition`). */
 const ACQUISITIONS = [
@@ -19,6 +19,9 @@ const ACQUISITIONS = [
   ["thompson", "Thompson"],
   ["random", "Random"],
 ];
+
+/** From this many annotators on, the agreement matrix takes a row of its own. */
+const WIDE_MATRIX = 5;
 
 /** How often an open study's page reads its numbers again. */
 const REFRESH_MS = 20000;
@@ -45,8 +48,9 @@ export async function studiesView(ui) {
       h("td", {}, st.conditions.map((c) => c.name).join(", ")),
       h("td", { class: "num" }, String(st.n_annotators)),
       h("td", { class: "num" }, String(st.n_answers)),
+      h("td", {}, meter(studyProgress(st).fraction, `${st.name}: share of the target answered`)),
       h("td", { class: "nowrap" }, fmtAgo(st.created_at))))
-    : h("tr", {}, h("td", { colspan: 7, class: "empty" }, "No study yet. A study gives one labelling task to many annotators and pools their answers into one model."));
+    : h("tr", {}, h("td", { colspan: 8, class: "empty" }, "No study yet. A study gives one labelling task to many annotators and pools their answers into one model."));
   replace(ui.view,
     h("p", {}, h("a", { href: "#/" }, "← All sessions")),
     h("div", { class: "page-head" },
@@ -54,7 +58,7 @@ export async function studiesView(ui) {
       h("a", { class: "button primary", href: "#/studies/new", id: "new-study" }, "New study")),
     h("div", { class: "table-wrap" }, h("table", { id: "studies-table" },
       h("caption", { class: "sr-only" }, "Studies"),
-      h("thead", {}, h("tr", {}, ["Study", "Scene", "Mode", "Conditions"].map((t) => h("th", {}, t)), h("th", { class: "num" }, "Annotators"), h("th", { class: "num" }, "Answers"), h("th", {}, "Created"))),
+      h("thead", {}, h("tr", {}, ["Study", "Scene", "Mode", "Conditions"].map((t) => h("th", {}, t)), h("th", { class: "num" }, "Annotators"), h("th", { class: "num" }, "Answers"), h("th", {}, "Of the target"), h("th", {}, "Created"))),
       h("tbody", {}, body))));
   document.body.dataset.studiesListed = "true";
 }
@@ -193,7 +197,7 @@ export async function studyView(ui, id) {
         h("button", { type: "button", id: "study-refresh", onclick: () => drawModel() }, "Refresh"))),
     statsEl,
     flagsEl,
-    h("div", { class: "study-grid" },
+    h("div", { class: "study-grid", id: "study-grid" },
       h("section", { class: "card area-progress", "aria-labelledby": "progress-title" },
         h("div", { class: "card-head" }, h("h2", { id: "progress-title" }, "Progress and quality"), h("span", { class: "muted small" }, "per condition and annotator")),
         progressEl),
@@ -233,6 +237,8 @@ export async function studyView(ui, id) {
       drawPooled(pooledEl, weights);
       drawCurves(conditionCurves, curve, st);
       drawAgreement(matrixEl, agreement, rows);
+      // A matrix of many annotators needs the page's whole width.
+      $("#study-grid").classList.toggle("many", rows.length > WIDE_MATRIX);
       drawIndividual(individualEl, weights, rows);
       document.body.dataset.studyDrawn = String(st.n_answers);
     } finally {
@@ -395,13 +401,20 @@ function drawAgreement(el, agreement, rows) {
     h("tbody", {}, names.map((n, i) => h("tr", { dataset: { annotator: n } }, h("th", { scope: "row" }, dot(i), ` ${i + 1}. ${n}`), cells[i].map((c) => {
       if (c === null) return h("td", { class: "num muted" }, "—");
       if (!c.shared) return h("td", { class: "num muted", dataset: { shared: 0 }, title: "No pair answered by both yet" }, "·");
-      return h("td", { class: "num", dataset: { shared: c.shared }, title: `${c.same} of ${c.shared} shared pairs answered alike` }, h("b", {}, fmtPct(c.fraction)), h("span", { class: "muted small" }, ` of ${c.shared}`));
+      return h("td", { class: "num heat", dataset: { shared: c.shared }, style: { background: heat(c.fraction) }, title: `${c.same} of ${c.shared} shared pairs answered alike` },
+        h("b", {}, fmtPct(c.fraction)), h("span", { class: "muted small of" }, ` of ${c.shared}`));
     })))));
   replace(el,
     h("p", { class: "alpha", id: "study-alpha" }, "Krippendorff's α ", h("b", {}, alpha === null ? "—" : alpha.toFixed(2)),
       h("span", { class: "muted small" }, alpha === null ? " (no pair answered by two annotators yet)" : ` · ${alphaWords(alpha)}`)),
     names.length ? h("div", { class: "table-wrap" }, table) : null,
-    h("p", { class: "muted small" }, "A cell: the share of the pairs both annotators answered that they answered alike (· none shared yet). Every annotator sees the same candidates, so pairs recur; a pair shown the other way round counts as the same. Skips are left out."));
+    h("p", { class: "muted small" }, "A cell: the share of the pairs both annotators answered that they answered alike, and how many pairs they share (· none yet). Every annotator sees the same candidates, so pairs recur; a pair shown the other way round counts as the same. Skips are left out."));
+}
+
+/** A cell's tint: orange where two annotators mostly disagree, green where they agree. */
+function heat(fraction) {
+  const hue = Math.round(30 + 110 * fraction);
+  return `hsl(${hue} 70% 93%)`;
 }
 
 /** Krippendorff's own reading of α: ≥ 0.8 reliable, ≥ 0.667 tentative, below that not. */

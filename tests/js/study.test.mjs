@@ -8,7 +8,6 @@ import { isFinished } from "../../frontend/js/labelling.js";
 import {
   LOW_CONSISTENCY,
   LOW_RELIABILITY,
-  MIN_SHARED,
   agreementMatrix,
   agreementWithOthers,
   annotatorRows,
@@ -18,6 +17,7 @@ import {
   inviteeNames,
   pooledBars,
   progressOf,
+  studyProgress,
 } from "../../frontend/js/study.js";
 
 const WEIGHTS = {
@@ -89,19 +89,18 @@ test("each annotator's agreement with the others sums their shared pairs", () =>
 });
 
 test("an annotator is flagged with the reason in words, and only below the thresholds", () => {
-  assert.deepEqual(flagReasons({ reliability: 0.9, consistency: 1, agreement: { shared: 8, same: 7, fraction: 7 / 8 } }), []);
-  const low = flagReasons({ reliability: 0.08, consistency: 0, agreement: { shared: 6, same: 1, fraction: 1 / 6 } });
-  assert.equal(low.length, 3);
+  assert.deepEqual(flagReasons({ reliability: 0.9, consistency: 1 }), []);
+  const low = flagReasons({ reliability: 0.08, consistency: 0 });
+  assert.equal(low.length, 2);
   assert.match(low[0], /^Low reliability \(8%\)/);
   assert.match(low[1], /only 0% of the repeated pairs/);
-  assert.match(low[2], /on 1 of 6 shared pairs \(17%\)/);
+  // Disagreeing with the others is no flag of its own (they may be the careless ones).
+  assert.deepEqual(flagReasons({ reliability: 0.9, consistency: 1, agreement: { shared: 6, same: 1, fraction: 1 / 6 } }), []);
   // One of two repeats answered differently is flagged; at the thresholds nobody is; unknown
   // values (nothing repeated yet) flag nothing.
   assert.equal(flagReasons({ reliability: 0.9, consistency: 0.5 }).length, 1);
   assert.deepEqual(flagReasons({ reliability: LOW_RELIABILITY, consistency: LOW_CONSISTENCY }), []);
   assert.deepEqual(flagReasons({ reliability: null, consistency: null }), []);
-  // Too few shared pairs say nothing about agreement.
-  assert.deepEqual(flagReasons({ reliability: 1, consistency: 1, agreement: { shared: MIN_SHARED - 1, same: 0, fraction: 0 } }), []);
 });
 
 test("annotator rows join the study's progress, the pooled model and the agreement", () => {
@@ -127,6 +126,11 @@ test("progress per condition counts each annotator up to the target", () => {
     { name: "random", annotators: 2, answers: 5, progress: { done: 5, target: 10, fraction: 0.5 } },
     { name: "empty", annotators: 0, answers: 0, progress: { done: 0, target: 0, fraction: null } },
   ]);
+});
+
+test("a study's progress counts every annotator up to the target, an unanswered one too", () => {
+  assert.deepEqual(studyProgress(STUDY), { done: 5 + 5 + 3 + 0, target: 20, fraction: 13 / 20 });
+  assert.equal(studyProgress({ ...STUDY, progress: [] }).fraction, null);
 });
 
 test("a curve of the pooled model becomes one line per group with its spread", () => {
