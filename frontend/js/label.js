@@ -328,7 +328,10 @@ function showProgress(weights) {
   const meter = $("#convergence-meter");
   meter.setAttribute("aria-valuenow", String(Math.round(100 * c)));
   meter.firstElementChild.style.width = `${Math.round(100 * c)}%`;
-  weightsChart($("#weights-chart"), weights, `Learned weights after ${n} answers`);
+  // Before the first answer the belief is its prior: nothing has been learned to show yet.
+  $("#weights-chart").hidden = n === 0;
+  $("#weights-empty").hidden = n !== 0;
+  if (n) weightsChart($("#weights-chart"), weights, `Learned weights after ${n} answers`);
 }
 
 async function postAnswer({ query_id, choice }) {
