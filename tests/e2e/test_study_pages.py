@@ -54,6 +54,9 @@ def careless(_a: dict[str, float], _b: dict[str, float], i: int) -> str:
 
 KEYS = {"a": "1", "b": "2", "equal": "3"}
 
+LOW_RELIABILITY, LOW_CONSISTENCY = 0.5, 0.6
+"""Where the dashboard flags an annotator (frontend/js/study.js)."""
+
 DOUBLE_PRESS_S = 0.6
 """The label page counts the same key twice within half a second once (a bounce): a person
 answering A twice in a row presses it a moment apart."""
@@ -200,6 +203,15 @@ def test_a_study_made_labelled_and_read_on_the_pages(
             expect(row.locator(".reliability [role=meter]")).to_have_attribute(
                 "aria-valuenow", str(round(100 * r))
             )
+            # Flagged, with the reason in words, exactly when reliability or consistency is low.
+            c = agreement["consistency"][name]
+            low_r, low_c = r < LOW_RELIABILITY, c is not None and c < LOW_CONSISTENCY
+            flag = page.locator(f"#study-flags li[data-annotator='{name}']")
+            expect(flag).to_have_count(1 if low_r or low_c else 0)
+            if low_r:
+                expect(flag).to_contain_text("Low reliability")
+            if low_c:
+                expect(flag).to_contain_text("Inconsistent")
         # Conditions in balance: two in the first, one in the second.
         expect(page.locator("#condition-progress tr[data-condition='mi'] td").nth(2)).to_have_text(
             "2"
@@ -242,6 +254,13 @@ def test_a_study_made_labelled_and_read_on_the_pages(
                 assert r["study"] == study_id or r["study"] == "Browser study"
                 assert r["shown_at"] and r["answered_at"]
                 assert float(r["response_ms"]) > 0
+
+        # ------------------------------------------------ the same study on a phone
+        page.set_viewport_size({"width": 390, "height": 844})
+        page.reload()
+        page.wait_for_selector(f"body[data-study-drawn='{3 * TARGET}']")
+        overflow = page.evaluate("document.documentElement.scrollWidth - window.innerWidth")
+        assert overflow <= 0, f"the study view is {overflow} px wider than a 390 px phone"
     finally:
         context.close()
     assert errors == []
