@@ -24,7 +24,7 @@ const ACQUISITIONS = [
 const WIDE_MATRIX = 5;
 
 /** How often an open study's page reads its numbers again. */
-const REFRESH_MS = 20000;
+const REFRESH_MS = 30000;
 
 const acquisitionName = (value) => (ACQUISITIONS.find(([v]) => v === value) || [value, value])[1];
 
@@ -176,9 +176,11 @@ export async function studyView(ui, id) {
   const invite = inviteCard(ui, study, () => drawModel());
   const statsEl = h("div", { class: "stats", id: "study-stats" });
   const flagsEl = h("div", { id: "study-flags" });
-  const progressEl = h("div", { id: "study-progress" });
-  const pooledEl = h("div", { id: "pooled-weights" });
+  const reading = () => h("p", { class: "muted" }, h("span", { class: "spinner" }), " Reading the study…");
+  const progressEl = h("div", { id: "study-progress" }, reading());
+  const pooledEl = h("div", { id: "pooled-weights" }, reading());
   const conditionCurves = h("div", { class: "condition-curves", id: "condition-curves" });
+  const curveNote = h("p", { class: "muted small curve-note", id: "curve-note", hidden: true });
   const individualEl = h("div", { id: "annotator-weights" });
   const matrixEl = h("div", { id: "agreement-matrix" });
   const exportJson = h("button", { type: "button", id: "study-export-json", onclick: () => download(ui, `${base}/export`, `study-${id}.json`) }, "Export JSON");
@@ -194,7 +196,7 @@ export async function studyView(ui, id) {
           study.adversary ? ` · adversary [${study.adversary.join(", ")}]` : "",
         ].join(""))),
       h("div", { class: "row actions" }, exportJson, exportCsv,
-        h("button", { type: "button", id: "study-refresh", onclick: () => drawModel() }, "Refresh"))),
+        h("button", { type: "button", id: "study-refresh", onclick: () => drawModel({ curve: true }).catch((err) => ui.notices.error(err.message)) }, "Refresh"))),
     statsEl,
     flagsEl,
     h("div", { class: "study-grid", id: "study-grid" },
@@ -208,7 +210,7 @@ export async function studyView(ui, id) {
       h("section", { class: "card area-conditions", "aria-labelledby": "conditions-title" },
         h("div", { class: "card-head" }, h("h2", { id: "conditions-title" }, "Learning curve per condition"),
           h("span", { class: "muted small" }, "the condition's pooled weights after each of its answers; band = spread")),
-        conditionCurves),
+        curveNote, conditionCurves),
       h("section", { class: "card area-agreement", "aria-labelledby": "agreement-title" },
         h("div", { class: "card-head" }, h("h2", { id: "agreement-title" }, "Agreement on shared pairs")),
         matrixEl),
@@ -216,26 +218,57 @@ export async function studyView(ui, id) {
         h("div", { class: "card-head" }, h("h2", { id: "individual-title" }, "Each annotator's own weights")),
         individualEl)));
 
+  // The learning curves refit the pooled model after every few answers: far slower than the
+  // rest (seconds for a full study), so they are drawn on their own, when the page opens and on
+  // "Refresh", and say when the answers have moved on since.
+  let latest = study;
+  let curveAt = null;
+  let curving = null;
+  function drawCurveNow() {
+    if (curving) return curving;
+    const st = latest;
+    replace(curveNote, h("span", { class: "spinner" }), " Fitting the pooled model after each answer…");
+    curveNote.hidden = false;
+    curving = ui.admin(() => api.get(`${base}/curve`, { admin: true }))
+      .then((curve) => {
+        drawCurves(conditionCurves, curve, st);
+        curveAt = st.n_answers;
+        curveNote.hidden = true;
+        document.body.dataset.curveDrawn = String(st.n_answers);
+      })
+      .catch((err) => replace(curveNote, h("span", { class: "notice error" }, err.message)))
+      .finally(() => { curving = null; });
+    return curving;
+  }
+  function noteStaleCurve() {
+    if (curving || curveAt === null || curveAt === latest.n_answers) return;
+    replace(curveNote, `Drawn at ${curveAt} answers; there are ${latest.n_answers} now. `,
+      h("button", { type: "button", class: "small", id: "redraw-curves", onclick: () => drawCurveNow() }, "Redraw the curves"));
+    curveNote.hidden = false;
+  }
+
   let drawing = null;
-  async function drawModel() {
+  /** Read and draw everything but the curves; with `curve`, the curves after it. */
+  async function drawModel({ curve = false } = {}) {
     if (!drawing) drawing = redraw().finally(() => { drawing = null; });
-    return drawing;
+    await drawing;
+    if (curve) drawCurveNow();
+    else noteStaleCurve();
   }
   async function redraw() {
     ui.view.setAttribute("aria-busy", "true");
     try {
-      const [st, weights, agreement, curve] = await Promise.all([
+      const [st, weights, agreement] = await Promise.all([
         ui.admin(() => api.get(base, { admin: true })),
         ui.admin(() => api.get(`${base}/weights`, { admin: true })),
         ui.admin(() => api.get(`${base}/agreement`, { admin: true })),
-        ui.admin(() => api.get(`${base}/curve`, { admin: true })),
       ]);
+      latest = st;
       const rows = annotatorRows(st, weights, agreement);
       drawStats(ui, statsEl, st, weights, agreement, rows);
       drawFlags(flagsEl, rows);
       drawProgress(progressEl, st, rows);
       drawPooled(pooledEl, weights);
-      drawCurves(conditionCurves, curve, st);
       drawAgreement(matrixEl, agreement, rows);
       // A matrix of many annotators needs the page's whole width.
       $("#study-grid").classList.toggle("many", rows.length > WIDE_MATRIX);
@@ -245,7 +278,7 @@ export async function studyView(ui, id) {
       ui.view.setAttribute("aria-busy", "false");
     }
   }
-  await drawModel();
+  await drawModel({ curve: true });
   // While the study is open its numbers follow the annotators' answers on their own.
   const timer = setInterval(() => {
     if (!statsEl.isConnected) clearInterval(timer);

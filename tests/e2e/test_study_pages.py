@@ -236,7 +236,8 @@ def test_a_study_made_labelled_and_read_on_the_pages(
             else:
                 expect(cell).to_have_attribute("data-shared", "0")
         expect(page.locator("#pooled-weights rect")).to_have_count(len(weights["features"]))
-        # A learning curve per condition: one line per group.
+        # A learning curve per condition (drawn after the rest): one line per group.
+        page.wait_for_selector(f"body[data-curve-drawn='{3 * TARGET}']")
         for condition in ("mi", "random"):
             expect(
                 page.locator(f".condition-curve[data-condition='{condition}'] path.series")
