@@ -187,7 +187,7 @@ def study_pictures(browser: Any, server: LiveServer, api: httpx.Client, out: Pat
     shot(
         f"/admin#/study/{study['id']}",
         "admin-study",
-        "body[data-study-drawn]",
+        "body[data-curve-drawn]",
         admin=True,
         full=True,
     )
