@@ -43,7 +43,7 @@ from backend.learning.agreement import (
     pair_units,
     pairwise_agreement,
 )
-from backend.learning.candidates import given_candidates, learner_candidates
+from backend.learning.candidates import learner_candidates
 from backend.learning.config import LearnerConfig
 from backend.learning.pooled import (
     CHOICE_NAMES,
@@ -53,11 +53,12 @@ from backend.learning.pooled import (
     pooled_curve,
 )
 from backend.planning import Mode
+from backend.planning.features import FeatureKind, feature_names
 from backend.services import scenes
 from backend.services import sessions as session_service
 from backend.services.errors import ConflictError, found
 from backend.services.runtime import runtime_of
-from backend.services.sessions.labelling import check_mission
+from backend.services.sessions.labelling import check_mission, described_candidates
 from backend.store.models import (
     InvitationRow,
     StudyCandidateRow,
@@ -91,6 +92,12 @@ class ConditionView:
 
     name: str
     acquisition: Acquisition = field(metadata={"doc": "How its sessions choose the next pair."})
+    feature_kind: FeatureKind = field(
+        metadata={"doc": "Its sessions' features: 'metres' (the default learner) or 'thesis'."}
+    )
+    learner: dict[str, Any] = field(
+        metadata={"doc": "The whole learner of its sessions (as a session's `learner`)."}
+    )
     n_annotators: int = field(metadata={"doc": "Annotators invited under this condition."})
     n_answers: int = field(metadata={"doc": "Answers stored by its sessions, skips included."})
 
@@ -172,6 +179,15 @@ class PooledWeightsView:
     features: list[str]
     mean: dict[str, float] = field(metadata={"doc": "Unit-norm reward weights; higher is better."})
     std: dict[str, float] = field(metadata={"doc": "Spread of the pooled belief per group."})
+    weights: dict[str, float] = field(
+        metadata={
+            "doc": 'The weights a costmap layer `{"study_id"}` plans with (the mean for '
+            "thesis features; minus the costs per metre for metres features)."
+        }
+    )
+    feature_kind: FeatureKind = field(
+        metadata={"doc": "What the weights are of: 'metres' or 'thesis' features."}
+    )
     n_annotators: int = field(metadata={"doc": "Annotators with at least one informative answer."})
     n_answers: int = field(metadata={"doc": "Informative answers pooled (skips left out)."})
     annotators: dict[str, AnnotatorWeightsView]
@@ -281,14 +297,11 @@ def get_study(db: Session, study_id: str) -> StudyRow:
 
 
 def pooling_config(conditions: Sequence[StudyConditionRow]) -> LearnerConfig:
-    """The learner the pooled model assumes: the sessions' (the thesis's, as they run today),
-    with the first condition's acquisition (which does not change a fit)."""
-    config = LearnerConfig.thesis()
+    """The learner the pooled model assumes: the first condition's (its features and annotator
+    model; answers of every condition are pooled, as they are about the same candidates)."""
     if not conditions:
-        return config
-    return LearnerConfig.from_dict(
-        {**config.to_dict(), "acquisition": conditions[0].learner.get("acquisition")}
-    )
+        return LearnerConfig.default()
+    return LearnerConfig.from_dict(conditions[0].learner)
 
 
 def repeat_plan(seed: int, number: int, target: int, repeats: int) -> list[list[int]]:
@@ -319,12 +332,11 @@ def _features(db: Session, study: StudyRow) -> NDArray[np.float64]:
 
     def make() -> NDArray[np.float64]:
         world = scenes.get_world(db, study.scene_id)
-        adversary = _adversary(study)
-        gamma = check_mission(db, world, study.mode, _start(study), _goal(study), adversary)  # type: ignore[arg-type]
+        mode: Mode = study.mode  # type: ignore[assignment]  # stored from a Mode
+        sight = check_mission(db, world, mode, _start(study), _goal(study), _adversary(study))
         points = [c.points for c in StudyRepository(db).candidates(study.id)]
-        made = given_candidates(
-            world, points, _start(study), _goal(study), mode=study.mode, gamma=gamma
-        )
+        kind = pooling_config(StudyRepository(db).conditions(study.id)).features
+        made = described_candidates(world, mode, sight, kind, points, _start(study), _goal(study))
         return np.array([t.features for t in made], np.float64)
 
     return runtime.studies.get_or_make(("features", study.id), make)
@@ -361,18 +373,20 @@ def create_study(
     n_candidates: int = 15,
     target_answers: int = 30,
     repeats: int = DEFAULT_REPEATS,
-    conditions: Sequence[tuple[str, Acquisition]] = (),
+    conditions: Sequence[tuple[str, LearnerConfig]] = (),
     seed: int = 0,
 ) -> StudyView:
     """Check the task against the world, make its candidates once, store it with its conditions.
 
-    ``conditions`` are (name, acquisition) in their order; none gives one condition,
-    ``default``, with mutual information. Raises ``ValueError`` naming what is wrong:
+    ``conditions`` are (name, learner) in their order; none gives one condition,
+    ``default``, with the default learner (:meth:`LearnerConfig.default`). The candidates
+    are made by the first condition's learner's recipe (its features, its cover of the
+    groups), and every session of every condition compares exactly them. Raises ``ValueError`` naming what is wrong:
     the start, goal or adversary (the sessions' own checks), fewer than two candidates
     possible, two conditions of one name, too many repeats for the target.
     """
     if not conditions:
-        conditions = [(DEFAULT_CONDITION, "mutual_information")]
+        conditions = [(DEFAULT_CONDITION, LearnerConfig.default())]
     names = [c[0] for c in conditions]
     doubled = sorted(n for n, k in Counter(names).items() if k > 1)
     if doubled:
@@ -387,10 +401,10 @@ def create_study(
             "(half of the answers after the first two); lower repeats or raise target_answers."
         )
     world = scenes.get_world(db, scene_id)
-    gamma = check_mission(db, world, mode, start, goal, adversary)
-    learner = pooling_config([])
+    sight = check_mission(db, world, mode, start, goal, adversary)
+    learner = conditions[0][1]
     made = learner_candidates(
-        world, list(start), list(goal), learner, mode=mode, k=n_candidates, seed=seed, sight=gamma
+        world, list(start), list(goal), learner, mode=mode, k=n_candidates, seed=seed, sight=sight
     )
     if len(made.trajectories) < 2:
         raise ValueError(
@@ -413,7 +427,7 @@ def create_study(
         target_answers=target_answers,
         repeats=repeats,
         seed=seed,
-        features=list(world.group_names),
+        features=list(feature_names(world, mode=mode, kind=learner.features)),
         message=made.message or None,
     )
     repo = StudyRepository(db)
@@ -428,10 +442,8 @@ def create_study(
             for k, t in enumerate(made.trajectories)
         ),
         *(
-            StudyConditionRow(
-                study_id=study.id, index=k, name=cname, learner={"acquisition": acquisition}
-            )
-            for k, (cname, acquisition) in enumerate(conditions)
+            StudyConditionRow(study_id=study.id, index=k, name=cname, learner=config.to_dict())
+            for k, (cname, config) in enumerate(conditions)
         ),
     )
     db.commit()
@@ -494,7 +506,9 @@ def _summary(db: Session, study: StudyRow) -> StudyView:
         conditions=[
             ConditionView(
                 name=c.name,
-                acquisition=c.learner.get("acquisition", "mutual_information"),
+                acquisition=LearnerConfig.from_dict(c.learner).acquisition,
+                feature_kind=LearnerConfig.from_dict(c.learner).features,
+                learner=dict(c.learner),
                 n_annotators=annotators[c.name],
                 n_answers=per_condition[c.name],
             )
@@ -564,7 +578,7 @@ def invite(db: Session, study_id: str, annotators: Sequence[str]) -> list[Invita
                 goal=_goal(study),
                 adversary=_adversary(study),
                 n_candidates=len(points),
-                acquisition=condition.learner.get("acquisition", "mutual_information"),
+                learner=LearnerConfig.from_dict(condition.learner),
                 seed=(study.seed + 1 + number) % MAX_SEED,
                 shared=points,
                 attach=attach,
@@ -664,6 +678,8 @@ def study_weights(db: Session, study_id: str) -> PooledWeightsView:
         features=names,
         mean=_named(names, model.mean),
         std=_named(names, model.std),
+        weights=_named(names, model.weights),
+        feature_kind=pooling_config(repo.conditions(study.id)).features,
         n_annotators=len(annotators),
         n_answers=int(model.n_answers),
         annotators=annotators,
@@ -671,12 +687,16 @@ def study_weights(db: Session, study_id: str) -> PooledWeightsView:
     )
 
 
-def study_weight_vector(db: Session, study_id: str) -> tuple[StudyRow, NDArray[np.float64]]:
+def study_weight_vector(
+    db: Session, study_id: str
+) -> tuple[StudyRow, NDArray[np.float64], FeatureKind]:
     """The study row and its pooled weights to plan with (G,), in its feature order (a costmap
-    layer): the pooled model's ``weights`` (the posterior mean for the thesis's features)."""
+    layer: the pooled model's ``weights`` (the posterior mean for the thesis's features), and
+    what they are weights of ("thesis" or "metres", the pooled learner's features)."""
     study = get_study(db, study_id)
     model = _pooled(db, study, _answers(db, study))
-    return study, np.asarray(model.weights, np.float64)
+    kind = pooling_config(StudyRepository(db).conditions(study.id)).features
+    return study, np.asarray(model.weights, np.float64), kind
 
 
 def study_agreement(db: Session, study_id: str) -> AgreementView:

@@ -2,7 +2,7 @@
 and the invitations that make one session each.
 
 Revision ID: 0005_studies
-Revises: 0003
+Revises: 0006_session_learner
 Create Date: 2026-12-17 02:50:00.000000
 """
 
@@ -12,7 +12,7 @@ import sqlalchemy as sa
 from alembic import op
 
 revision: str = "0005_studies"
-down_revision: str | None = "0003"
+down_revision: str | None = "0006_session_learner"
 branch_labels: str | Sequence[str] | None = None
 depends_on: str | Sequence[str] | None = None
 

@@ -16,8 +16,8 @@ from backend.api.schemas.sessions import (
     SessionDetail,
     SessionExport,
     SessionListItem,
+    SessionWeightsPublic,
     UndoPublic,
-    WeightsPublic,
 )
 from backend.services import sessions
 from backend.services.errors import ForbiddenError
@@ -28,8 +28,8 @@ from backend.services.sessions.views import (
     SessionDetailView,
     SessionExportView,
     SessionListItemView,
+    SessionWeightsView,
     UndoView,
-    WeightsView,
 )
 
 router = APIRouter(prefix="/sessions", tags=["sessions"])
@@ -42,7 +42,10 @@ router = APIRouter(prefix="/sessions", tags=["sessions"])
     summary="Start a labelling session (makes the candidates and returns the session token)",
     description="Anyone may start a session of their own while the server's `open_enrolment` "
     "setting is on (the default); with it off, only the admin token may (403 otherwise), and "
-    "annotators label through a study's invitations.",
+    "annotators label through a study's invitations. The learner is the best measured one "
+    "unless `features`, `user_model`, `acquisition` or `batch` say otherwise; a bad setting is "
+    "a 400 naming it. The session keeps its learner (`learner` in the reply), and its belief is "
+    "rebuilt with it from the answers after a restart.",
     responses=error_responses(400, 401, 403, 404),
 )
 def create_session(
@@ -53,6 +56,13 @@ def create_session(
             "This server does not let annotators start sessions of their own (open enrolment "
             "is off); open the invitation link you were given, or ask the admin for one."
         )
+    learner = sessions.learner_options(
+        features=body.features,
+        user_model=body.user_model,
+        acquisition=body.acquisition,
+        batch=body.batch,
+        batch_size=body.batch_size,
+    )
     return sessions.create_session(
         db,
         scene_id=body.scene_id,
@@ -62,7 +72,7 @@ def create_session(
         goal=body.goal,
         adversary=body.adversary,
         n_candidates=body.n_candidates,
-        acquisition=body.acquisition,
+        learner=learner,
         seed=body.seed,
         trajectories=body.trajectories,
     )
@@ -140,11 +150,15 @@ def undo_answer(session_id: str, db: DbDep, token: SessionTokenDep) -> UndoView:
 
 @router.get(
     "/{session_id}/weights",
-    response_model=WeightsPublic,
+    response_model=SessionWeightsPublic,
     summary="The learned weights after every stored answer",
+    description="Beside the weights: what the belief learned of the annotator (`beta`, the "
+    "rationality; `lapse`; `equal_margin`), the weights a costmap of the session is built "
+    "with (`costmap_weights`), the groups no candidate could inform (`uninformed_groups`) "
+    "and the session's `learner`.",
     responses=error_responses(404),
 )
-def get_weights(session_id: str, db: DbDep) -> WeightsView:
+def get_weights(session_id: str, db: DbDep) -> SessionWeightsView:
     return sessions.session_weights(db, session_id)
 
 

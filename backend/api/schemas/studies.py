@@ -4,15 +4,18 @@ built from the study service's views (:mod:`backend.services.studies`)."""
 from __future__ import annotations
 
 from datetime import UTC, datetime
-from typing import Annotated
+from typing import Annotated, Any
 
 from pydantic import BaseModel, ConfigDict, Field
 
 from backend.api.schemas.common import NoNul, Point
 from backend.api.schemas.public import public_model
 from backend.learning.acquisition import Acquisition
+from backend.learning.config import LearnerConfig
+from backend.learning.optimizer import BatchMethod
 from backend.planning import Mode
-from backend.services.sessions import MAX_CANDIDATES
+from backend.planning.features import FeatureKind
+from backend.services.sessions import MAX_BATCH_SIZE, MAX_CANDIDATES
 from backend.services.studies import (
     DEFAULT_REPEATS,
     MAX_SEED,
@@ -42,10 +45,21 @@ Name = Annotated[str, NoNul, Field(min_length=1, max_length=200)]
 
 # ---------------------------------------------------------------------- requests
 class ConditionCreate(BaseModel):
-    """A condition: a name and the learner options of its sessions."""
+    """A condition: a name and the learner options of its sessions (as POST /api/sessions
+    takes them; left out, the default learner)."""
 
     name: Name
-    acquisition: Acquisition = "mutual_information"
+    acquisition: Acquisition | None = Field(
+        None, description="How its sessions choose the next pair (default: the learner's)."
+    )
+    features: FeatureKind | None = Field(
+        None, description="'metres' (or left out) the best measured learner; 'thesis' the thesis's."
+    )
+    user_model: dict[str, Any] | None = Field(
+        None, description="Settings of the annotator model, as POST /api/sessions takes them."
+    )
+    batch: BatchMethod | None = Field(None, description="Ask pairs in batches (see sessions).")
+    batch_size: int | None = Field(None, ge=1, le=MAX_BATCH_SIZE)
 
 
 class StudyCreate(BaseModel):
@@ -62,8 +76,8 @@ class StudyCreate(BaseModel):
                     "target_answers": 30,
                     "repeats": 2,
                     "conditions": [
-                        {"name": "mi", "acquisition": "mutual_information"},
-                        {"name": "random", "acquisition": "random"},
+                        {"name": "mi", "features": "thesis", "acquisition": "mutual_information"},
+                        {"name": "random", "features": "thesis", "acquisition": "random"},
                     ],
                     "seed": 0,
                 }
@@ -94,7 +108,8 @@ class StudyCreate(BaseModel):
         default_factory=list,
         max_length=MAX_CONDITIONS,
         description="Assigned in balance as annotators are invited; none: one condition "
-        "'default' with mutual information.",
+        "'default' with the default learner. The shared candidates are made for the first "
+        "condition's learner, and the pooled model assumes it.",
     )
     seed: int = Field(
         0, ge=0, le=MAX_SEED, description="Makes candidates and sessions reproducible."
@@ -112,6 +127,7 @@ _WHEN = datetime(2026, 1, 1, 12, 0, tzinfo=UTC)
 _STUDY_ID = "5d4c3b2a1f0e9d8c7b6a5f4e3d2c1b0a"
 _SESSION_ID = "9b1c2d3e4f5a6b7c8d9e0f1a2b3c4d5e"
 _FEATURES = ["tree_bush", "water", "road"]
+_THESIS = LearnerConfig.thesis().to_dict()
 _STUDY = StudyView(
     id=_STUDY_ID,
     name="hill crossing",
@@ -128,8 +144,8 @@ _STUDY = StudyView(
     seed=0,
     message=None,
     conditions=[
-        ConditionView("mi", "mutual_information", 1, 12),
-        ConditionView("random", "random", 0, 0),
+        ConditionView("mi", "mutual_information", "thesis", _THESIS, 1, 12),
+        ConditionView("random", "random", "thesis", {**_THESIS, "acquisition": "random"}, 0, 0),
     ],
     n_annotators=1,
     n_answers=12,
@@ -143,6 +159,8 @@ _WEIGHTS = PooledWeightsView(
     features=_FEATURES,
     mean=_MEAN,
     std=_STD,
+    weights=_MEAN,
+    feature_kind="thesis",
     n_annotators=1,
     n_answers=12,
     annotators={"alice": AnnotatorWeightsView(_SESSION_ID, "mi", 12, _MEAN, 0.93, 11.2, 0.04)},
