@@ -12,6 +12,7 @@ import { agreementMatrix, annotatorRows, conditionProgress, curveSeries, invitee
 
 /** The query selections a condition may use (the session's `acquisition`). */
 const ACQUISITIONS = [
+  ["easy_information", "Easy information"],
   ["mutual_information", "Mutual information"],
   ["volume_removal", "Volume removal"],
   ["disagreement", "Disagreement"],
@@ -25,6 +26,12 @@ const WIDE_MATRIX = 5;
 
 /** How often an open study's page reads its numbers again. */
 const REFRESH_MS = 30000;
+
+/** How a condition's sessions describe trajectories (the session's `features`). */
+const FEATURE_KINDS = [
+  ["metres", "Metres of each group (default)"],
+  ["thesis", "Shares of each group (thesis)"],
+];
 
 const acquisitionName = (value) => (ACQUISITIONS.find(([v]) => v === value) || [value, value])[1];
 
@@ -75,17 +82,19 @@ export async function newStudyView(ui) {
   const target = h("input", { id: "study-target", type: "number", min: 1, max: 500, value: 30 });
   const repeats = h("input", { id: "study-repeats", type: "number", min: 0, max: 50, value: 2 });
   const conditions = h("div", { class: "conditions", id: "study-conditions" });
-  const addCondition = (cname = "", acquisition = "mutual_information") => {
+  const addCondition = (cname = "", acquisition = "") => {
     const n = conditions.children.length + 1;
     const nameInput = h("input", { class: "condition-name", value: cname, placeholder: `condition ${n}`, "aria-label": `Condition ${n} name`, maxlength: 80 });
-    const acq = h("select", { class: "condition-acquisition", "aria-label": `Condition ${n} query selection` }, ACQUISITIONS.map(([v, t]) => h("option", { value: v }, t)));
+    const acq = h("select", { class: "condition-acquisition", "aria-label": `Condition ${n} query selection` },
+      h("option", { value: "" }, "The learner's default"), ACQUISITIONS.map(([v, t]) => h("option", { value: v }, t)));
     acq.value = acquisition;
+    const feats = h("select", { class: "condition-features", "aria-label": `Condition ${n} features` }, FEATURE_KINDS.map(([v, t]) => h("option", { value: v }, t)));
     const row = h("div", { class: "condition-row" }, nameInput, acq,
-      h("button", { type: "button", class: "ghost small", "aria-label": `Remove condition ${n}`, onclick: () => { row.remove(); } }, "✕"));
+      h("button", { type: "button", class: "ghost small", "aria-label": `Remove condition ${n}`, onclick: () => { row.remove(); } }, "✕"), feats);
     conditions.append(row);
     return row;
   };
-  addCondition("mi", "mutual_information");
+  addCondition("default", "");
   const pickerEl = h("div");
   const status = h("div", { class: "study-status", role: "status" });
   const submit = h("button", { type: "submit", class: "primary", id: "create-study" }, "Create study");
@@ -98,7 +107,7 @@ export async function newStudyView(ui) {
       h("div", { class: "field" }, h("label", { for: "study-target" }, "Answers per annotator"), target)),
     h("div", { class: "field" }, h("label", { for: "study-repeats" }, "Pairs asked again ", h("span", { class: "hint" }, "(sides swapped, to measure each annotator's consistency)")), repeats),
     h("fieldset", {}, h("legend", {}, "Conditions"),
-      h("p", { class: "muted small" }, "Annotators are spread over the conditions in balance as they are invited; with one condition everyone gets the same."),
+      h("p", { class: "muted small" }, "Each condition is a name and how its sessions learn (which pair to ask next, how trajectories are described). Annotators are spread over the conditions in balance as they are invited; with one condition everyone gets the same."),
       conditions,
       h("button", { type: "button", class: "small", id: "add-condition", onclick: () => addCondition("", "random").querySelector("input").focus() }, "Add a condition")),
     h("div", { class: "row" }, submit), status);
@@ -133,10 +142,13 @@ export async function newStudyView(ui) {
       name.focus();
       return;
     }
-    const conds = [...conditions.querySelectorAll(".condition-row")].map((row, i) => ({
-      name: row.querySelector(".condition-name").value.trim() || `condition ${i + 1}`,
-      acquisition: row.querySelector(".condition-acquisition").value,
-    }));
+    const conds = [...conditions.querySelectorAll(".condition-row")].map((row, i) => {
+      const c = { name: row.querySelector(".condition-name").value.trim() || `condition ${i + 1}`, features: row.querySelector(".condition-features").value };
+      // Left out, the condition's sessions take their learner's own query selection.
+      const acquisition = row.querySelector(".condition-acquisition").value;
+      if (acquisition) c.acquisition = acquisition;
+      return c;
+    });
     const pts = picker.get();
     const body = {
       name: name.value.trim(),
@@ -370,7 +382,7 @@ function drawProgress(el, study, rows) {
     h("thead", {}, h("tr", {}, h("th", {}, "Condition"), h("th", {}, "Query selection"), h("th", { class: "num" }, "Annotators"), h("th", { class: "num" }, "Answers"), h("th", {}, "Of the target"))),
     h("tbody", {}, perCondition.map((c) => {
       const cond = study.conditions.find((x) => x.name === c.name);
-      return h("tr", { dataset: { condition: c.name } }, h("td", {}, c.name), h("td", {}, acquisitionName(cond.acquisition)),
+      return h("tr", { dataset: { condition: c.name } }, h("td", {}, c.name), h("td", {}, acquisitionName(cond.acquisition), h("span", { class: "muted small" }, ` · ${cond.feature_kind}`)),
         h("td", { class: "num" }, String(c.annotators)), h("td", { class: "num" }, String(c.answers)), h("td", {}, meter(c.progress.fraction, `${c.name}: share of the target answered`)));
     })));
   const annTable = h("table", { id: "annotator-progress" },

@@ -149,6 +149,9 @@ def test_a_study_made_labelled_and_read_on_the_pages(
         page.fill("#study-candidates", "8")
         page.fill("#study-target", str(TARGET))
         page.fill("#study-conditions .condition-name", "mi")
+        page.locator("#study-conditions .condition-acquisition").first.select_option(
+            "mutual_information"
+        )
         page.click("#add-condition")
         page.locator("#study-conditions .condition-name").nth(1).fill("random")
         page.locator("#study-conditions .condition-acquisition").nth(1).select_option("random")
@@ -158,9 +161,9 @@ def test_a_study_made_labelled_and_read_on_the_pages(
         study_id = urlparse(page.url).fragment.split("/")[-1]
         study = api_client.get(f"/api/studies/{study_id}").raise_for_status().json()
         assert study["name"] == "Browser study"
-        assert [(c["name"], c["acquisition"]) for c in study["conditions"]] == [
-            ("mi", "mutual_information"),
-            ("random", "random"),
+        assert [(c["name"], c["acquisition"], c["feature_kind"]) for c in study["conditions"]] == [
+            ("mi", "mutual_information", "metres"),
+            ("random", "random", "metres"),
         ]
 
         # ------------------------------------------------ three invitations
