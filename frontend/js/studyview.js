@@ -379,7 +379,7 @@ function meter(fraction, label) {
 function drawProgress(el, study, rows) {
   const perCondition = conditionProgress(rows, study.conditions, study.target_answers);
   const condTable = h("table", { id: "condition-progress" },
-    h("thead", {}, h("tr", {}, h("th", {}, "Condition"), h("th", {}, "Query selection"), h("th", { class: "num" }, "Annotators"), h("th", { class: "num" }, "Answers"), h("th", {}, "Of the target"))),
+    h("thead", {}, h("tr", {}, h("th", {}, "Condition"), h("th", {}, "Learner"), h("th", { class: "num" }, "Annotators"), h("th", { class: "num" }, "Answers"), h("th", {}, "Of the target"))),
     h("tbody", {}, perCondition.map((c) => {
       const cond = study.conditions.find((x) => x.name === c.name);
       return h("tr", { dataset: { condition: c.name } }, h("td", {}, c.name), h("td", {}, acquisitionName(cond.acquisition), h("span", { class: "muted small" }, ` · ${cond.feature_kind}`)),

@@ -171,8 +171,10 @@ def studied(
                     sum(taste.get(g, 0.0) * v for g, v in feats[q[s]["trajectory_id"]].items())
                     for s in ("a", "b")
                 )
-                # A person slips now and then: less often the larger the difference they see.
-                p_a = 1 / (1 + math.exp(-sharpness * (ra - rb)))
+                # A person slips now and then: less often the larger the difference they see
+                # (relative to the two rewards, so that it does not matter what units they are in).
+                gap = (ra - rb) / (abs(ra) + abs(rb) + 1e-9)
+                p_a = 0.5 * (1 + math.tanh(sharpness * gap / 2))
                 choice = "a" if rng.random() < p_a else "b"
             post_answer(api, session, q["query_id"], choice)
     return study, invited
@@ -181,7 +183,7 @@ def studied(
 def study_pictures(browser: Any, server: LiveServer, api: httpx.Client, out: Path) -> None:
     """The dashboard's view of a study of five annotators (one careless), and a study session."""
     scene = api.get("/api/scenes").raise_for_status().json()[0]
-    people = {"Ana Lima": 40.0, "Ben Ode": 25.0, "Cy Park": 30.0, "Dee Fox": 15.0, "Cal Ruiz": None}
+    people = {"Ana Lima": 12.0, "Ben Ode": 8.0, "Cy Park": 10.0, "Dee Fox": 5.0, "Cal Ruiz": None}
     study, _ = studied(api, scene, people, 12)
     shot = partial(photograph, browser, server, out)
     shot(
