@@ -86,7 +86,7 @@ export async function newStudyView(ui) {
     const n = conditions.children.length + 1;
     const nameInput = h("input", { class: "condition-name", value: cname, placeholder: `condition ${n}`, "aria-label": `Condition ${n} name`, maxlength: 80 });
     const acq = h("select", { class: "condition-acquisition", "aria-label": `Condition ${n} query selection` },
-      h("option", { value: "" }, "The learner's default"), ACQUISITIONS.map(([v, t]) => h("option", { value: v }, t)));
+      h("option", { value: "" }, "Learner's default"), ACQUISITIONS.map(([v, t]) => h("option", { value: v }, t)));
     acq.value = acquisition;
     const feats = h("select", { class: "condition-features", "aria-label": `Condition ${n} features` }, FEATURE_KINDS.map(([v, t]) => h("option", { value: v }, t)));
     const row = h("div", { class: "condition-row" }, nameInput, acq,
@@ -208,7 +208,8 @@ export async function studyView(ui, id) {
           study.adversary ? ` · adversary [${study.adversary.join(", ")}]` : "",
         ].join(""))),
       h("div", { class: "row actions" }, exportJson, exportCsv,
-        h("button", { type: "button", id: "study-refresh", onclick: () => drawModel({ curve: true }).catch((err) => ui.notices.error(err.message)) }, "Refresh"))),
+        h("button", { type: "button", id: "study-refresh", onclick: () => drawModel({ curve: true }).catch((err) => ui.notices.error(err.message)) }, "Refresh"),
+        h("button", { type: "button", class: "danger", id: "study-delete", onclick: () => deleteStudy(ui, latest) }, "Delete"))),
     statsEl,
     flagsEl,
     h("div", { class: "study-grid", id: "study-grid" },
@@ -296,6 +297,28 @@ export async function studyView(ui, id) {
     if (!statsEl.isConnected) clearInterval(timer);
     else if (!document.hidden) drawModel().catch((err) => ui.notices.error(err.message));
   }, REFRESH_MS);
+}
+
+/** Ask, then delete the study with its invitations and their sessions. */
+function deleteStudy(ui, study) {
+  const dialog = $("#confirm-delete");
+  const title = $("#confirm-title");
+  const before = title.textContent;
+  title.textContent = "Delete this study?";
+  $("#confirm-text").textContent = `“${study.name}”, its ${study.n_annotators} invitation${study.n_annotators === 1 ? "" : "s"} and their sessions with all ${study.n_answers} answers will be removed, and the links stop working. This cannot be undone; export it first if you need it.`;
+  dialog.returnValue = "";
+  dialog.showModal();
+  dialog.addEventListener("close", async () => {
+    title.textContent = before;
+    if (dialog.returnValue !== "delete") return;
+    try {
+      await ui.admin(() => api.del(`/api/studies/${sid(study.id)}`, { admin: true }));
+      ui.notices.show("deleted", "ok", `The study “${study.name}” was deleted.`, { timeoutMs: 4000 });
+      location.hash = "#/studies";
+    } catch (err) {
+      ui.notices.error(err.message);
+    }
+  }, { once: true });
 }
 
 async function download(ui, path, filename) {

@@ -265,6 +265,14 @@ def test_a_study_made_labelled_and_read_on_the_pages(
         page.wait_for_selector(f"body[data-study-drawn='{3 * TARGET}']")
         overflow = page.evaluate("document.documentElement.scrollWidth - window.innerWidth")
         assert overflow <= 0, f"the study view is {overflow} px wider than a 390 px phone"
+
+        # ------------------------------------------------ and deleted, after asking
+        page.click("#study-delete")
+        expect(page.locator("#confirm-delete")).to_contain_text("Delete this study?")
+        page.click("#confirm-delete button[value='delete']")
+        page.wait_for_selector("body[data-view='studies']")
+        assert api_client.get(f"/api/studies/{study_id}").status_code == 404
+        expect(page.locator(f"#studies-table tr[data-id='{study_id}']")).to_have_count(0)
     finally:
         context.close()
     assert errors == []
