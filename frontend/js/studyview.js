@@ -21,17 +21,17 @@ const ACQUISITIONS = [
   ["random", "Random"],
 ];
 
-/** From this many annotators on, the agreement matrix takes a row of its own. */
-const WIDE_MATRIX = 5;
-
-/** How often an open study's page reads its numbers again. */
-const REFRESH_MS = 30000;
-
 /** How a condition's sessions describe trajectories (the session's `features`). */
 const FEATURE_KINDS = [
   ["metres", "Metres of each group (default)"],
   ["thesis", "Shares of each group (thesis)"],
 ];
+
+/** With more annotators than this, the agreement matrix takes a row of its own. */
+const WIDE_MATRIX = 5;
+
+/** How often an open study's page reads its numbers again. */
+const REFRESH_MS = 30000;
 
 const acquisitionName = (value) => (ACQUISITIONS.find(([v]) => v === value) || [value, value])[1];
 
