@@ -7,6 +7,7 @@
 import { api } from "./api.js";
 import { SERIES_COLOURS, barChart, lineChart } from "./chart.js";
 import { $, fmtAgo, fmtPct, groupLabel, h, replace, saveBlob } from "./dom.js";
+import { costmapLegend, loadImage } from "./mapview.js";
 import { PointPicker, attributionLine, sceneOptions } from "./picker.js";
 import { agreementMatrix, annotatorRows, conditionProgress, curveSeries, inviteeNames, pooledBars, studyProgress } from "./study.js";
 
@@ -26,9 +27,6 @@ const FEATURE_KINDS = [
   ["metres", "Metres of each group (default)"],
   ["thesis", "Shares of each group (thesis)"],
 ];
-
-/** With more annotators than this, the agreement matrix takes a row of its own. */
-const WIDE_MATRIX = 5;
 
 /** How often an open study's page reads its numbers again. */
 const REFRESH_MS = 30000;
@@ -191,6 +189,7 @@ export async function studyView(ui, id) {
   const reading = () => h("p", { class: "muted" }, h("span", { class: "spinner" }), " Reading the study…");
   const progressEl = h("div", { id: "study-progress" }, reading());
   const pooledEl = h("div", { id: "pooled-weights" }, reading());
+  const costmapEl = h("div", { id: "study-costmap", class: "study-costmap" });
   const conditionCurves = h("div", { class: "condition-curves", id: "condition-curves" });
   const curveNote = h("p", { class: "muted small curve-note", id: "curve-note", hidden: true });
   const individualEl = h("div", { id: "annotator-weights" });
@@ -219,7 +218,8 @@ export async function studyView(ui, id) {
       invite,
       h("section", { class: "card area-pooled", "aria-labelledby": "pooled-title" },
         h("div", { class: "card-head" }, h("h2", { id: "pooled-title" }, "Pooled weights"), h("span", { class: "muted small" }, "mean ± spread, every annotator weighed by reliability")),
-        pooledEl),
+        pooledEl,
+        h("h3", { class: "sub" }, "The costmap they make"), costmapEl, attributionLine(scene)),
       h("section", { class: "card area-conditions", "aria-labelledby": "conditions-title" },
         h("div", { class: "card-head" }, h("h2", { id: "conditions-title" }, "Learning curve per condition"),
           h("span", { class: "muted small" }, "the condition's pooled weights after each of its answers; band = spread")),
@@ -240,6 +240,7 @@ export async function studyView(ui, id) {
   function drawCurveNow() {
     if (curving) return curving;
     const st = latest;
+    drawCostmap(costmapEl, st);
     replace(curveNote, h("span", { class: "spinner" }), " Fitting the pooled model after each answer…");
     curveNote.hidden = false;
     curving = ui.admin(() => api.get(`${base}/curve`, { admin: true }))
@@ -283,8 +284,6 @@ export async function studyView(ui, id) {
       drawProgress(progressEl, st, rows);
       drawPooled(pooledEl, weights);
       drawAgreement(matrixEl, agreement, rows);
-      // A matrix of many annotators needs the page's whole width.
-      $("#study-grid").classList.toggle("many", rows.length > WIDE_MATRIX);
       drawIndividual(individualEl, weights, rows);
       document.body.dataset.studyDrawn = String(st.n_answers);
     } finally {
@@ -297,6 +296,37 @@ export async function studyView(ui, id) {
     if (!statsEl.isConnected) clearInterval(timer);
     else if (!document.hidden) drawModel().catch((err) => ui.notices.error(err.message));
   }, REFRESH_MS);
+}
+
+/**
+ * The costmap of the study's pooled model (a `{"study_id"}` layer), as the robot would plan on
+ * it, with its downloads.
+ */
+async function drawCostmap(el, study) {
+  if (!study.n_answers) {
+    replace(el, h("p", { class: "muted small" }, "It appears once the annotators have answered."));
+    return;
+  }
+  replace(el, h("p", { class: "muted small" }, h("span", { class: "spinner" }), " Building the costmap…"));
+  const body = {
+    scene_id: study.scene_id,
+    [study.mode]: { study_id: study.id },
+    context: study.mode === "concealment" ? { traversability: 0, concealment: 1 } : { traversability: 1, concealment: 0 },
+  };
+  if (study.adversary) body.adversary = study.adversary;
+  try {
+    const c = await api.post("/api/costmaps", body);
+    const base = `/api/costmaps/${sid(c.id)}`;
+    await loadImage(`${base}.png`);
+    replace(el,
+      h("img", { src: `${base}.png`, alt: `The ${study.mode} costmap of the pooled weights`, width: c.width, height: c.height }),
+      costmapLegend(),
+      h("p", { class: "small downloads" }, "Download: ",
+        h("a", { href: `${base}.png` }, "PNG"), " · ", h("a", { href: `${base}.npy` }, "NPY"), " · ",
+        h("a", { href: `${base}/ros.zip` }, "ROS map_server zip"), " · ", h("a", { href: `${base}/nav2.zip` }, "Nav2 bundle")));
+  } catch (err) {
+    replace(el, h("p", { class: "notice error" }, err.message));
+  }
 }
 
 /** Ask, then delete the study with its invitations and their sessions. */

@@ -246,6 +246,13 @@ def test_a_study_made_labelled_and_read_on_the_pages(
                 page.locator(f".condition-curve[data-condition='{condition}'] path.series")
             ).to_have_count(len(weights["features"]))
 
+        # The costmap of the pooled model, as the robot would plan on it.
+        page.wait_for_function(
+            "() => { const i = document.querySelector('#study-costmap img');"
+            " return i && i.complete && i.naturalWidth > 0; }",
+            timeout=60_000,
+        )
+
         # ------------------------------------------------ every answer in the CSV, with its times
         with page.expect_download() as download:
             page.click("#study-export-csv")
