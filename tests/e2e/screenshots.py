@@ -181,10 +181,11 @@ def studied(
 
 
 def study_pictures(browser: Any, server: LiveServer, api: httpx.Client, out: Path) -> None:
-    """The dashboard's view of a study of five annotators (one careless), and a study session."""
+    """The dashboard's view of a study of five annotators (one careless, 20 answers each), and
+    a study session's labelling page."""
     scene = api.get("/api/scenes").raise_for_status().json()[0]
     people = {"Ana Lima": 12.0, "Ben Ode": 8.0, "Cy Park": 10.0, "Dee Fox": 5.0, "Cal Ruiz": None}
-    study, _ = studied(api, scene, people, 12)
+    study, _ = studied(api, scene, people, 20)
     shot = partial(photograph, browser, server, out)
     shot(
         f"/admin#/study/{study['id']}",
