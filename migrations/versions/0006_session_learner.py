@@ -11,7 +11,7 @@ feature) beside the thesis's per-group weights; ``costmaps.features`` says which
 by mode. Costmaps stored before hold thesis weights: an empty mapping says so.
 
 Revision ID: 0006_session_learner
-Revises: 0003
+Revises: 0004_stored_files
 Create Date: 2026-12-17 02:50:00.000000
 """
 
@@ -22,7 +22,7 @@ import sqlalchemy as sa
 from alembic import op
 
 revision: str = "0006_session_learner"
-down_revision: str | None = "0003"
+down_revision: str | None = "0004_stored_files"
 branch_labels: str | Sequence[str] | None = None
 depends_on: str | Sequence[str] | None = None
 

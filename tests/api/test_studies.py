@@ -312,6 +312,10 @@ def test_weights_agreement_and_curve_of_a_labelled_study(
     mi = curve["conditions"]["mi"]
     assert [p["n_answers"] for p in mi] == list(range(2, 2 * TARGET + 1, 2))
     assert set(mi[-1]["mean"]) == set(w["features"])
+    # By default a point every tenth of the answers planned (1 annotator x 6 here: each answer).
+    default = client.get(f"/api/studies/{study['id']}/curve", headers=admin).json()
+    assert [p["n_answers"] for p in default["conditions"]["random"]] == list(range(1, TARGET + 1))
+    assert default["conditions"]["mi"][-1] == mi[-1]  # the same fit of the same answers
     summary = client.get(f"/api/studies/{study['id']}", headers=admin).json()
     assert {c["name"]: c["n_answers"] for c in summary["conditions"]} == {
         "mi": 2 * TARGET, "random": TARGET}  # fmt: skip
@@ -400,6 +404,18 @@ def test_deleting_a_study_deletes_its_sessions(
     assert client.delete(f"/api/studies/{study['id']}", headers=admin).status_code == 204
     assert client.get(f"/api/studies/{study['id']}", headers=admin).status_code == 404
     assert client.get(f"/api/sessions/{inv['session_id']}").status_code == 404
+
+
+def test_deleting_a_study_session_takes_it_out_of_the_study(
+    client: TestClient, admin: dict[str, str], make_study: Callable[..., dict[str, Any]]
+) -> None:
+    study = make_study(name="one gone")
+    ann, ben = invite(client, study, admin, "ann", "ben")
+    label_by(client, ann, admin, ranked, n=2)
+    assert client.delete(f"/api/sessions/{ann['session_id']}", headers=admin).status_code == 204
+    summary = client.get(f"/api/studies/{study['id']}", headers=admin).json()
+    assert [p["annotator"] for p in summary["progress"]] == ["ben"] and summary["n_answers"] == 0
+    assert invite(client, study, admin, "ann")[0]["annotator"] == "ann"  # may be invited again
 
 
 def test_a_session_of_its_own_has_no_study(
@@ -546,3 +562,41 @@ def test_openapi_describes_every_study_endpoint_with_examples(client: TestClient
         assert schemas[name].get("examples"), name
     assert "study_id" in schemas["LayerSource"]["properties"]
     assert "403" in paths["/api/sessions"]["post"]["responses"]
+
+
+def test_a_nul_character_in_a_study_request_is_a_refusal(
+    client: TestClient, scene_id: str, mission: dict[str, list[float]], admin: dict[str, str],
+    make_study: Callable[..., dict[str, Any]],
+) -> None:  # fmt: skip
+    # SQLite looks the id up and finds nothing (404); PostgreSQL cannot even compare it (400).
+    for tail in ("", "/weights", "/answers.csv"):
+        r = client.get(f"/api/studies/a%00b{tail}", headers=admin)
+        assert r.status_code in (400, 404) and r.json()["detail"].endswith("."), r.text
+    body = {"name": "a\x00b", "scene_id": scene_id, "mode": "traversability",
+            "start": mission["start"], "goal": mission["goal"]}  # fmt: skip
+    assert client.post("/api/studies", json=body, headers=admin).status_code == 422
+    study = make_study(name="nul")
+    r = client.post(f"/api/studies/{study['id']}/invitations", json={"annotators": ["a\x00"]},
+                    headers=admin)  # fmt: skip
+    assert r.status_code == 422
+    assert client.get(f"/api/studies/{study['id']}", headers=admin).json()["n_annotators"] == 0
+
+
+def test_deleting_a_scene_deletes_its_studies(
+    client: TestClient, admin: dict[str, str], open_ground: Callable[..., Any]
+) -> None:
+    from backend.world.demo import demo_world
+
+    scene = client.post("/api/scenes", json={"demo": {"size": 64, "seed": 4}}, headers=admin)
+    assert scene.status_code == 201, scene.text
+    pts = open_ground(demo_world(seed=4, size=64))
+    start, goal = pts[pts.sum(axis=1).argmin()].tolist(), pts[pts.sum(axis=1).argmax()].tolist()
+    study = client.post("/api/studies", headers=admin, json={
+        "name": "on a scene", "scene_id": scene.json()["id"], "mode": "traversability",
+        "start": start, "goal": goal, "n_candidates": 3}).json()  # fmt: skip
+    (inv,) = invite(client, study, admin, "ann")
+    label_by(client, inv, admin, ranked, n=1)
+    assert client.delete(f"/api/scenes/{scene.json()['id']}", headers=admin).status_code == 204
+    assert client.get(f"/api/studies/{study['id']}", headers=admin).status_code == 404
+    assert client.get(f"/api/sessions/{inv['session_id']}").status_code == 404
+    assert study["id"] not in [s["id"] for s in client.get("/api/studies", headers=admin).json()]
