@@ -376,8 +376,12 @@ def create_study(
     repeats: int = DEFAULT_REPEATS,
     conditions: Sequence[tuple[str, LearnerConfig]] = (),
     seed: int = 0,
+    trajectories: Sequence[Sequence[Sequence[float]]] = (),
 ) -> StudyView:
     """Check the task against the world, make its candidates once, store it with its conditions.
+
+    ``trajectories`` (a robot's recorded drives, [[x, y], ...] each) join the made
+    candidates, after them, checked as a session's given candidates are.
 
     ``conditions`` are (name, learner) in their order; none gives one condition,
     ``default``, with the default learner (:meth:`LearnerConfig.default`). The candidates
@@ -407,9 +411,11 @@ def create_study(
     made = learner_candidates(
         world, list(start), list(goal), learner, mode=mode, k=n_candidates, seed=seed, sight=sight
     )
-    if len(made.trajectories) < 2:
+    given = described_candidates(world, mode, sight, learner.features, trajectories, start, goal)
+    candidates = [*made.trajectories, *given]
+    if len(candidates) < 2:
         raise ValueError(
-            f"Only {len(made.trajectories)} distinct trajectory could be made between the start "
+            f"Only {len(candidates)} distinct trajectory could be made between the start "
             f"and the goal, and a query needs two; move them apart or into more open ground. "
             f"{made.message or ''}".strip()
         )
@@ -440,7 +446,7 @@ def create_study(
                 index=k,
                 points=np.asarray(t.points, np.float64).round(4).tolist(),
             )
-            for k, t in enumerate(made.trajectories)
+            for k, t in enumerate(candidates)
         ),
         *(
             StudyConditionRow(study_id=study.id, index=k, name=cname, learner=config.to_dict())
@@ -449,7 +455,7 @@ def create_study(
     )
     db.commit()
     runtime_of(db).studies.put(
-        ("features", study.id), np.array([t.features for t in made.trajectories], np.float64)
+        ("features", study.id), np.array([t.features for t in candidates], np.float64)
     )
     return describe_study(db, study.id)
 

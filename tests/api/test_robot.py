@@ -430,6 +430,36 @@ def test_imported_drives_are_ioc_demonstrations(
 
 
 # ---------------------------------------------------------------------- a session's candidates
+def test_given_trajectories_join_a_studys_shared_candidates(
+    client: TestClient, scene_id: str, mission: dict[str, Any], free_path: dict[str, Any],
+    admin: dict[str, str],
+) -> None:  # fmt: skip
+    body = {"name": "drives", "scene_id": scene_id, "mode": "traversability",
+            "start": mission["start"], "goal": mission["goal"], "n_candidates": 4,
+            "target_answers": 6, "seed": 3, "trajectories": [free_path["path"]]}  # fmt: skip
+    r = client.post("/api/studies", json=body, headers=admin)
+    assert r.status_code == 201, r.text
+    study = r.json()
+    r = client.post(
+        f"/api/studies/{study['id']}/invitations", json={"annotators": ["ann", "ben"]},
+        headers=admin,
+    )  # fmt: skip
+    assert r.status_code == 201, r.text
+    shown = []
+    for inv in r.json():
+        export = client.get(f"/api/sessions/{inv['session_id']}/export", headers=admin).json()
+        shown.append([c["points"] for c in export["candidates"]])
+    assert shown[0] == shown[1] and len(shown[0]) == 5  # four made, the drive last, for both
+    drive = np.array(shown[0][-1])
+    assert np.linalg.norm(drive[0] - mission["start"]) < 3
+    assert np.linalg.norm(drive[-1] - mission["goal"]) < 3
+    # a drive that does not join the start and the goal is refused, naming it
+    r = client.post(
+        "/api/studies", json={**body, "trajectories": [free_path["path"][:2]]}, headers=admin
+    )
+    assert r.status_code == 400 and "item 1" in r.json()["detail"], r.text
+
+
 def test_given_trajectories_join_a_sessions_candidates_and_are_shown(
     client: TestClient, scene_id: str, mission: dict[str, Any], free_path: dict[str, Any],
     world: World, admin: dict[str, str], label: Any,

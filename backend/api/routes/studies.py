@@ -66,6 +66,7 @@ def create_study(body: StudyCreate, db: DbDep, _admin: AdminDep) -> StudyView:
             for c in body.conditions
         ],
         seed=body.seed,
+        trajectories=body.trajectories,
     )
 
 

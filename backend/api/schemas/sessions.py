@@ -50,6 +50,28 @@ MAX_POINTS = 100_000
 
 
 # ---------------------------------------------------------------------- requests
+GivenTrajectory = Annotated[list[Point], Field(min_length=2, max_length=MAX_POINTS)]
+"""A candidate given as [[x, y], ...] (a robot's recorded drive, a drawn path)."""
+GIVEN_TRAJECTORIES_DOC = (
+    "Extra candidates beside the n_candidates generated ones (a robot's "
+    "recorded drives, e.g. the `points` of POST /api/scenes/{id}/trajectories): each "
+    "[[x, y], ...] from near the start to near the goal (within 5 % of their distance, "
+    "at least 3 cells), crossing no obstacle; resampled to the grid and shown among the "
+    "generated candidates, after them in the export. Generated and given together are "
+    f"at most {MAX_CANDIDATES}."
+)
+
+
+def check_candidate_total(n_candidates: int, given: list[Any], what: str) -> None:
+    """Generated and given candidates together within :data:`MAX_CANDIDATES`, or a sentence."""
+    total = n_candidates + len(given)
+    if total > MAX_CANDIDATES:
+        raise ValueError(
+            f"{n_candidates} generated and {len(given)} given candidates make {total}; "
+            f"{what} compares at most {MAX_CANDIDATES}."
+        )
+
+
 class SessionCreate(BaseModel):
     model_config = ConfigDict(
         json_schema_extra={
@@ -138,25 +160,15 @@ class SessionCreate(BaseModel):
         le=2**31 - 1,  # a 32-bit database integer; numpy refuses negative seeds
         description="Makes candidates, belief and queries reproducible.",
     )
-    trajectories: list[Annotated[list[Point], Field(min_length=2, max_length=MAX_POINTS)]] = Field(
+    trajectories: list[GivenTrajectory] = Field(
         default_factory=list,
         max_length=MAX_CANDIDATES,
-        description="Extra candidates beside the n_candidates generated ones (a robot's "
-        "recorded drives, e.g. the `points` of POST /api/scenes/{id}/trajectories): each "
-        "[[x, y], ...] from near the start to near the goal (within 5 % of their distance, "
-        "at least 3 cells), crossing no obstacle; resampled to the grid and shown among the "
-        "generated candidates, after them in the export. Generated and given together are "
-        f"at most {MAX_CANDIDATES}.",
+        description=GIVEN_TRAJECTORIES_DOC,
     )
 
     @model_validator(mode="after")
     def _within_max_candidates(self) -> SessionCreate:
-        total = self.n_candidates + len(self.trajectories)
-        if total > MAX_CANDIDATES:
-            raise ValueError(
-                f"{self.n_candidates} generated and {len(self.trajectories)} given candidates "
-                f"make {total}; a session compares at most {MAX_CANDIDATES}."
-            )
+        check_candidate_total(self.n_candidates, self.trajectories, "a session")
         return self
 
 

@@ -6,10 +6,15 @@ from __future__ import annotations
 from datetime import UTC, datetime
 from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from backend.api.schemas.common import NoNul, Point
 from backend.api.schemas.public import public_model
+from backend.api.schemas.sessions import (
+    GIVEN_TRAJECTORIES_DOC,
+    GivenTrajectory,
+    check_candidate_total,
+)
 from backend.learning.acquisition import Acquisition
 from backend.learning.config import LearnerConfig
 from backend.learning.optimizer import BatchMethod
@@ -114,6 +119,14 @@ class StudyCreate(BaseModel):
     seed: int = Field(
         0, ge=0, le=MAX_SEED, description="Makes candidates and sessions reproducible."
     )
+    trajectories: list[GivenTrajectory] = Field(
+        default_factory=list, max_length=MAX_CANDIDATES, description=GIVEN_TRAJECTORIES_DOC
+    )
+
+    @model_validator(mode="after")
+    def _within_max_candidates(self) -> StudyCreate:
+        check_candidate_total(self.n_candidates, self.trajectories, "a study")
+        return self
 
 
 class InvitationCreate(BaseModel):
