@@ -39,6 +39,9 @@ sys.path.insert(0, str(ROOT))
 
 TARGET = {"regret_mean": 2.0, "regret_worst": 5.0, "gap_mean": 1.0, "gap_worst": 3.0,
           "ambiguous_mean": 3.0}  # fmt: skip
+TARGET_NAMES = {"regret_mean": "regret mean %", "regret_worst": "regret worst %",
+                "gap_mean": "gap mean", "gap_worst": "gap worst",
+                "ambiguous_mean": "ambiguous %"}  # fmt: skip
 SLACK_AT_20 = 1.5
 CANDIDATES = 15
 CHECKPOINTS = (20, 30)
@@ -275,10 +278,12 @@ def main(argv: list[str]) -> int:
                     }  # fmt: skip
                     ok = all(got[k] <= slack * v for k, v in TARGET.items())
                     verdicts.append(ok)
+                    each = ", ".join(
+                        f"{TARGET_NAMES[k]} <= {slack * v:g} {'ok' if got[k] <= slack * v else 'OVER'}"
+                        for k, v in TARGET.items()
+                    )
                     line += (
-                        f" (targets{' x1.5' if slack > 1 else ''}: regret <= "
-                        f"{slack * 2:g}%/{slack * 5:g}%, gap <= {slack:g}/{slack * 3:g}, "
-                        f"ambiguous <= {slack * 3:g}%) {'ok' if ok else 'OVER'}"
+                        f" (targets{' x1.5' if slack > 1 else ''}: {each}) {'ok' if ok else 'OVER'}"
                     )
                 print(line, flush=True)
         print(

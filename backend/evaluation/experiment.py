@@ -49,7 +49,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from backend.evaluation.people import NO_INFLATION, person_concealment_weights
+from backend.evaluation.people import (
+    NO_INFLATION,
+    expressible_weights,
+    person_concealment_weights,
+    person_cost_per_metre,
+)
 from backend.ioc import fit_ioc
 from backend.ioc.demonstrations import SimulatedDriver
 from backend.learning import SamplingBelief, SimulatedExpert, alignment, select_query
@@ -366,10 +371,15 @@ def _alignment(
     world: World,
 ) -> float:
     """Alignment of learned weights with the truth: group weights against the thesis's (centred
-    cosine for traversability); metres weights (more than one per group) against the person's,
-    or the thesis truth's metres weights (raw cosine of minus the costs per metre)."""
+    cosine for traversability); metres weights (more than one per group) against the person's
+    as a costmap holds them, or the thesis truth's metres weights (raw cosine of minus the costs
+    per metre)."""
     if learned.size > world.n_groups:
-        truth = person if person is not None else thesis_metres_weights(world, weights, mode)
+        truth = (
+            expressible_weights(person)
+            if person is not None
+            else thesis_metres_weights(world, weights, mode)
+        )
         return alignment(learned, truth, "concealment")
     return alignment(learned, weights, mode)
 
@@ -472,17 +482,12 @@ def train_pbirl(
             continue  # every candidate alike (e.g. nothing hides any of them): no answer informs
         judge = None
         if person is not None:
-            judged = build_costmap(
-                sub,
-                traversability=person if mode == "traversability" else None,
-                concealment=person if mode == "concealment" else None,
-                gamma=vis,
-                features="metres",
-                inflation=NO_INFLATION,
-            )
             judge = (
-                PersonLikeAnnotator.from_costmap(
-                    judged, config.person_noise(), seed=int(rng.integers(2**31))
+                PersonLikeAnnotator(
+                    person_cost_per_metre(sub, mode, vis, person),
+                    sub.resolution,
+                    config.person_noise(),
+                    seed=int(rng.integers(2**31)),
                 ),
                 [t.cells for t in cand.trajectories],
             )

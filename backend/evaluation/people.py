@@ -20,11 +20,28 @@ and, for traversability, the number of answers after which the learned ordering
 of the terrain's costs per metre is right and stays right (Sinclair et al.,
 RO-MAN 2025, on terrain cost learning).
 
-The person's costmaps: traversability is the thesis costmap of true group
-weights (:func:`~backend.planning.costs.thesis_metres_weights`: groups 1..3 per
-metre, ungrouped ground 2); concealment is ``1 + 2 * visible`` per metre
-(:data:`PERSON_CONCEALMENT_COSTS`: a metre in sight costs three hidden ones,
-whatever hides it).
+What the person wants is one definition, their metres weights
+(:attr:`SessionSetup.true_weights`, minus their cost per metre of each metres
+feature). They judge a path by exactly those costs (:meth:`SessionSetup.person`:
+the metres of the path times its cells' costs, no robot inflation), and the
+*true-weight plan* every figure is measured against is the plan on the costmap
+of those same weights (:meth:`SessionSetup.true_costmap`). A costmap holds
+costs per metre within :data:`~backend.planning.costs.MAX_COST_RATIO` (3) of
+each other, so where the person's own costs go past that ratio the reference is
+the costmap's best: their weights capped by the one mapping,
+:func:`~backend.planning.costs.ratio_costs` (:func:`expressible_weights`).
+
+- traversability: the thesis costmap of true group weights
+  (:func:`~backend.planning.costs.thesis_metres_weights`: groups 1..3 per metre,
+  ungrouped ground 2), inside the cap: the person's plan is the reference;
+- concealment: the labelling page asks for "less of the path in the adversary's
+  line of sight", so the person counts the metres in sight and lets the length
+  break near ties only: a metre in sight costs ten hidden ones, whatever hides it
+  (:data:`PERSON_CONCEALMENT_COSTS`). No costmap can say ten; the reference is
+  the capped costmap (a metre in sight three hidden ones), which plans the least
+  in sight that any costmap within the cap plans (the metres in sight of the plan
+  for a cost ratio never grow with the ratio, and its length never shrinks, so
+  neither does its share in sight).
 """
 
 from __future__ import annotations
@@ -55,18 +72,43 @@ from backend.planning.costs import (
     ratio_costs,
     thesis_metres_weights,
 )
+from backend.planning.features import cell_combination
 from backend.world import World
 
 NO_INFLATION = InflationParams(inscribed_radius=0.0, inflation_radius=0.0)
 """A costmap without the inflation layer (what a person judges; the inflation ablation)."""
-PERSON_CONCEALMENT_COSTS = (1.0, 3.0)
-"""A person's concealment cost per metre: hidden, in sight."""
+PERSON_CONCEALMENT_COSTS = (1.0, 10.0)
+"""A person's concealment cost per metre: hidden, in sight (the metres in sight count, the
+length breaks near ties)."""
 
 
 def person_concealment_weights(world: World) -> NDArray[np.float64]:
-    """The person's concealment costmap as metres weights: every hidden feature -1, exposed -3."""
+    """The person's concealment metres weights: every hidden feature -1, exposed -10."""
     hidden, seen = PERSON_CONCEALMENT_COSTS
     return np.append(np.full(world.n_groups + 1, -hidden), -seen)
+
+
+def expressible_weights(weights: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Metres weights as a costmap holds them: minus the costs per metre of
+    :func:`~backend.planning.costs.ratio_costs` (the cheapest feature 1, the others
+    in proportion, capped at :data:`~backend.planning.costs.MAX_COST_RATIO`).
+
+    Examples
+    --------
+    >>> expressible_weights(np.array([-1.0, -2.0, -10.0])).tolist()
+    [-1.0, -2.0, -3.0]
+    """
+    return -(NEUTRAL_COST + COST_SCALE * ratio_costs(weights))
+
+
+def person_cost_per_metre(
+    world: World, mode: str, sight: Any, weights: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """(H, W) a person's own cost per metre of every cell: their metres weights spread over
+    the cells by the features' shares (:func:`~backend.planning.features.cell_combination`),
+    uncapped; impassable (``inf``) where the world is lethal."""
+    cost = cell_combination(world, mode, sight, -np.asarray(weights, np.float64))
+    return np.where(world.lethal_mask, np.inf, cost)
 
 
 @dataclass(frozen=True)
@@ -80,10 +122,21 @@ class SessionSetup:
     sight: Any
     """The adversary's Visibility on ``world`` (concealment; None for traversability)."""
     true_weights: NDArray[np.float64]
-    """The person's metres weights in ``mode`` (minus costs per metre)."""
+    """The person's metres weights in ``mode`` (minus costs per metre): what they judge by."""
+
+    def person(self, noise: PersonNoise, seed: int) -> PersonLikeAnnotator:
+        """The person, judging paths by their own costs per metre (no robot inflation).
+
+        A person labelling paths weighs terrain and sight, not how near a path
+        runs to an obstacle for the robot's footprint; the inflation layer is the
+        planner's, added alike to the learned and the true costmap.
+        """
+        cost = person_cost_per_metre(self.world, self.mode, self.sight, self.true_weights)
+        return PersonLikeAnnotator(cost, self.world.resolution, noise, seed)
 
     def true_costmap(self, inflation: InflationParams | None = None) -> Any:
-        """The person's costmap: the robot's (with inflation), or with ``inflation`` instead."""
+        """The costmap of the person's weights (the reference plan's): the robot's (with
+        inflation), or with ``inflation`` instead; a ratio past the cap is capped there."""
         if self.mode == "traversability":
             return build_costmap(
                 self.world,
@@ -100,15 +153,6 @@ class SessionSetup:
             features="metres",
             inflation=inflation,
         )
-
-    def judged_costmap(self) -> Any:
-        """What the person judges a path by: their terrain costs, without the robot's inflation.
-
-        A person labelling paths weighs terrain and sight, not how near a path
-        runs to an obstacle for the robot's footprint; the inflation layer is the
-        planner's, added alike to the learned and the true costmap.
-        """
-        return self.true_costmap(inflation=NO_INFLATION)
 
 
 def learned_costmap(
@@ -192,7 +236,7 @@ def run_session(
     ``beta`` (the inferred rationality at the end).
     """
     truth = setup.true_costmap()
-    person = PersonLikeAnnotator.from_costmap(setup.judged_costmap(), noise, seed=seed)
+    person = setup.person(noise, seed)
     thesis_sight = None if setup.sight is None else setup.sight.gamma
     cand = make_candidates(
         setup.world,

@@ -564,7 +564,13 @@ class SamplingBelief:
         out._features = phi
         rows = phi @ out._basis
         out._times = list(secs)
-        out._state = out._full_state(rows, new, start)
+        if any(a.choice != "skip" for a in new[start:]):
+            # A sampler run follows: it continues the chains, which the light state holds.
+            out._state = out._history[start]
+        elif same_features and start == len(self._answers):
+            out._state = self._state  # nothing new to learn: the current samples stand
+        else:
+            out._state = out._full_state(rows, new, start)
         for n in range(start + 1, len(new) + 1):
             if new[n - 1].choice != "skip":
                 out._state = out._sample(out._state, out._evidence(rows, new[:n]), n)

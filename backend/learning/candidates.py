@@ -36,8 +36,15 @@ from scipy.spatial import cKDTree
 
 from backend.planning import PlanningError, modified_hausdorff, plan_cells
 from backend.planning.corridor import CorridorPlanner
-from backend.planning.costs import INSCRIBED, check_mode
-from backend.planning.features import check_kind, feature_names, features_matrix, gamma_array
+from backend.planning.costs import INSCRIBED, MAX_COST_RATIO, check_mode
+from backend.planning.features import (
+    cell_combination,
+    check_kind,
+    feature_names,
+    features_matrix,
+    gamma_array,
+    n_features,
+)
 from backend.planning.inflation import InflationParams
 from backend.planning.passability import check_standing, standing_values
 from backend.robot.trajectory import resample_to_grid
@@ -271,6 +278,13 @@ def make_candidates(
         return True
 
     attempts = 0
+    sight = gamma if features == "metres" else gam
+    corners: list[int] = []
+    if cover_groups and features == "metres":
+        # The corners first, so that no random path near one keeps it out.
+        keep(first)
+        attempts = 1
+        corners = _corner_paths(world, mode, sight, forbidden, s, g, keep, pool)
     while len(pool) < pool_size and attempts < attempts_max:
         if attempts == 0:
             path: NDArray[np.int64] | None = first
@@ -297,7 +311,6 @@ def make_candidates(
                 uncovered.append(grp)
 
     kind_args = {"length_feature": length_feature, "kind": features}
-    sight = gamma if features == "metres" else gam
     feats = (
         features_matrix(world, pool, mode, gamma=sight, **kind_args)  # type: ignore[arg-type]
         if pool
@@ -307,7 +320,7 @@ def make_candidates(
         spread = feats / np.maximum(feats.sum(axis=1, keepdims=True), 1e-9)
     else:
         spread = feats
-    first_rows = [0]
+    first_rows = [0, *corners]
     if cover_groups and pool:
         group_metres = _group_metres(world, pool)
         for grp in range(world.n_groups):
@@ -345,6 +358,42 @@ def make_candidates(
 
 _COVER_ATTEMPTS = 4
 """Attempts per group the random costmaps missed, each through another of its cells."""
+
+
+def _corner_paths(
+    world: World,
+    mode: str,
+    sight: Any,
+    forbidden: NDArray[np.bool_],
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    keep: Any,
+    pool: list[NDArray[np.int64]],
+) -> list[int]:
+    """Metres features: the plans of the corners of the costs a costmap can hold, kept in ``pool``.
+
+    For each feature, the cheapest path when its metres cost the most a costmap
+    can say (:data:`~backend.planning.costs.MAX_COST_RATIO`) and every other
+    metre the least: the routes that avoid each feature as hard as any learned
+    costmap could (for concealment the most hidden route, for traversability
+    the best way round each terrain). Every plan a learned costmap makes trades
+    the features within these extremes, so pairs with them ask the person about
+    the trade-offs the plan will make. Returns the pool rows of the corners kept
+    (those not within the separation of a path already kept).
+    """
+    rows: list[int] = []
+    n_feat = n_features(world, mode, "metres")
+    for f in range(n_feat):
+        costs = np.ones(n_feat)
+        costs[f] = MAX_COST_RATIO
+        per_metre = np.where(forbidden, np.inf, cell_combination(world, mode, sight, costs))
+        try:
+            path, _ = plan_cells(per_metre, start, goal, resolution=world.resolution)
+        except PlanningError:
+            continue
+        if keep(path):
+            rows.append(len(pool) - 1)
+    return rows
 
 
 def _groups_crossed(world: World, paths: list[NDArray[np.int64]]) -> set[int]:

@@ -20,6 +20,7 @@ is the thesis's learner, which the services use today.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
@@ -44,6 +45,9 @@ costmap holds (:data:`~backend.planning.costs.MAX_COST_RATIO`, 3), so that a per
 terrain, at or past the costmap's cap, is well inside the prior."""
 HIDDEN_CORRELATION = 0.8
 """Concealment: prior correlation of the costs of the ways of being hidden (by each group, by relief)."""
+PLAN_QUANTILE = 0.9
+"""Metres features: a feature the best path shown does not cross is planned at this
+posterior quantile of its cost (an upper credible bound; see :func:`plan_costs`)."""
 RELATIVE_MARGIN = 0.02
 """Prior centre of the "about equal" margin on the relative scale: 2 % apart looks the same."""
 
@@ -246,16 +250,70 @@ class LearnerConfig:
         """The weights to plan with, from a belief of this configuration.
 
         Thesis features: the posterior mean (unit norm), as the services use it.
-        Metres features: minus the posterior mean of each feature's cost per
-        metre *as a costmap can hold it*: each sample's costs over its cost of
-        the feature that is cheapest on average, within
-        :data:`~backend.planning.costs.MAX_COST_RATIO` of it either way. A
-        feature the samples put at or past the costmap's cap is then at the cap,
-        where a mean of directions would pull it inside.
+        Metres features: minus :func:`plan_costs` of the belief's samples on its
+        candidates (the cheapest 1), which
+        :func:`~backend.planning.costs.ratio_costs` then maps onto a costmap.
         """
         if not self.relative:
             return np.asarray(belief.mean, np.float64)
-        cost = -np.asarray(belief.samples, np.float64)
-        ref = int(np.argmin(cost.mean(axis=0)))
-        ratio = np.clip(cost / cost[:, ref : ref + 1], 1.0 / MAX_COST_RATIO, MAX_COST_RATIO)
-        return -np.median(ratio, axis=0)
+        return -plan_costs(belief.samples, belief.features, belief.uninformed_groups)
+
+
+def plan_costs(
+    samples: NDArray[np.float64],
+    features: NDArray[np.float64],
+    uninformed: Sequence[int] = (),
+    quantile: float = PLAN_QUANTILE,
+) -> NDArray[np.float64]:
+    """(F,) the costs per metre to plan with, from (M, F) posterior weight samples (relative model).
+
+    1. Each sample's costs (``-samples``) as a costmap can hold them: over its
+       cheapest informed feature, or, when its informed costs spread past the
+       costmap's ratio (:data:`~backend.planning.costs.MAX_COST_RATIO`), over a
+       third of its dearest, clipped to [1, 3]. Compressing the cheap end keeps
+       the ratio of the dearest feature to those it is traded against at the
+       cap (a metre in sight at three hidden ones, however the ways of hiding
+       differ by noise); a feature no candidate varies (``uninformed``) sets no
+       scale.
+    2. The *incumbent*: the candidate (a row of ``features``, the metres of the
+       paths shown) that is cheapest on average over the samples, each sample's
+       path costs over their mean.
+    3. Each feature's cost in units of each sample's cost of the incumbent, at
+       the posterior median for the features the incumbent crosses and at the
+       ``quantile`` (an upper credible bound) for the others. The plan then
+       leans on what the best path shown uses at its likely cost, and leaves
+       that path for other terrain only where the answers say, with confidence,
+       that the terrain is cheap: a planner that seeks the cheapest path would
+       otherwise run into the features whose cost the belief underestimates
+       most (the optimiser's curse), e.g. a terrain crossed by a few candidates
+       for a few metres, or one no candidate crosses.
+
+    Returns costs with the cheapest 1.
+
+    Examples
+    --------
+    >>> samples = -np.array([[1.0, 2.0, 1.0], [1.0, 2.0, 3.0]])  # feature 2 unsure
+    >>> phi = np.array([[10.0, 0.0, 0.0], [0.0, 10.0, 0.0], [0.0, 0.0, 10.0]])
+    >>> plan_costs(samples, phi, quantile=1.0).round(9).tolist()  # the incumbent: feature 0
+    [1.0, 2.0, 3.0]
+    """
+    cost = -np.asarray(samples, np.float64)
+    phi = np.asarray(features, np.float64)
+    if cost.ndim != 2 or phi.ndim != 2 or phi.shape[1] != cost.shape[1] or not len(phi):
+        raise ValueError(
+            f"plan_costs needs (M, F) samples and (K, F) candidate features; got shapes "
+            f"{cost.shape} and {phi.shape}."
+        )
+    if not 0.5 <= quantile <= 1.0:
+        raise ValueError(f"The planning quantile must be in [0.5, 1]; got {quantile}.")
+    skip = set(int(k) for k in uninformed)
+    informed = [k for k in range(cost.shape[1]) if k not in skip] or list(range(cost.shape[1]))
+    inner = cost[:, informed]
+    floor = np.maximum(inner.min(axis=1), inner.max(axis=1) / MAX_COST_RATIO)
+    held = np.clip(cost / floor[:, None], 1.0, MAX_COST_RATIO)
+    paths = held @ phi.T
+    incumbent = phi[int(np.argmin((paths / paths.mean(axis=1, keepdims=True)).mean(axis=0)))]
+    unit = held / (held @ incumbent)[:, None]
+    levels = np.where(incumbent > 0, 0.5, quantile)
+    out = np.array([np.quantile(unit[:, k], levels[k]) for k in range(unit.shape[1])])
+    return out / float(out.min())
