@@ -20,7 +20,6 @@ is the thesis's learner, which the services use today.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, fields
 from typing import Any
 
@@ -256,29 +255,20 @@ class LearnerConfig:
         """
         if not self.relative:
             return np.asarray(belief.mean, np.float64)
-        return -plan_costs(belief.samples, belief.features, belief.uninformed_groups)
+        samples = np.asarray(belief.samples, np.float64)
+        phi = belief.features if belief.features is not None else np.ones((1, samples.shape[1]))
+        return -plan_costs(samples, phi)
 
 
 def plan_costs(
-    samples: NDArray[np.float64],
-    features: NDArray[np.float64],
-    uninformed: Sequence[int] = (),
-    quantile: float = PLAN_QUANTILE,
+    samples: NDArray[np.float64], features: NDArray[np.float64], quantile: float = PLAN_QUANTILE
 ) -> NDArray[np.float64]:
     """(F,) the costs per metre to plan with, from (M, F) posterior weight samples (relative model).
 
-    1. Each sample's costs (``-samples``) as a costmap can hold them: over its
-       cheapest informed feature, or, when its informed costs spread past the
-       costmap's ratio (:data:`~backend.planning.costs.MAX_COST_RATIO`), over a
-       third of its dearest, clipped to [1, 3]. Compressing the cheap end keeps
-       the ratio of the dearest feature to those it is traded against at the
-       cap (a metre in sight at three hidden ones, however the ways of hiding
-       differ by noise); a feature no candidate varies (``uninformed``) sets no
-       scale.
-    2. The *incumbent*: the candidate (a row of ``features``, the metres of the
-       paths shown) that is cheapest on average over the samples, each sample's
-       path costs over their mean.
-    3. Each feature's cost in units of each sample's cost of the incumbent, at
+    1. The *incumbent*: the candidate (a row of ``features``, the metres of the
+       paths shown) that is cheapest on average over the samples (``-samples``
+       are each sample's costs per metre), each sample's path costs over their mean.
+    2. Each feature's cost in units of each sample's cost of the incumbent, at
        the posterior median for the features the incumbent crosses and at the
        ``quantile`` (an upper credible bound) for the others. The plan then
        leans on what the best path shown uses at its likely cost, and leaves
@@ -306,14 +296,9 @@ def plan_costs(
         )
     if not 0.5 <= quantile <= 1.0:
         raise ValueError(f"The planning quantile must be in [0.5, 1]; got {quantile}.")
-    skip = set(int(k) for k in uninformed)
-    informed = [k for k in range(cost.shape[1]) if k not in skip] or list(range(cost.shape[1]))
-    inner = cost[:, informed]
-    floor = np.maximum(inner.min(axis=1), inner.max(axis=1) / MAX_COST_RATIO)
-    held = np.clip(cost / floor[:, None], 1.0, MAX_COST_RATIO)
-    paths = held @ phi.T
+    paths = cost @ phi.T
     incumbent = phi[int(np.argmin((paths / paths.mean(axis=1, keepdims=True)).mean(axis=0)))]
-    unit = held / (held @ incumbent)[:, None]
+    unit = cost / (cost @ incumbent)[:, None]
     levels = np.where(incumbent > 0, 0.5, quantile)
     out = np.array([np.quantile(unit[:, k], levels[k]) for k in range(unit.shape[1])])
     return out / float(out.min())
