@@ -20,7 +20,13 @@ path with the most metres on each group before spreading the rest. The groups
 that still no path crosses are reported (:attr:`CandidateSet.uncovered`). With
 metres features the spread is measured in metres per feature relative to the
 paths' lengths, so the candidates differ by more than a person's
-just-noticeable difference wherever the map allows it.
+just-noticeable difference wherever the map allows it; and the candidates start
+with the *corners* of what a costmap can say (:func:`_corner_paths`): for each
+feature, the plan when its metres cost the most a costmap holds and every other
+metre the least -- the most hidden route, the best way round each terrain --
+planned before the random paths so that none near one keeps it out. Every plan
+of a learned costmap trades the features within those extremes, so the person
+is asked about the trade-offs the plan will make.
 """
 
 from __future__ import annotations

@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Callable
 
 import numpy as np
+import pytest
 
 from backend.learning import SamplingBelief, make_candidates
 from backend.learning.config import LearnerConfig
@@ -59,3 +60,23 @@ def test_an_answer_more_continues_the_chains_and_a_skip_keeps_the_samples() -> N
     undone = after.update(phi, [*answers[:-1], (2, 3, "skip")])
     np.testing.assert_array_equal(undone.samples, before.samples)
     assert isinstance(undone, SamplingBelief)
+
+
+def test_plans_lean_only_on_what_the_answers_are_sure_of() -> None:
+    from backend.learning.config import plan_costs
+
+    rng = np.random.default_rng(0)
+    # Feature 0 (road) and 1 (grass) are well known; feature 2 (a terrain few candidates
+    # cross) is anywhere between as cheap as road and three times dearer.
+    cost = np.column_stack([np.ones(400), np.full(400, 1.5), rng.uniform(0.9, 3.0, 400)])
+    phi = np.array([[60.0, 40.0, 0.0], [20.0, 20.0, 60.0], [0.0, 100.0, 10.0]])
+    planned = plan_costs(-cost, phi)
+    # The best path shown (row 0) crosses road and grass: their ratio is the samples' median.
+    assert planned[1] / planned[0] == pytest.approx(1.5)
+    # The third terrain is planned at its 90th percentile, not its median (about 1.95).
+    assert planned[2] == pytest.approx(np.quantile(cost[:, 2], 0.9), rel=1e-9)
+    assert plan_costs(-cost, phi, quantile=0.5)[2] == pytest.approx(np.median(cost[:, 2]))
+    with pytest.raises(ValueError, match="quantile"):
+        plan_costs(-cost, phi, quantile=0.2)
+    with pytest.raises(ValueError, match="candidate features"):
+        plan_costs(-cost, phi[:, :2])
