@@ -26,10 +26,11 @@ Annotators (``EvaluationConfig.annotator``): ``"thesis"`` is the thesis's
 simulated expert above; ``"person"`` is a person-like annotator
 (:class:`~backend.learning.person.PersonLikeAnnotator`, see
 :mod:`backend.evaluation.people`) who judges a path by its total cost on their
-own costmap (traversability: the thesis costmap of the true weights;
-concealment: a metre in sight costs three hidden ones), with k, lapse and a
-just-noticeable difference; the IOC driver then drives on that costmap, IOC
-fits the same metres features, and every path is scored on it. The learner
+own costs (traversability: the thesis costmap of the true weights;
+concealment: a metre in sight costs ten hidden ones), with k, lapse and a
+just-noticeable difference; the IOC driver then drives on the costmap of those
+weights (capped at its cost ratio), IOC fits the same metres features, and
+every path is scored on it. The learner
 (``EvaluationConfig.learner``) is :meth:`LearnerConfig.default` or the thesis's.
 
 Everything is deterministic from the configuration's seeds. Each mission is

@@ -273,13 +273,15 @@ def render_markdown(results: dict[str, Any], summary: dict[str, Any], plots: dic
     )
     if cfg.get("annotator", "thesis") == "person":
         md.append(
-            "The person-like annotator judges a path by its total cost on their own costmap "
-            "(traversability: the thesis costmap of their hidden weights; concealment: a metre in "
-            "the adversary's sight costs three hidden ones, whatever hides it, relief included), "
-            "without the robot's inflation, with a logistic choice on the relative cost "
-            'difference, random clicks and "about equal" below a just-noticeable difference. '
-            "The IOC driver drives on that costmap and IOC fits the same path-integral (metres) "
-            "features; every path is scored on the person's costmap. IOC demonstrations for "
+            "The person-like annotator judges a path by its total cost on their own costs per "
+            "metre (traversability: the thesis costmap of their hidden weights; concealment: a "
+            "metre in the adversary's sight costs ten hidden ones, whatever hides it, relief "
+            "included: the metres in sight count, the length breaks near ties), without the "
+            "robot's inflation, with a logistic choice on the relative cost difference, random "
+            'clicks and "about equal" below a just-noticeable difference. Their costmap holds '
+            "the same weights within its cost ratio (a metre in sight three hidden ones): the IOC "
+            "driver drives on it, IOC fits the same path-integral (metres) features, and every "
+            "path is scored on it. IOC demonstrations for "
             "concealment are driven in sight of one adversary, as the thesis's were in one session.\n"
         )
     else:

@@ -6,10 +6,11 @@ shown two paths on the labelling page, they judge
 
 - traversability: how costly the whole path is to drive, i.e. its total cost on
   their costmap (length times cost per metre, as the planner charges it);
-- concealment: how much of the path the adversary sees (metres in sight, with
-  the length at a third of that weight: the costmap ``1 + 2 * visible``).
+- concealment: how much of the path the adversary sees (metres in sight, the
+  length breaking near ties: a metre in sight costs, say, ten hidden ones;
+  :mod:`backend.evaluation.people`).
 
-:class:`PersonLikeAnnotator` holds that costmap (per-metre costs of every cell)
+:class:`PersonLikeAnnotator` holds those costs (per-metre costs of every cell)
 and answers with the noise of the preference-learning literature's simulated
 teachers (B-Pref: Lee et al., "B-Pref: Benchmarking Preference-Based
 Reinforcement Learning", NeurIPS 2021 Datasets and Benchmarks; Ghosal et al.,
