@@ -146,6 +146,18 @@ def response_times(
         print(f"response times as evidence, persons {label}, 20 answers: " + "; ".join(parts))
 
 
+def median_cpu_seconds(fn: Any, repeat: int = 7) -> float:
+    """Median CPU time of this process over ``fn()`` calls (after one warm-up): on a shared
+    machine, what the wall time of a quiet one approaches (all its threads count)."""
+    fn()
+    times = []
+    for _ in range(repeat):
+        t0 = time.process_time()
+        fn()
+        times.append(time.process_time() - t0)
+    return float(np.median(times))
+
+
 def speed() -> None:
     """The new defaults' belief update and selection, against the learning benchmark's targets."""
     from backend.learning.config import LearnerConfig
@@ -172,11 +184,13 @@ def speed() -> None:
             before = config.belief(8, seed=0).update(phi, answers[:-1])
             after = before.update(phi, answers)
             t = median_seconds(lambda b=before, p=phi, a=answers: b.update(p, a), repeat=7)
+            cpu = median_cpu_seconds(lambda b=before, p=phi, a=answers: b.update(p, a))
             old = thesis.belief(8, seed=0).update(shares, answers[:-1])
             t_old = median_seconds(lambda b=old, p=shares, a=answers: b.update(p, a), repeat=7)
             print(
                 f"new defaults: belief update after {n_answers} answers ({after.n_samples} samples): "
-                f"{1000 * t:.1f} ms median (target <= {1000 * limit:g} ms) {verdict(t, limit)}; "
+                f"{1000 * t:.1f} ms median (target <= {1000 * limit:g} ms) {verdict(t, limit)}, "
+                f"in CPU time {1000 * cpu:.1f} ms {verdict(cpu, limit)}; "
                 f"ESS {after.ess:.0f}; acceptance {after.acceptance:.2f}; the thesis's belief on "
                 f"the same answers {1000 * t_old:.1f} ms, ratio {t / t_old:.2f}"
             )
@@ -185,12 +199,16 @@ def speed() -> None:
             t = median_seconds(
                 lambda b=belief, p=phi: select_query(p, b, acquisition=config.acquisition), repeat=7
             )
+            cpu = median_cpu_seconds(
+                lambda b=belief, p=phi: select_query(p, b, acquisition=config.acquisition)
+            )
             old = thesis.belief(8, seed=0).update(shares, answers)
             t_old = median_seconds(lambda b=old, p=shares: select_query(p, b), repeat=7)
             print(
                 f"new defaults: select among {k} candidates ({k * (k - 1) // 2} pairs), "
                 f"{config.acquisition}, {belief.n_samples} samples: {1000 * t:.1f} ms median "
-                f"(target <= {1000 * limit:g} ms) {verdict(t, limit)}; the thesis's mutual "
+                f"(target <= {1000 * limit:g} ms) {verdict(t, limit)}, in CPU time "
+                f"{1000 * cpu:.1f} ms {verdict(cpu, limit)}; the thesis's mutual "
                 f"information {1000 * t_old:.1f} ms, ratio {t / t_old:.2f}"
             )
 
