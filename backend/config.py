@@ -10,9 +10,12 @@ from __future__ import annotations
 
 from functools import lru_cache
 from pathlib import Path
+from typing import Literal
 
 from pydantic import AliasChoices, Field
 from pydantic_settings import BaseSettings, SettingsConfigDict
+
+from backend.resources import pages_dir
 
 
 class Settings(BaseSettings):
@@ -40,16 +43,29 @@ class Settings(BaseSettings):
     """Cells a side of the demo world loaded as the first scene."""
     max_upload_bytes: int = 128 * 1024 * 1024
     """Largest scene file accepted by ``POST /api/scenes/upload``."""
-    frontend_dir: Path = Path(__file__).resolve().parent.parent / "frontend"
-    """Static pages served at ``/label``, ``/admin``, ``/plan`` and ``/static``."""
+    frontend_dir: Path = Field(default_factory=pages_dir)
+    """Static pages served at ``/label``, ``/admin``, ``/plan`` and ``/static`` (default: the
+    pages installed with the package, :func:`backend.resources.pages_dir`)."""
     prepare_on_start: bool = True
     """Migrate the database and load the demo scene when the app starts."""
     log_requests: bool = True
-    """Log one line per request (method, path, status, milliseconds)."""
+    """Log one line per request (method, path, route, status, milliseconds, request id)."""
+    log_format: Literal["json", "text"] = "json"
+    """How ``stealthnav serve`` writes its log lines: one JSON object a line, or plain text."""
     belief_workers: int = 2
     """Worker processes for belief updates (0: in the request's thread); see services.beliefs."""
     live_viewer: bool = False
     """Start the live 3D viewer (loopback, ``viewer_port``) with the app; ``serve`` turns it on."""
+    redis_url: str | None = Field(
+        default=None, validation_alias=AliasChoices("REDIS_URL", "STEALTHNAV_REDIS_URL")
+    )
+    """A Redis every server process reaches (``redis://host:6379/0``): belief chain states are
+    shared there, so that a session's next answer on another process needs no replay."""
+    redis_prefix: str = "stealthnav:"
+    """Prefix of every Redis key (several deployments on one Redis keep apart)."""
+    belief_sharing: Literal["auto", "redis", "database", "off"] = "auto"
+    """Where belief chain states are shared between processes; ``auto``: Redis when
+    ``redis_url`` is set, else the database when it is not a SQLite file, else nowhere."""
 
     @property
     def resolved_database_url(self) -> str:
@@ -57,6 +73,17 @@ class Settings(BaseSettings):
         if self.database_url:
             return self.database_url
         return f"sqlite:///{(self.data_dir / 'stealthnav.db').resolve()}"
+
+    @property
+    def resolved_belief_sharing(self) -> Literal["redis", "database", "off"]:
+        """Where belief chain states are shared (``belief_sharing`` with ``auto`` resolved)."""
+        if self.belief_sharing != "auto":
+            return self.belief_sharing
+        if self.redis_url:
+            return "redis"
+        if not self.resolved_database_url.startswith("sqlite"):
+            return "database"
+        return "off"
 
 
 @lru_cache

@@ -256,8 +256,10 @@ class LearnerConfig:
         if not self.relative:
             return np.asarray(belief.mean, np.float64)
         samples = np.asarray(belief.samples, np.float64)
-        phi = belief.features if belief.features is not None else np.ones((1, samples.shape[1]))
-        return -plan_costs(samples, phi)
+        # Without the candidates (no update yet, or bare samples) every feature is the
+        # incumbent's: the posterior medians.
+        phi = getattr(belief, "features", None)
+        return -plan_costs(samples, np.ones((1, samples.shape[1])) if phi is None else phi)
 
 
 def plan_costs(
