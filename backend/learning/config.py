@@ -280,7 +280,8 @@ def plan_costs(
        most (the optimiser's curse), e.g. a terrain crossed by a few candidates
        for a few metres, or one no candidate crosses.
 
-    Returns costs with the cheapest 1.
+    Returns costs with the cheapest 1 and none over
+    :data:`~backend.planning.costs.MAX_COST_RATIO`, as a costmap holds them.
 
     Examples
     --------
@@ -303,4 +304,4 @@ def plan_costs(
     unit = cost / (cost @ incumbent)[:, None]
     levels = np.where(incumbent > 0, 0.5, quantile)
     out = np.array([np.quantile(unit[:, k], levels[k]) for k in range(unit.shape[1])])
-    return out / float(out.min())
+    return np.minimum(out / float(out.min()), MAX_COST_RATIO)
