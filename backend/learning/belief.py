@@ -679,7 +679,9 @@ class SamplingBelief:
         out._times = list(secs)
         if any(a.choice != "skip" for a in new[start:]):
             # A sampler run follows: it continues the chains, which the light state holds.
-            out._state = out._history[start]
+            held = out._history[start]
+            assert held is not None  # start is where a state is held (see above)
+            out._state = held
         elif same_features and start == len(self._answers):
             out._state = self._state  # nothing new to learn: the current samples stand
         else:
