@@ -274,7 +274,6 @@ def simulate_study(
         raise ValueError("Fewer than two candidates: no pair to ask.")
     phi = cand.features
     cells = [t.cells for t in cand.trajectories]
-    judged = setup.judged_costmap()
     noise_rng = np.random.default_rng([seed, 31])
     annotators = []
     for n in range(n_annotators):
@@ -284,7 +283,7 @@ def simulate_study(
         careless = n >= n_annotators - n_careless
         noise = CARELESS if careless else careful_noise
         cond = conditions[n % len(conditions)]
-        person = PersonLikeAnnotator.from_costmap(judged, noise, seed=1000 * seed + n)
+        person = setup.person(noise, seed=1000 * seed + n)
         shown, weights, uninformed = _session(
             setup, cond.config, phi, cells, person, n_answers, 1000 * seed + n, belief_samples
         )
