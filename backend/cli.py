@@ -1292,14 +1292,12 @@ class _SimulatedAnnotator:
 
         from backend.evaluation.people import SessionSetup, thesis_person_weights
         from backend.evaluation.study import CARELESS, annotator_noise  # the studies' people
-        from backend.learning.person import PersonLikeAnnotator
 
         rng = np.random.default_rng([seed, 11])
         noise = CARELESS if careless else annotator_noise(rng)
         setup = SessionSetup(world, tuple(start), tuple(goal), "traversability", None,
                              thesis_person_weights(world, true))  # fmt: skip
-        person = PersonLikeAnnotator.from_costmap(setup.judged_costmap(), noise, seed=seed)
-        return cls(invitation, person, world.grid, careless)
+        return cls(invitation, setup.person(noise, seed=seed), world.grid, careless)
 
     def learn_candidates(self, client: Any, admin: dict[str, str]) -> None:
         """Read the session's candidates (their points by trajectory id) from its export."""
