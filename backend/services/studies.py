@@ -59,7 +59,12 @@ from backend.services import scenes
 from backend.services import sessions as session_service
 from backend.services.errors import ConflictError, found
 from backend.services.runtime import runtime_of
-from backend.services.sessions.labelling import check_mission, described_candidates
+from backend.services.sessions.labelling import (
+    check_enough_candidates,
+    check_mission,
+    described_candidates,
+    mission_columns,
+)
 from backend.store.models import (
     InvitationRow,
     StudyCandidateRow,
@@ -413,23 +418,13 @@ def create_study(
     )
     given = described_candidates(world, mode, sight, learner.features, trajectories, start, goal)
     candidates = [*made.trajectories, *given]
-    if len(candidates) < 2:
-        raise ValueError(
-            f"Only {len(candidates)} distinct trajectory could be made between the start "
-            f"and the goal, and a query needs two; move them apart or into more open ground. "
-            f"{made.message or ''}".strip()
-        )
+    check_enough_candidates(candidates, made.message)
     study = StudyRow(
         id=new_id(),
         name=name,
         scene_id=scene_id,
         mode=mode,
-        start_x=float(start[0]),
-        start_y=float(start[1]),
-        goal_x=float(goal[0]),
-        goal_y=float(goal[1]),
-        adversary_x=None if adversary is None else float(adversary[0]),
-        adversary_y=None if adversary is None else float(adversary[1]),
+        **mission_columns(start, goal, adversary),
         n_requested=n_candidates,
         target_answers=target_answers,
         repeats=repeats,

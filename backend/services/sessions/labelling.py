@@ -82,6 +82,30 @@ _RETRIES = 5
 
 
 # ---------------------------------------------------------------------- creating
+def check_enough_candidates(candidates: Sequence[Any], message: str | None) -> None:
+    """A query needs two candidates: fewer is a ``ValueError`` saying what to change."""
+    if len(candidates) < 2:
+        raise ValueError(
+            f"Only {len(candidates)} distinct trajectory could be made between the start and "
+            f"the goal, and a query needs two; move them apart or into more open ground. "
+            f"{message or ''}".strip()
+        )
+
+
+def mission_columns(
+    start: Sequence[float], goal: Sequence[float], adversary: Sequence[float] | None
+) -> dict[str, float | None]:
+    """A mission's points as the columns a session's or a study's row stores them in."""
+    return {
+        "start_x": float(start[0]),
+        "start_y": float(start[1]),
+        "goal_x": float(goal[0]),
+        "goal_y": float(goal[1]),
+        "adversary_x": None if adversary is None else float(adversary[0]),
+        "adversary_y": None if adversary is None else float(adversary[1]),
+    }
+
+
 def check_mission(
     db: Session,
     world: World,
@@ -230,12 +254,7 @@ def create_session(
         )  # fmt: skip
         made_message, made_trajectories = made.message, made.trajectories
     candidates = [*made_trajectories, *given]
-    if len(candidates) < 2:
-        raise ValueError(
-            f"Only {len(candidates)} distinct trajectory could be made between the start and "
-            f"the goal, and a query needs two; move them apart or into more open ground. "
-            f"{made_message or ''}".strip()
-        )
+    check_enough_candidates(candidates, made_message)
 
     token, token_hash = new_token()
     row = LabelSession(
@@ -243,12 +262,7 @@ def create_session(
         scene_id=scene_id,
         annotator=annotator,
         mode=mode,
-        start_x=float(start[0]),
-        start_y=float(start[1]),
-        goal_x=float(goal[0]),
-        goal_y=float(goal[1]),
-        adversary_x=None if adversary is None else float(adversary[0]),
-        adversary_y=None if adversary is None else float(adversary[1]),
+        **mission_columns(start, goal, adversary),
         n_requested=n_candidates,
         acquisition=config.acquisition,
         seed=seed,
