@@ -146,23 +146,11 @@ def response_times(
         print(f"response times as evidence, persons {label}, 20 answers: " + "; ".join(parts))
 
 
-def median_cpu_seconds(fn: Any, repeat: int = 7) -> float:
-    """Median CPU time of this process over ``fn()`` calls (after one warm-up): on a shared
-    machine, what the wall time of a quiet one approaches (all its threads count)."""
-    fn()
-    times = []
-    for _ in range(repeat):
-        t0 = time.process_time()
-        fn()
-        times.append(time.process_time() - t0)
-    return float(np.median(times))
-
-
 def speed() -> None:
     """The new defaults' belief update and selection, against the learning benchmark's targets."""
     from backend.learning.config import LearnerConfig
     from backend.learning.optimizer import select_query
-    from benchmarks.common import median_seconds, verdict
+    from benchmarks.common import median_cpu_seconds, median_seconds, verdict
 
     rng = np.random.default_rng(0)
     config = LearnerConfig.default()
@@ -184,7 +172,7 @@ def speed() -> None:
             before = config.belief(8, seed=0).update(phi, answers[:-1])
             after = before.update(phi, answers)
             t = median_seconds(lambda b=before, p=phi, a=answers: b.update(p, a), repeat=7)
-            cpu = median_cpu_seconds(lambda b=before, p=phi, a=answers: b.update(p, a))
+            cpu = median_cpu_seconds(lambda b=before, p=phi, a=answers: b.update(p, a), repeat=7)
             old = thesis.belief(8, seed=0).update(shares, answers[:-1])
             t_old = median_seconds(lambda b=old, p=shares, a=answers: b.update(p, a), repeat=7)
             print(
@@ -200,7 +188,7 @@ def speed() -> None:
                 lambda b=belief, p=phi: select_query(p, b, acquisition=config.acquisition), repeat=7
             )
             cpu = median_cpu_seconds(
-                lambda b=belief, p=phi: select_query(p, b, acquisition=config.acquisition)
+                lambda b=belief, p=phi: select_query(p, b, acquisition=config.acquisition), repeat=7
             )
             old = thesis.belief(8, seed=0).update(shares, answers)
             t_old = median_seconds(lambda b=old, p=shares: select_query(p, b), repeat=7)

@@ -22,35 +22,18 @@ planners run on one thread.
 from __future__ import annotations
 
 import os
-import statistics
 import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.common import median_seconds, verdict  # noqa: E402
-
-
-def median_cpu_seconds(fn: Callable[[], Any], repeat: int = 5, warmup: int = 1) -> float:
-    """Median CPU time of ``fn()`` in this process: less noisy than wall time on a shared
-    machine, and fair here since both planners are single-threaded."""
-    for _ in range(warmup):
-        fn()
-    times = []
-    for _ in range(repeat):
-        t0 = time.process_time()
-        fn()
-        times.append(time.process_time() - t0)
-    return statistics.median(times)
-
+from benchmarks.common import median_cpu_seconds, median_seconds, verdict  # noqa: E402
 
 SIZE = 1280
 PLAN_LIMIT_S = 0.3
