@@ -65,9 +65,9 @@ def test_the_viewer_plays_a_query_scene_with_terrain_and_both_trajectories(
     while True:
         shot = np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"))
         counts = (colour_pixels(shot, A_COLOR), colour_pixels(shot, B_COLOR), ground_share(shot))
-        if (
-            counts[0] >= 300 and counts[1] >= 300 and counts[2] >= 0.15
-        ) or time.monotonic() > deadline:
+        colours = len(np.unique(shot.reshape(-1, 3), axis=0))
+        drawn = counts[0] >= 300 and counts[1] >= 300 and counts[2] >= 0.15 and colours > 5000
+        if drawn or time.monotonic() > deadline:
             break
         time.sleep(1.0)
     a_pixels, b_pixels, ground = counts
@@ -75,5 +75,5 @@ def test_the_viewer_plays_a_query_scene_with_terrain_and_both_trajectories(
     assert a_pixels >= 300, f"trajectory A (blue) shows on {a_pixels} pixels"
     assert b_pixels >= 300, f"trajectory B (pink) shows on {b_pixels} pixels"
     # Not an empty viewer (which has under a thousand colours): a shaded, lit scene.
-    assert len(np.unique(shot.reshape(-1, 3), axis=0)) > 5000
+    assert colours > 5000
     assert page_errors == []
