@@ -35,6 +35,7 @@ from scipy import ndimage
 from backend.world.classes import DEFAULT_CLASSES, DEFAULT_GROUPS, DEFAULT_LETHAL
 from backend.world.grid import Grid
 from backend.world.model import World
+from backend.world.osm_edges import EdgeWays
 
 OSM_ATTRIBUTION = "© OpenStreetMap contributors"
 EARTH_RADIUS_M = 6_371_008.8
@@ -295,9 +296,10 @@ def read_osm(
     lon_max = lat_max = -math.inf
     order = 0
     try:
-        processor = (
-            osmium.FileProcessor(osmium.io.File(str(path), fmt)).with_areas().with_locations()
-        )
+        file = osmium.io.File(str(path), fmt)
+        area_rules = [r for r in rules if r.geometry == "area"]
+        edges = EdgeWays.prepare(osmium, file, lambda t: any(r.matches(t) for r in area_rules))
+        processor = osmium.FileProcessor(file).with_areas().with_locations()
         obj: Any  # pyosmium yields nodes, ways, relations and areas; each branch asks which
         for obj in processor:
             tags = {t.k: t.v for t in obj.tags}
@@ -325,6 +327,7 @@ def read_osm(
                     )
                 )
             elif obj.is_way():
+                edges.see_way(obj, tags)
                 if not tags:
                     continue
                 rule = _best_rule(rules, "line", tags)
@@ -346,6 +349,7 @@ def read_osm(
                     )
                 )
             elif obj.is_area():
+                edges.see_area(obj)
                 rule = _best_rule(rules, "area", tags)
                 if rule is None:
                     continue
@@ -368,7 +372,37 @@ def read_osm(
     if lon_min == math.inf:
         raise ValueError(f"{label} holds no located nodes: is it an OpenStreetMap extract?")
     extract.bounds = (lon_min, lat_min, lon_max, lat_max)
+    extract.shapes.extend(_edge_shapes(edges, rules, edges.box(extract.bounds), order))
     return extract
+
+
+def _edge_shapes(
+    edges: EdgeWays, rules: Sequence[TagRule], box: tuple[float, float, float, float], order: int
+) -> list[_Shape]:
+    """Shapes of the areas the extract's edge cut, and of the sea its coastline bounds.
+
+    The sea takes the class of the rule for ``natural=water`` areas, one priority
+    below it (so anything on the water paints over it); no such rule, no sea.
+    """
+    shapes = []
+    for area in edges.cut_areas(box):
+        rule = _best_rule(rules, "area", area.tags)
+        assert rule is not None  # only areas a rule matches are kept
+        height = _object_height(rule, area.tags)
+        shapes.append(
+            _Shape(rule.priority, order, rule.cls, "area", area.rings, 0.0, height, area.holes)
+        )
+        order += 1
+    water = _best_rule(rules, "area", {"natural": "water"})
+    if water is not None:
+        for rings in edges.sea(box):
+            shapes.append(
+                _Shape(
+                    water.priority - 1, order, water.cls, "area", rings, 0.0, 0.0, len(rings) - 1
+                )
+            )
+            order += 1
+    return shapes
 
 
 def rasterise(
