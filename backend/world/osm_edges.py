@@ -10,12 +10,15 @@ open end is put on the box's boundary (the nearest point of it), and each piece
 is closed by walking counter-clockwise along the boundary from where it leaves
 the box to where the next piece enters it.
 
-Which side of a piece is inside: an area's ring is oriented counter-clockwise
-(from the signed area of the part of the ring the file holds) so that its
-interior is on the left. A coastline has the land on its left and the sea on
-its right (OpenStreetMap's convention): reversed, the sea is on the left. A
-closed coastline ring that lies inside the box is an island when it runs
-counter-clockwise (land inside) and a sea when clockwise.
+Which side of a piece is inside: an area's ring is turned counter-clockwise
+(from the signed area of the nodes of it the file holds) so that its interior
+is on the left. When those nodes span less than half the area that puts inside
+the box (a building's one wall along the edge says little about its
+orientation), the smaller of the two sides is taken instead: most features are
+smaller than the extract that cuts them. A coastline has the land on its left
+and the sea on its right (OpenStreetMap's convention): reversed, the sea is on
+the left. A closed coastline ring that lies inside the box is an island when it
+runs counter-clockwise (land inside) and a sea when clockwise.
 
 Coordinates are longitude and latitude; lengths are compared after scaling
 longitude by the cosine of the box's latitude (metres in the same proportion).
@@ -105,7 +108,7 @@ class EdgeWays:
         coast = tags.get("natural") == "coastline"
         nodes = way.nodes
         closed = len(nodes) >= 4 and nodes[0].ref == nodes[len(nodes) - 1].ref
-        candidate = closed and bool(tags) and not member and self.is_area(tags)
+        candidate = closed and bool(tags) and self.is_area(tags)
         if not (member or coast or candidate):
             return
         if candidate and all(n.location.valid() for n in nodes):
@@ -166,8 +169,11 @@ class EdgeWays:
             if ring is not None:
                 (islands if _signed_area(ring) > 0 else seas).append(ring)
                 continue
+            cut = clip.pieces(chain)
+            if cut is None:
+                return []  # a coastline that ends inside the box: which side is sea is unknown
             # Land on the left of the coastline, so the sea is on the left of it reversed.
-            pieces.extend(p[::-1] for p in clip.pieces(chain))
+            pieces.extend(p[::-1] for p in cut)
         if pieces:
             seas.extend(clip.walk(pieces))
         elif islands and not seas:
