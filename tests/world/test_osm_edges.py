@@ -105,6 +105,24 @@ def test_a_lake_whose_way_leaves_the_extract_is_water_inside_it(tmp_path, clockw
     assert _water_share(world) * world.labels.size == pytest.approx(cells, rel=0.04)
 
 
+@pytest.mark.parametrize("clockwise", [False, True])
+def test_a_building_with_one_wall_inside_fills_only_its_own_part(tmp_path, clockwise):
+    # 30 m by 20 m, straddling the north edge: only its south wall (three nodes
+    # nearly in a line) is in the file, which says nothing of its orientation.
+    west, east = BOX[0] + 40 * M_LON, BOX[0] + 70 * M_LON
+    south, north = BOX[3] - 6 * M_LAT, BOX[3] + 14 * M_LAT
+    ring = [(west, south), ((west + east) / 2, south + 0.3 * M_LAT), (east, south)]
+    ring += [(east, north), (west, north)]
+    extract = Extract()
+    extract.way(ring[::-1] if clockwise else ring, {"building": "yes"}, closed=True)
+    world = import_osm(extract.write(tmp_path / "wall.osm.pbf"), resolution=1.0)
+    part = np.array([(west, south), (east, south), (east, BOX[3]), (west, BOX[3])])
+    labels, _ = _cells_inside(world, part, BOX)
+    assert labels.size >= 150 and np.mean(labels == world.class_index("building")) >= 0.9
+    # Not the other side (the whole box but the building): a rim of pixels at most.
+    assert np.sum(world.labels == world.class_index("building")) <= 1.5 * labels.size
+
+
 def test_a_multipolygon_lake_cut_by_the_edge_keeps_its_island(tmp_path):
     # The lake's outer ring is two ways, one of them leaving through the west edge;
     # an island (the inner ring) lies inside the extract.
