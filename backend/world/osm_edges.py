@@ -129,8 +129,17 @@ class EdgeWays:
             self.assembled_relations.add(area.orig_id())
 
     def box(self, data_bounds: Box) -> Box:
-        """The file header's box when it has one, else the bounds of the data."""
-        return self.header_box or data_bounds
+        """The box the extract was cut to: the file header's, else the bounds of its nodes.
+
+        A header box that reaches well beyond the nodes (some tools write the
+        whole world's) is not where the extract was cut.
+        """
+        if self.header_box is None:
+            return data_bounds
+        margin = 0.05 * max(data_bounds[2] - data_bounds[0], data_bounds[3] - data_bounds[1])
+        h, d = self.header_box, data_bounds
+        beyond = max(d[0] - h[0], d[1] - h[1], h[2] - d[2], h[3] - d[3])
+        return self.header_box if beyond <= margin else data_bounds
 
     def cut_areas(self, box: Box) -> list[CutArea]:
         """Areas osmium could not assemble because the extract's edge cut their rings."""
@@ -321,8 +330,11 @@ class _BoxClip:
 
     def _clip_polyline(self, run: NDArray[np.float64]) -> list[NDArray[np.float64]]:
         """The parts of a polyline inside the box (Liang-Barsky on each segment)."""
+        x, y = run[:, 0], run[:, 1]
+        if np.all((x >= self.x0) & (x <= self.x1) & (y >= self.y0) & (y <= self.y1)):
+            return [run]  # the usual case: the nodes outside are missing, not beyond the box
         if len(run) == 1:
-            return [run] if self.inside(run[0]) else []
+            return []
         out: list[NDArray[np.float64]] = []
         cur: list[NDArray[np.float64]] = []
         for a, b in zip(run[:-1], run[1:], strict=True):

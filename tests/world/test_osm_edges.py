@@ -64,10 +64,16 @@ class Extract:
     def relation(self, members, tags) -> None:
         self.relations.append((5000 + len(self.relations), members, dict(tags)))
 
-    def write(self, path: Path) -> Path:
+    def write(self, path: Path, header_box=None) -> Path:
         import osmium
 
-        writer = osmium.SimpleWriter(str(path))
+        header = osmium.io.Header()
+        if header_box is not None:
+            lon0, lat0, lon1, lat1 = header_box
+            header.add_box(
+                osmium.osm.Box(osmium.osm.Location(lon0, lat0), osmium.osm.Location(lon1, lat1))
+            )
+        writer = osmium.SimpleWriter(str(path), header=header)
         try:
             for node_id, (lon, lat) in self.nodes.items():
                 if _inside(lon, lat):  # the cut: nodes outside the box are not in the file
@@ -92,13 +98,19 @@ def _water_share(world) -> float:
     return float(np.mean(world.labels == world.class_index("water")))
 
 
-@pytest.mark.parametrize("clockwise", [False, True])
-def test_a_lake_whose_way_leaves_the_extract_is_water_inside_it(tmp_path, clockwise):
+@pytest.mark.parametrize(
+    ("clockwise", "header_box"),
+    [(False, None), (True, None), (False, BOX), (False, (-180.0, -90.0, 180.0, 90.0))],
+    ids=["counter-clockwise", "clockwise", "header box", "whole-world header box"],
+)
+def test_a_lake_whose_way_leaves_the_extract_is_water_inside_it(tmp_path, clockwise, header_box):
     # A lake 40 m across centred 11 m inside the east edge: a third of it lies outside.
+    # A header box that is not the extract's (the whole world's) is not the edge.
     lake = _circle(BOX[2] - 11 * M_LON, 60.1705, 40.0, clockwise=clockwise)
     extract = Extract()
     extract.way(lake, {"natural": "water"}, closed=True)
-    world = import_osm(extract.write(tmp_path / "lake.osm.pbf"), resolution=1.0)
+    path = extract.write(tmp_path / "lake.osm.pbf", header_box)
+    world = import_osm(path, resolution=1.0)
     share, cells = _water(world, lake)
     assert cells > 2500 and share >= 0.97, f"{share:.0%} of the lake's {cells} cells are water"
     # Nothing but the lake is water: its cells inside the box are all there is of it.
