@@ -109,10 +109,10 @@ class EdgeWays:
         nodes = way.nodes
         closed = len(nodes) >= 4 and nodes[0].ref == nodes[len(nodes) - 1].ref
         candidate = closed and bool(tags) and self.is_area(tags)
+        if candidate and all(n.location.valid() for n in nodes):
+            candidate = False  # complete: osmium assembles it
         if not (member or coast or candidate):
             return
-        if candidate and all(n.location.valid() for n in nodes):
-            return  # complete: osmium assembles it
         refs = np.array([n.ref for n in nodes], np.int64)
         coords = np.array(
             [(n.lon, n.lat) if n.location.valid() else (math.nan, math.nan) for n in nodes],

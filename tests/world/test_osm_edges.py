@@ -145,7 +145,7 @@ def test_a_multipolygon_lake_cut_by_the_edge_keeps_its_island(tmp_path):
     half = len(ring) // 2
     north = extract.way(refs=ring[: half + 1])
     south = extract.way(refs=[*ring[half:], ring[0]])
-    inner = extract.way(island, closed=True)
+    inner = extract.way(island, {"natural": "wood"}, closed=True)  # a wooded island
     extract.relation(
         [("w", north, "outer"), ("w", south, "outer"), ("w", inner, "inner")],
         {"type": "multipolygon", "natural": "water"},
@@ -154,6 +154,8 @@ def test_a_multipolygon_lake_cut_by_the_edge_keeps_its_island(tmp_path):
     lake_share, lake_cells = _water(world, lake)
     island_share, island_cells = _water(world, island)
     assert island_cells > 150 and island_share <= 0.05
+    island_labels, _ = _cells_inside(world, island, BOX)
+    assert np.mean(island_labels == world.class_index("tree")) >= 0.95
     # The lake's cells in the box, less the island's, are water; the rest of the box is not.
     water_cells = lake_share * lake_cells
     assert water_cells == pytest.approx(lake_cells - island_cells, rel=0.05)
