@@ -27,6 +27,7 @@ longitude by the cosine of the box's latitude (metres in the same proportion).
 from __future__ import annotations
 
 import math
+from collections import defaultdict, deque
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -203,31 +204,45 @@ def _area(rings: Iterable[NDArray[np.float64]]) -> float:
 
 def _join(ways: Iterable[_Way], *, reverse: bool) -> list[_Way]:
     """Join ways end to end where they share an end node (reversing them too when ``reverse``)."""
-    remaining = list(ways)
+    pending = list(ways)
+    starts: dict[int, list[int]] = defaultdict(list)
+    ends: dict[int, list[int]] = defaultdict(list)
+    for i, w in enumerate(pending):
+        starts[int(w.refs[0])].append(i)
+        ends[int(w.refs[-1])].append(i)
+    used = [False] * len(pending)
+
+    def take(table: dict[int, list[int]], ref: int) -> _Way | None:
+        for j in table.get(ref, ()):
+            if not used[j]:
+                used[j] = True
+                return pending[j]
+        return None
+
     chains: list[_Way] = []
-    while remaining:
-        w = remaining.pop(0)
-        refs, coords = w.refs, w.coords
-        grown = True
-        while grown and refs[0] != refs[-1]:
-            grown = False
-            for i, o in enumerate(remaining):
-                if o.refs[0] == refs[-1]:
-                    refs, coords = np.r_[refs, o.refs[1:]], np.r_[coords, o.coords[1:]]
-                elif reverse and o.refs[-1] == refs[-1]:
-                    refs = np.r_[refs, o.refs[::-1][1:]]
-                    coords = np.r_[coords, o.coords[::-1][1:]]
-                elif o.refs[-1] == refs[0]:
-                    refs, coords = np.r_[o.refs[:-1], refs], np.r_[o.coords[:-1], coords]
-                elif reverse and o.refs[0] == refs[0]:
-                    refs = np.r_[o.refs[::-1][:-1], refs]
-                    coords = np.r_[o.coords[::-1][:-1], coords]
-                else:
-                    continue
-                remaining.pop(i)
-                grown = True
+    for i, w in enumerate(pending):
+        if used[i]:
+            continue
+        used[i] = True
+        parts: deque[tuple[NDArray[np.int64], NDArray[np.float64]]] = deque([(w.refs, w.coords)])
+        head, tail = int(w.refs[0]), int(w.refs[-1])
+        while head != tail:
+            if (o := take(starts, tail)) is not None:
+                parts.append((o.refs[1:], o.coords[1:]))
+                tail = int(o.refs[-1])
+            elif reverse and (o := take(ends, tail)) is not None:
+                parts.append((o.refs[::-1][1:], o.coords[::-1][1:]))
+                tail = int(o.refs[0])
+            elif (o := take(ends, head)) is not None:
+                parts.appendleft((o.refs[:-1], o.coords[:-1]))
+                head = int(o.refs[0])
+            elif reverse and (o := take(starts, head)) is not None:
+                parts.appendleft((o.refs[::-1][:-1], o.coords[::-1][:-1]))
+                head = int(o.refs[-1])
+            else:
                 break
-        chains.append(_Way(refs, coords))
+        refs = np.concatenate([p[0] for p in parts])
+        chains.append(_Way(refs, np.concatenate([p[1] for p in parts])))
     return chains
 
 

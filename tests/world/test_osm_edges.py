@@ -144,7 +144,7 @@ def test_a_multipolygon_lake_cut_by_the_edge_keeps_its_island(tmp_path):
     ring = extract.node_ids(lake)
     half = len(ring) // 2
     north = extract.way(refs=ring[: half + 1])
-    south = extract.way(refs=[*ring[half:], ring[0]])
+    south = extract.way(refs=[*ring[half:], ring[0]][::-1])  # drawn the other way round
     inner = extract.way(island, {"natural": "wood"}, closed=True)  # a wooded island
     extract.relation(
         [("w", north, "outer"), ("w", south, "outer"), ("w", inner, "inner")],
@@ -184,7 +184,9 @@ def test_a_coastline_has_the_sea_on_its_right(tmp_path):
     line = _coast(lambda s: 55.0 + 10.0 * np.sin(s / 15.0))
     pier = _circle(BOX[0] + 20 * M_LON, 60.1705, 6.0, n=12)
     extract = Extract()
-    extract.way(line, {"natural": "coastline"})
+    coast = extract.node_ids(line)  # three ways, end to end
+    for part in (coast[:10], coast[9:25], coast[24:]):
+        extract.way(refs=part, tags={"natural": "coastline"})
     extract.way(pier, {"man_made": "pier"}, closed=True)
     world = import_osm(extract.write(tmp_path / "coast.osm.pbf"), resolution=1.0)
     sea_share, sea_cells = _water(world, _west_of(line))
