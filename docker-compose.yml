@@ -56,6 +56,8 @@ services:
     image: nginx:1.27-alpine
     volumes:
       - ./deploy/nginx.conf:/etc/nginx/conf.d/default.conf:ro
+      # Where the API processes are and where the proxy listens (deploy/nginx.conf includes both).
+      - ./deploy/nginx.d:/etc/nginx/stealthnav:ro
     ports:
       - "127.0.0.1:8080:80"
     depends_on: [api1, api2]

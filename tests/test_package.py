@@ -264,7 +264,9 @@ def test_the_compose_files_processes_run_the_image_with_settings_the_service_rea
     assert services["db"]["image"].startswith("postgres:")
     accepted = _accepted_env()
     upstream = set(
-        re.findall(r"^\s*server\s+(\S+?):(\d+)", (ROOT / "deploy/nginx.conf").read_text(), re.M)
+        re.findall(
+            r"^\s*server\s+(\S+?):(\d+)", (ROOT / "deploy/nginx.d/upstream.conf").read_text(), re.M
+        )
     )
     for name, api in apis.items():
         ns = _serve_args(_image_command(api["command"]))
@@ -280,7 +282,14 @@ def test_the_compose_files_processes_run_the_image_with_settings_the_service_rea
         assert str(make_url(env["REDIS_URL"]).host) == "redis"
     assert len({v.split(":")[0] for a in apis.values() for v in a["volumes"]}) == len(apis)
     proxy = services["proxy"]
-    assert any(v.startswith("./deploy/nginx.conf:") for v in proxy["volumes"])
+    mounts = dict(v.split(":")[:2] for v in proxy["volumes"])
+    assert mounts["./deploy/nginx.conf"] == "/etc/nginx/conf.d/default.conf"
+    # Its includes (stealthnav/...) are relative to nginx's main file, /etc/nginx/nginx.conf.
+    assert mounts["./deploy/nginx.d"] == "/etc/nginx/stealthnav"
+    included = set(
+        re.findall(r"^\s*include\s+(\S+);", (ROOT / "deploy/nginx.conf").read_text(), re.M)
+    )
+    assert included == {f"stealthnav/{p.name}" for p in (ROOT / "deploy/nginx.d").glob("*.conf")}
     assert {n for n, _port in upstream} == set(apis)
 
 
