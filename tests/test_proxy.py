@@ -157,10 +157,16 @@ http {{
             self._log.close()
             self._log = None
 
-    def lines(self) -> list[dict[str, Any]]:
-        """nginx's JSON access lines so far."""
-        text = self.access_log.read_text(errors="replace")
-        return [json.loads(ln) for ln in text.splitlines() if ln.startswith("{")]
+    def lines(self, at_least: int = 0) -> list[dict[str, Any]]:
+        """nginx's JSON access lines so far, once there are ``at_least`` (nginx writes a
+        request's line just after its response)."""
+        deadline = time.monotonic() + 10
+        while True:
+            text = self.access_log.read_text(errors="replace")
+            lines = [json.loads(ln) for ln in text.splitlines() if ln.startswith("{")]
+            if len(lines) >= at_least or time.monotonic() > deadline:
+                return lines
+            time.sleep(0.02)
 
     def client(self, admin_token: str) -> httpx.Client:
         return httpx.Client(
@@ -280,6 +286,7 @@ def test_the_pages_and_the_api_pass_the_proxy_and_the_metrics_do_not(
     deployed: Deployment,
 ) -> None:
     d = deployed
+    seen = len(d.proxy.lines())
     label = d.api.get("/label")
     assert label.status_code == 200
     assert label.content == (ROOT / "frontend" / "label.html").read_bytes()
@@ -287,8 +294,12 @@ def test_the_pages_and_the_api_pass_the_proxy_and_the_metrics_do_not(
     assert health.status_code == 200 and health.json()["status"] == "ok"
     assert d.api.get("/api/metrics").status_code == 404  # each process is scraped on its own
     assert "stealthnav_http_requests_total" in httpx.get(f"{d.one.url}/api/metrics").text
-    served = {ln["upstream"] for ln in d.proxy.lines() if ln["path"] in ("/label", "/api/health")}
-    assert served <= {s.url.removeprefix("http://") for s in (d.one, d.two)}
+    lines = d.proxy.lines(seen + 3)[seen:]
+    assert [(ln["path"], ln["status"]) for ln in lines] == [
+        ("/label", 200), ("/api/health", 200), ("/api/metrics", 404)
+    ]  # fmt: skip
+    served = {ln["upstream"] for ln in lines[:2]}
+    assert served == {s.url.removeprefix("http://") for s in (d.one, d.two)}  # round-robin
 
 
 @pytest.mark.slow
@@ -332,6 +343,7 @@ def test_a_request_id_comes_back_and_is_logged_by_nginx_and_by_the_process(
     deployed: Deployment,
 ) -> None:
     d = deployed
+    seen = len(d.proxy.lines())
     given = f"client-{uuid.uuid4().hex[:8]}"
     sent = d.api.get("/api/health", headers={"X-Request-ID": given})
     made = d.api.get("/api/health")  # no id: nginx makes one
@@ -340,12 +352,12 @@ def test_a_request_id_comes_back_and_is_logged_by_nginx_and_by_the_process(
     assert re.fullmatch(r"[0-9a-f]{32}", made.headers["x-request-id"])
     assert refused.headers["x-request-id"] != "two words"
     ids = [r.headers["x-request-id"] for r in (sent, made, refused)]
-    time.sleep(0.2)  # the processes' log lines are written after the response
-    logged = _logged_ids(d.one) | _logged_ids(d.two)
-    in_nginx = {ln["request_id"] for ln in d.proxy.lines()}
-    for rid in ids:  # one id per request, the same in the response and both logs
-        assert rid in logged, rid
-        assert rid in in_nginx, rid
+    in_nginx = [ln["request_id"] for ln in d.proxy.lines(seen + 3)[seen:]]
+    assert in_nginx == ids  # one id per request, the same in the response and both logs
+    deadline = time.monotonic() + 10  # a process logs a request just after its response
+    while not set(ids) <= (logged := _logged_ids(d.one) | _logged_ids(d.two)):
+        assert time.monotonic() < deadline, set(ids) - logged
+        time.sleep(0.05)
 
 
 @pytest.mark.slow
@@ -416,8 +428,9 @@ def test_with_a_process_killed_mid_session_the_proxy_goes_on_and_no_answer_is_lo
         # Round-robin: after a request to the second process, the next goes to the first.
         q = d.api.get(f"/api/sessions/{s['id']}/query").json()
         for _ in range(2):
+            seen = len(d.proxy.lines())
             d.api.get("/api/health")
-            if d.proxy.lines()[-1]["upstream"] == two:
+            if d.proxy.lines(seen + 1)[-1]["upstream"] == two:
                 break
         assert d.proxy.lines()[-1]["upstream"] == two
 
@@ -452,7 +465,7 @@ def test_with_a_process_killed_mid_session_the_proxy_goes_on_and_no_answer_is_lo
         assert results["to the second"].status_code == 200
         assert results["query"].status_code == 200
         assert results["query"].json()["query_id"] == q["query_id"]
-        retried = [ln for ln in d.proxy.lines() if ln["upstream"] == f"{one}, {two}"]
+        retried = [ln for ln in d.proxy.lines(seen + 4) if ln["upstream"] == f"{one}, {two}"]
         assert any(ln["method"] == "GET" and ln["status"] == 200 for ln in retried), retried
 
         # Sent again: stored once (201), and again: the same answer (200), not a second one.
@@ -463,7 +476,7 @@ def test_with_a_process_killed_mid_session_the_proxy_goes_on_and_no_answer_is_lo
         assert twice.status_code == 200 and twice.json()["answer_id"] == again.json()["answer_id"]
 
         # The proxy's next requests all succeed, on the second process.
-        after = len(d.proxy.lines())
+        after = len(d.proxy.lines(seen + 6))  # the probe, the three in flight, the two above
         for choice in CHOICES[4:]:
             q = d.api.get(f"/api/sessions/{s['id']}/query")
             assert q.status_code == 200, q.text
@@ -471,7 +484,8 @@ def test_with_a_process_killed_mid_session_the_proxy_goes_on_and_no_answer_is_lo
             assert reply.status_code == 201, reply.text
             acknowledged.append(reply.json()["answer_id"])
             assert d.api.get(f"/api/sessions/{s['id']}/weights").status_code == 200
-        assert all(ln["status"] < 500 for ln in d.proxy.lines()[after:])
+        later = d.proxy.lines(after + 3 * len(CHOICES[4:]))[after:]
+        assert len(later) == 3 * len(CHOICES[4:]) and all(ln["status"] < 500 for ln in later)
 
         export = d.api.get(f"/api/sessions/{s['id']}/export").json()
         stored = [a["answer_id"] for a in export["answers"]]
