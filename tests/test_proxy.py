@@ -45,12 +45,19 @@ from backend.config import Settings
 from backend.world.demo import demo_world
 from backend.world.formats import npz_bytes
 from tests.e2e.live_server import LiveServer, free_port, passable_mission
-from tests.test_scale import REDIS_URL, _redis_or_skip, _replayed, _same_weights, two_servers
+from tests.test_scale import (
+    CHOICES,
+    REDIS_URL,
+    _answer,
+    _redis_or_skip,
+    _replayed,
+    _same_weights,
+    two_servers,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 NGINX_CONF = ROOT / "deploy" / "nginx.conf"
 UPSTREAM_CONF = ROOT / "deploy" / "nginx.d" / "upstream.conf"
-CHOICES = ["a", "b", "equal", "a", "skip", "b", "a"]
 ANSWERS_ROUTE = "/api/sessions/{session_id}/answers"
 
 
@@ -173,6 +180,12 @@ http {{
             base_url=self.url, timeout=120.0, headers={"Authorization": f"Bearer {admin_token}"}
         )
 
+    def __enter__(self) -> Nginx:
+        return self.start()
+
+    def __exit__(self, *exc: object) -> None:
+        self.stop()
+
 
 @dataclass
 class Deployment:
@@ -197,7 +210,7 @@ def deployment(root: Path, database: str) -> Iterator[Deployment]:
         with ExitStack() as stack:
             one, two = stack.enter_context(two_servers(root, database, env))
             hosts = [s.url.removeprefix("http://") for s in (one, two)]
-            proxy = stack.enter_context(_started(Nginx(binary, root / "nginx", hosts)))
+            proxy = stack.enter_context(Nginx(binary, root / "nginx", hosts))
             api = stack.enter_context(proxy.client(one.admin_token))
             yield Deployment(one, two, proxy, api)
     finally:
@@ -205,14 +218,6 @@ def deployment(root: Path, database: str) -> Iterator[Deployment]:
         for key in client.scan_iter(f"{prefix}*"):
             client.delete(key)
         client.close()
-
-
-@contextmanager
-def _started(proxy: Nginx) -> Iterator[Nginx]:
-    try:
-        yield proxy.start()
-    finally:
-        proxy.stop()
 
 
 @pytest.fixture(scope="module")
@@ -245,14 +250,6 @@ def _logged_ids(server: LiveServer) -> set[str]:
             if rid:
                 ids.add(rid)
     return ids
-
-
-def _answer(api: httpx.Client, s: dict[str, Any], query_id: str, choice: str) -> httpx.Response:
-    return api.post(
-        f"/api/sessions/{s['id']}/answers",
-        json={"query_id": query_id, "choice": choice},
-        headers={"X-Session-Token": s["token"]},
-    )
 
 
 def _new_session(api: httpx.Client, annotator: str, seed: int) -> dict[str, Any]:
