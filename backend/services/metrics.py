@@ -3,7 +3,8 @@
 A few counters, one histogram and gauges, kept in this process (each server
 process is scraped on its own, as Prometheus expects); no dependency. The
 request counters are filled by the API's request log, the belief ones where the
-steps are asked for (:class:`backend.services.beliefs.BeliefPool`).
+steps are asked for (:class:`backend.services.beliefs.BeliefPool`), the study fit
+ones where the fits finish (:class:`backend.services.fits.FitPool`).
 
 >>> c = Counter("demo_total", "Things done.", ("kind",))
 >>> c.inc(kind="a"); c.inc(2, kind="a")
@@ -197,6 +198,28 @@ BELIEF_QUEUE = Gauge(
     "Belief tasks queued or running in this process's belief workers.",
 )
 
+STUDY_FITS = Counter(
+    "stealthnav_study_fits_total",
+    "Studies' pooled fits finished, by kind (pooled: a study's weights; curve: a curve point).",
+    ("kind",),
+)
+STUDY_FIT_SECONDS = Histogram(
+    "stealthnav_study_fit_duration_seconds",
+    "Time from a study fit's start to its result, by kind.",
+    ("kind",),
+    buckets=(0.1, 0.25, 0.5, 1.0, 2.0, 4.0, 8.0, 16.0, 32.0),
+)
+STUDY_FIT_CPU_SECONDS = Counter(
+    "stealthnav_study_fit_cpu_seconds_total",
+    "CPU seconds the studies' pooled fits took in the processes that ran them, by kind.",
+    ("kind",),
+)
+STUDY_FIT_QUEUE = Gauge(
+    "stealthnav_study_fit_queue_depth",
+    "Studies' pooled fits queued or running in this process's fit pool.",
+)
+
 SERVICE = (REQUESTS, LATENCY, BELIEF_STEPS, SPECULATION_HITS, SPECULATION_MISSES, SPECULATIONS,
-           BELIEF_QUEUE)  # fmt: skip
+           BELIEF_QUEUE, STUDY_FITS, STUDY_FIT_SECONDS, STUDY_FIT_CPU_SECONDS,
+           STUDY_FIT_QUEUE)  # fmt: skip
 """Every metric of the service, in the order ``/api/metrics`` lists them."""

@@ -27,6 +27,7 @@ from backend.config import Settings
 from backend.lru import LruCache
 from backend.planning import Costmap
 from backend.services.beliefs import BeliefPool
+from backend.services.fits import FitPool
 from backend.services.live import LiveView, ViewerPushes
 from backend.sight import VisibilityCache
 from backend.store import DataDir, make_engine, make_session_factory
@@ -80,10 +81,15 @@ class Runtime:
     """``backend.services.studies``' shared candidate features and pooled fits, keyed by what
     they are computed from (a study's answers), so a fit is made once per new answer."""
     beliefs: BeliefPool = field(default_factory=lambda: BeliefPool(0))
+    fits: FitPool = field(init=False)
+    """Studies' pooled fits, off the request path; their results go into ``studies``."""
     session_locks: KeyedLocks = field(default_factory=KeyedLocks)
     live_viewer: LiveView | None = None
     """The running live 3D viewer, or None (the app starts it and sets it here)."""
     viewer_pushes: ViewerPushes = field(default_factory=ViewerPushes)
+
+    def __post_init__(self) -> None:
+        self.fits = FitPool(self.settings.study_fit_workers, self.studies)
 
     def clear_caches(self) -> None:
         """Forget everything held in memory (as a restart would)."""
@@ -98,6 +104,7 @@ class Runtime:
         self.live_viewer = None
         self.viewer_pushes.shutdown()
         self.beliefs.shutdown()
+        self.fits.shutdown()
         self.engine.dispose()
 
 

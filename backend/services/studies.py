@@ -17,7 +17,10 @@ study's target.
 Everything derived -- the pooled model, the agreement, the learning curves --
 is a pure function of the stored answers (and the study's seed), so it is the
 same after a restart; fits are cached in the runtime by the answers they are
-computed from.
+computed from. Fits run in the runtime's fit pool (:mod:`backend.services.fits`),
+never in a request's thread: an answer to a study's session schedules its
+study's fits (:func:`answer_stored`), and a request waits for a fit it needs
+(:func:`pending_weights`, :func:`pending_curve`) without holding a worker.
 """
 
 from __future__ import annotations
@@ -25,7 +28,8 @@ from __future__ import annotations
 import csv
 import io
 from collections import Counter
-from collections.abc import Hashable, Mapping, Sequence
+from collections.abc import Callable, Hashable, Mapping, Sequence
+from concurrent.futures import Future
 from dataclasses import dataclass, field
 from datetime import datetime
 from functools import partial
@@ -50,15 +54,14 @@ from backend.learning.pooled import (
     AnnotatorAnswers,
     PooledModel,
     SamplerSchedule,
-    fit_pooled,
-    pooled_curve,
 )
 from backend.planning import Mode
 from backend.planning.features import FeatureKind, feature_names
 from backend.services import scenes
 from backend.services import sessions as session_service
 from backend.services.errors import ConflictError, found
-from backend.services.runtime import runtime_of
+from backend.services.fits import PooledFit
+from backend.services.runtime import Runtime, runtime_of
 from backend.services.sessions.labelling import (
     check_enough_candidates,
     check_mission,
@@ -551,14 +554,47 @@ def invite(db: Session, study_id: str, annotators: Sequence[str]) -> list[Invita
     points = [c.points for c in repo.candidates(study.id)]
     out = []
     for annotator in annotators:
+        made, condition = _invite_one(db, study, conditions, points, annotator)
+        out.append(
+            InvitationView(
+                annotator=annotator,
+                session_id=made.id,
+                token=made.token,
+                url=f"/label?session={made.id}&token={made.token}",
+                condition=condition.name,
+            )
+        )
+    return out
+
+
+INVITE_ATTEMPTS = 50
+"""Reads of a study's invitations an invitation may take: each failed attempt means another
+request's invitation took the number meanwhile, so N requests at once need at most N."""
+
+
+def _invite_one(
+    db: Session,
+    study: StudyRow,
+    conditions: Sequence[StudyConditionRow],
+    points: Sequence[Any],
+    annotator: str,
+) -> tuple[Any, StudyConditionRow]:
+    """Make ``annotator``'s session and invitation: the next number, the condition with the
+    fewest annotators, both read again when another request's invitation came first."""
+    repo = StudyRepository(db)
+    for _ in range(INVITE_ATTEMPTS):
         invitations = repo.invitations(study.id)
+        if any(inv.annotator == annotator for inv in invitations):
+            raise ConflictError(
+                f"'{annotator}' was invited to study '{study.id}' by another request just now."
+            )
         load = Counter(inv.condition_id for inv in invitations)
         condition = min(conditions, key=lambda c: (load[c.id], c.index))
         number = 1 + max((inv.number for inv in invitations), default=-1)
         plan = repeat_plan(study.seed, number, study.target_answers, study.repeats)
 
         def attach(row: Any, condition: StudyConditionRow = condition, number: int = number,
-                   plan: list[list[int]] = plan, annotator: str = annotator) -> list[object]:  # fmt: skip
+                   plan: list[list[int]] = plan) -> list[object]:  # fmt: skip
             return [
                 InvitationRow(
                     study_id=study.id,
@@ -586,20 +622,15 @@ def invite(db: Session, study_id: str, annotators: Sequence[str]) -> list[Invita
                 attach=attach,
             )
         except IntegrityError:
+            # Another request's invitation took this number (or this annotator) meanwhile:
+            # the unique (study, number) and (study, annotator) refused ours; read again.
             db.rollback()
-            raise ConflictError(
-                f"'{annotator}' was invited to study '{study.id}' by another request just now."
-            ) from None
-        out.append(
-            InvitationView(
-                annotator=annotator,
-                session_id=made.id,
-                token=made.token,
-                url=f"/label?session={made.id}&token={made.token}",
-                condition=condition.name,
-            )
-        )
-    return out
+            continue
+        return made, condition
+    raise ConflictError(
+        f"Study '{study.id}' is taking many invitations at once; invite '{annotator}' again "
+        "in a second."
+    )
 
 
 # ---------------------------------------------------------------------- answers
@@ -635,8 +666,10 @@ def _annotator_answers(answers: Sequence[StudyAnswer]) -> list[AnnotatorAnswers]
     ]
 
 
-def _pooled(db: Session, study: StudyRow, answers: Sequence[StudyAnswer]) -> PooledModel:
-    """The pooled model of ``answers`` (cached by exactly these answers)."""
+def _pooled_fit(
+    db: Session, study: StudyRow, answers: Sequence[StudyAnswer]
+) -> tuple[Hashable, Callable[[], PooledFit]]:
+    """The key of the pooled model of ``answers`` (exactly these answers) and its fit's inputs."""
     annotators = _annotator_answers(answers)
     key = (
         "pooled",
@@ -646,18 +679,116 @@ def _pooled(db: Session, study: StudyRow, answers: Sequence[StudyAnswer]) -> Poo
             for a in annotators
         ),
     )
-    features = _features(db, study)
-    config = pooling_config(StudyRepository(db).conditions(study.id))
-    return runtime_of(db).studies.get_or_make(
-        key, lambda: fit_pooled(features, annotators, config, seed=study.seed, mode=study.mode)
+
+    def inputs() -> PooledFit:
+        return PooledFit(
+            kind="pooled",
+            features=_features(db, study),
+            config=pooling_config(StudyRepository(db).conditions(study.id)),
+            seed=study.seed,
+            mode=study.mode,
+            annotators=tuple(annotators),
+        )
+
+    return key, inputs
+
+
+def _pooled(db: Session, study: StudyRow, answers: Sequence[StudyAnswer]) -> PooledModel:
+    """The pooled model of ``answers``: cached, or fitted in the fit pool (waited for here)."""
+    key, inputs = _pooled_fit(db, study, answers)
+    return runtime_of(db).fits.model(key, inputs, (study.id, "pooled")).result()
+
+
+@dataclass(frozen=True)
+class PendingWeights:
+    """A study's pooled weights on their way: what they are fitted from, and the fit."""
+
+    study: StudyRow
+    answers: list[StudyAnswer]
+    fit: Future[PooledModel]
+
+
+def pending_weights(db: Session, study_id: str) -> PendingWeights:
+    """The fit of every answer stored now: done when cached, else running in the fit pool
+    (an answer started it) or started now, ahead of the background fits."""
+    study = get_study(db, study_id)
+    answers = _answers(db, study)
+    key, inputs = _pooled_fit(db, study, answers)
+    return PendingWeights(
+        study, answers, runtime_of(db).fits.model(key, inputs, (study.id, "pooled"))
     )
+
+
+@dataclass(frozen=True)
+class FitStatusView:
+    """Whether a study's pooled weights of every answer stored now are fitted yet."""
+
+    ready: bool = field(
+        metadata={"doc": "Fitted: GET .../weights answers at once (else when the fit ends)."}
+    )
+    n_answers: int = field(
+        metadata={"doc": "Informative answers stored now: the fit made or being made pools them."}
+    )
+    message: str | None = field(
+        metadata={"doc": "While not ready, what is going on, e.g. 'Updating the pooled weights "
+                  "to 241 answers...'."}
+    )  # fmt: skip
+
+
+def fit_status(db: Session, study_id: str) -> FitStatusView:
+    """Whether the pooled weights of every answer stored now are ready; when they are not
+    fitted nor being fitted (a restart), their fit is started in the background."""
+    study = get_study(db, study_id)
+    answers = _answers(db, study)
+    key, inputs = _pooled_fit(db, study, answers)
+    n = sum(1 for a in answers if a.answer.choice in CHOICE_CODES)
+    runtime = runtime_of(db)
+    if runtime.studies.get(key) is not None:
+        return FitStatusView(ready=True, n_answers=n, message=None)
+    runtime.fits.schedule(key, inputs, (study.id, "pooled"))
+    return FitStatusView(
+        ready=False,
+        n_answers=n,
+        message=f"Updating the pooled weights to {n} answer{'' if n == 1 else 's'}...",
+    )
+
+
+def answer_stored(db: Session, session_id: str) -> None:
+    """An answer of ``session_id`` was stored or taken back: if the session is a study's,
+    refit the study's pooled weights and its curve's newest points in the background."""
+    invitation = StudyRepository(db).invitation_of_session(session_id)
+    if invitation is None:
+        return
+    runtime = runtime_of(db)
+    study_id = invitation.study_id
+    runtime.fits.refresh(study_id, partial(refresh_fits, runtime, study_id))
+
+
+def refresh_fits(runtime: Runtime, study_id: str) -> None:
+    """Schedule the fits of a study's answers stored now (its weights, then the newest point
+    of each condition's curve), in a database session of its own."""
+    with runtime.session_factory() as db:
+        study = StudyRepository(db).get(study_id)
+        if study is None:
+            return  # deleted meanwhile
+        answers = _answers(db, study)
+        key, inputs = _pooled_fit(db, study, answers)
+        runtime.fits.schedule(key, inputs, (study.id, "pooled"))
+        for condition, points in _curve_plan(db, study, answers, None):
+            if points:
+                key, inputs = points[-1]
+                runtime.fits.schedule(key, inputs, (study.id, "curve", condition))
 
 
 def study_weights(db: Session, study_id: str) -> PooledWeightsView:
     """The pooled model of every annotator's answers, with each annotator's place in it."""
-    study = get_study(db, study_id)
-    answers = _answers(db, study)
-    model = _pooled(db, study, answers)
+    pending = pending_weights(db, study_id)
+    return weights_view(db, pending, pending.fit.result())
+
+
+def weights_view(db: Session, pending: PendingWeights, model: PooledModel) -> PooledWeightsView:
+    """The pooled weights view of ``pending``'s fit, ``model``."""
+    study, answers = pending.study, pending.answers
     names = list(study.features)
     repo = StudyRepository(db)
     conditions = {c.id: c.name for c in repo.conditions(study.id)}
@@ -815,25 +946,26 @@ points a condition at once after a restart), its mean within about half a per ce
 (cosine 0.995 on a simulated study of 8 annotators x 30 answers)."""
 
 
-def study_curve(db: Session, study_id: str, *, every: int | None = None) -> CurveView:
-    """The pooled model of each condition after every ``every`` of its answers (in the order
-    given) and after the last.
+CurvePoints = list[tuple[str, list[tuple[Hashable, Callable[[], PooledFit]]]]]
+"""Per condition (its name, in order), each curve point's key and its fit's inputs."""
+
+
+def _curve_plan(
+    db: Session, study: StudyRow, answers: Sequence[StudyAnswer], every: int | None
+) -> CurvePoints:
+    """Where each condition's curve has its points: after every ``every`` of its informative
+    answers (in the order given) and after the last.
 
     By default a point comes every 1/:data:`CURVE_POINTS` of the answers the
     condition's annotators are to give (their number times the target), so the
     points stay where they are as answers come in: each point is a fit of the
-    answers up to it, cached by exactly them, and a new answer costs one fit.
+    answers up to it, keyed by exactly them, and a new answer costs one fit.
     """
-    study = get_study(db, study_id)
-    answers = _answers(db, study)
-    names = list(study.features)
-    features = _features(db, study)
     repo = StudyRepository(db)
     conditions = repo.conditions(study.id)
     config = pooling_config(conditions)
     invited = Counter(inv.condition_id for inv in repo.invitations(study.id))
-    cache = runtime_of(db).studies
-    out: dict[str, list[CurvePointView]] = {}
+    out: CurvePoints = []
     for c in conditions:
         seq = [
             (
@@ -853,36 +985,62 @@ def study_curve(db: Session, study_id: str, *, every: int | None = None) -> Curv
         points = []
         for end in ends:
             upto = tuple(seq[:end])
-            model: PooledModel = cache.get_or_make(
-                ("curve", study.id, upto),
-                partial(_curve_point, features, upto, config, study),
-            )
-            points.append(
-                CurvePointView(
-                    n_answers=int(model.n_answers),
-                    mean=_named(names, model.mean),
-                    std=_named(names, model.std),
-                )
-            )
-        out[c.name] = points
-    return CurveView(
-        mode=study.mode,  # type: ignore[arg-type]  # stored from a Mode
-        features=names,
-        conditions=out,
+
+            def inputs(upto: tuple[tuple[str, int, int, int], ...] = upto) -> PooledFit:
+                return PooledFit(
+                    kind="curve", features=_features(db, study), config=config,
+                    seed=study.seed, mode=study.mode, upto=upto,
+                )  # fmt: skip
+
+            points.append((("curve", study.id, upto), inputs))
+        out.append((c.name, points))
+    return out
+
+
+@dataclass(frozen=True)
+class PendingCurve:
+    """A study's curve on its way: per condition, the fit of each of its points."""
+
+    study: StudyRow
+    fits: dict[str, list[Future[PooledModel]]]
+
+
+def pending_curve(db: Session, study_id: str, *, every: int | None = None) -> PendingCurve:
+    """The fits of the study's curve points (:func:`_curve_plan`): cached, running, or started."""
+    study = get_study(db, study_id)
+    fits = runtime_of(db).fits
+    return PendingCurve(
+        study,
+        {
+            name: [fits.model(key, inputs, (study.id, "curve", name)) for key, inputs in points]
+            for name, points in _curve_plan(db, study, _answers(db, study), every)
+        },
     )
 
 
-def _curve_point(
-    features: NDArray[np.float64],
-    upto: Sequence[tuple[str, int, int, int]],
-    config: LearnerConfig,
-    study: StudyRow,
-) -> PooledModel:
-    """The curve's point after the answers ``upto`` (:func:`pooled_curve`'s, with the lighter
-    :data:`CURVE_SCHEDULE`)."""
-    return pooled_curve(features, upto, config, seed=study.seed, every=len(upto), mode=study.mode)[
-        -1
-    ]
+def curve_view(pending: PendingCurve, models: Mapping[str, Sequence[PooledModel]]) -> CurveView:
+    """The curve of ``pending``'s fits, ``models`` (per condition, each point's)."""
+    names = list(pending.study.features)
+    return CurveView(
+        mode=pending.study.mode,  # type: ignore[arg-type]  # stored from a Mode
+        features=names,
+        conditions={
+            condition: [
+                CurvePointView(
+                    n_answers=int(m.n_answers), mean=_named(names, m.mean), std=_named(names, m.std)
+                )
+                for m in points
+            ]
+            for condition, points in models.items()
+        },
+    )
+
+
+def study_curve(db: Session, study_id: str, *, every: int | None = None) -> CurveView:
+    """The pooled model of each condition after every ``every`` of its answers (in the order
+    given) and after the last (:func:`_curve_plan`), waited for here."""
+    pending = pending_curve(db, study_id, every=every)
+    return curve_view(pending, {c: [f.result() for f in fs] for c, fs in pending.fits.items()})
 
 
 # ---------------------------------------------------------------------- deleting
@@ -897,6 +1055,9 @@ def delete_study(db: Session, study_id: str) -> None:
     for sid in session_ids:
         runtime.candidates.discard(sid)
         runtime.beliefs.forget(sid)
-    runtime.studies.discard_where(
-        lambda k: isinstance(k, tuple) and len(k) > 1 and k[1] == study_id
-    )
+
+    def of_study(k: Hashable) -> bool:
+        return isinstance(k, tuple) and len(k) > 1 and k[1] == study_id
+
+    runtime.fits.forget(of_study)
+    runtime.studies.discard_where(of_study)

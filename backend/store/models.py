@@ -341,7 +341,10 @@ class InvitationRow(Base):
     """An annotator invited to a study: the one session made for them, and its condition."""
 
     __tablename__ = "invitations"
-    __table_args__ = (UniqueConstraint("study_id", "annotator"),)
+    __table_args__ = (
+        UniqueConstraint("study_id", "annotator"),
+        UniqueConstraint("study_id", "number"),  # two requests at once cannot take one number
+    )
 
     id: Mapped[str] = mapped_column(ID, primary_key=True, default=new_id)
     study_id: Mapped[str] = mapped_column(ForeignKey("studies.id", ondelete="CASCADE"), index=True)
@@ -351,7 +354,7 @@ class InvitationRow(Base):
     )
     condition_id: Mapped[str] = mapped_column(ForeignKey("study_conditions.id", ondelete="CASCADE"))
     number: Mapped[int]
-    """0-based order of invitation within the study (it seeds the session)."""
+    """0-based order of invitation within the study (it seeds the session); unique in it."""
     repeat_plan: Mapped[list[Any]]
     """[[position, source], ...]: the query at ``position`` asks the pair of the query at
     ``source`` again, sides mirrored."""

@@ -18,6 +18,8 @@ router = APIRouter(prefix="/metrics", tags=["health"])
     responses={200: {"content": {metrics.CONTENT_TYPE: {}}}},
 )
 def metrics_text(runtime: RuntimeDep) -> PlainTextResponse:
-    """Requests by route and status, latencies, belief steps, speculation, the belief queue."""
+    """Requests by route and status, latencies, belief steps, speculation, the belief queue, the study fits."""
     metrics.BELIEF_QUEUE.set(runtime.beliefs.queue_depth())
+    fits = runtime.fits.state()
+    metrics.STUDY_FIT_QUEUE.set(fits.running + fits.queued)
     return PlainTextResponse(metrics.render(metrics.SERVICE), media_type=metrics.CONTENT_TYPE)

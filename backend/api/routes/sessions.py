@@ -19,7 +19,7 @@ from backend.api.schemas.sessions import (
     SessionWeightsPublic,
     UndoPublic,
 )
-from backend.services import sessions
+from backend.services import sessions, studies
 from backend.services.errors import ForbiddenError
 from backend.services.sessions.views import (
     AnswerView,
@@ -132,7 +132,9 @@ def post_answer(
 ) -> AnswerView:
     sessions.check_session_token(sessions.get_session(db, session_id), token)
     out, created = sessions.answer_query(db, session_id, query_id=body.query_id, choice=body.choice)
-    if not created:
+    if created:
+        studies.answer_stored(db, session_id)  # a study's fits start now, not on the next read
+    else:
         response.status_code = 200
     return out
 
@@ -145,7 +147,9 @@ def post_answer(
 )
 def undo_answer(session_id: str, db: DbDep, token: SessionTokenDep) -> UndoView:
     sessions.check_session_token(sessions.get_session(db, session_id), token)
-    return sessions.undo_last_answer(db, session_id)
+    undone = sessions.undo_last_answer(db, session_id)
+    studies.answer_stored(db, session_id)
+    return undone
 
 
 @router.get(

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import asyncio
 from typing import Annotated
 
 from fastapi import APIRouter, Query, Response
+from fastapi.concurrency import run_in_threadpool
 
 from backend.api.deps import AdminDep, DbDep
 from backend.api.schemas.common import error_responses
@@ -12,6 +14,7 @@ from backend.api.schemas.public import list_of
 from backend.api.schemas.studies import (
     AgreementPublic,
     CurvePublic,
+    FitStatusPublic,
     InvitationCreate,
     InvitationPublic,
     PooledWeightsPublic,
@@ -24,6 +27,7 @@ from backend.services.studies import (
     CSV_COLUMNS,
     AgreementView,
     CurveView,
+    FitStatusView,
     InvitationView,
     PooledWeightsView,
     StudyExportView,
@@ -111,8 +115,24 @@ def invite(
     summary="The pooled model of every annotator's answers, with each one's reliability (admin)",
     responses=error_responses(401, 404),
 )
-def get_weights(study_id: str, db: DbDep, _admin: AdminDep) -> PooledWeightsView:
-    return studies.study_weights(db, study_id)
+async def get_weights(study_id: str, db: DbDep, _admin: AdminDep) -> PooledWeightsView:
+    # The fit runs in the fit pool; this request awaits it holding neither the event loop
+    # nor a worker thread (the database is read in the thread pool, as a plain route does).
+    pending = await run_in_threadpool(studies.pending_weights, db, study_id)
+    model = await asyncio.wrap_future(pending.fit)
+    return await run_in_threadpool(studies.weights_view, db, pending, model)
+
+
+@router.get(
+    "/{study_id}/weights/status",
+    response_model=FitStatusPublic,
+    summary="Whether the pooled weights of every answer are fitted yet (admin)",
+    description="Answers at once. While a fit of the answers stored now runs, `ready` is false "
+    "and `message` says so; GET .../weights then answers when it ends.",
+    responses=error_responses(401, 404),
+)
+def get_weights_status(study_id: str, db: DbDep, _admin: AdminDep) -> FitStatusView:
+    return studies.fit_status(db, study_id)
 
 
 @router.get(
@@ -131,7 +151,7 @@ def get_agreement(study_id: str, db: DbDep, _admin: AdminDep) -> AgreementView:
     summary="The pooled model's weights over answers, per condition (admin)",
     responses=error_responses(401, 404),
 )
-def get_curve(
+async def get_curve(
     study_id: str,
     db: DbDep,
     _admin: AdminDep,
@@ -145,7 +165,12 @@ def get_curve(
         ),
     ] = None,
 ) -> CurveView:
-    return studies.study_curve(db, study_id, every=every)
+    pending = await run_in_threadpool(studies.pending_curve, db, study_id, every=every)
+    models = {
+        condition: list(await asyncio.gather(*(asyncio.wrap_future(f) for f in fits)))
+        for condition, fits in pending.fits.items()
+    }
+    return studies.curve_view(pending, models)
 
 
 @router.get(

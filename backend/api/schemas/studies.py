@@ -30,6 +30,7 @@ from backend.services.studies import (
     ConditionView,
     CurvePointView,
     CurveView,
+    FitStatusView,
     InvitationView,
     PairAgreementView,
     PooledWeightsView,
@@ -217,6 +218,15 @@ InvitationPublic = public_model(
 AnnotatorWeightsPublic = public_model(AnnotatorWeightsView, name="AnnotatorWeightsPublic")
 PooledWeightsPublic = public_model(
     PooledWeightsView, name="PooledWeightsPublic", examples=[_WEIGHTS]
+)
+FitStatusPublic = public_model(
+    FitStatusView,
+    name="FitStatusPublic",
+    examples=[
+        FitStatusView(
+            ready=False, n_answers=241, message="Updating the pooled weights to 241 answers..."
+        )
+    ],
 )
 PairAgreementPublic = public_model(PairAgreementView, name="PairAgreementPublic")
 AgreementPublic = public_model(

@@ -1,0 +1,293 @@
+"""Studies' pooled fits off the request path: a small bounded pool that coalesces.
+
+A study's pooled model (:func:`backend.learning.pooled.fit_pooled`) takes about a
+second for 8 annotators x 30 answers, more with more answers: run in a request,
+it would hold a request worker that long, and a busy study would make the
+dashboard's next load pay for a fresh fit. So every fit runs here, on
+``workers`` processes of its own (0: one thread of this process, for tests and
+small tools), and an answer to a study's session schedules its study's fits at
+once (:func:`backend.services.studies.answer_stored`), so that the dashboard's
+next load finds them ready, or running and nearly done.
+
+- A fit is keyed by exactly what it is computed from (a study's answers), so the
+  same answers are fitted once; its result goes into the runtime's study cache.
+- A request asking for a fit gets the running one's future, or its own fit
+  ahead of every background one; it awaits it without holding the event loop.
+- A background fit of a newer answer set supersedes a queued (not yet started)
+  background fit of the same study and kind, which nobody asked for: a burst of
+  answers costs the fit running now and one more, never one per answer.
+- The queue is bounded by the studies and kinds waiting, one fit each, plus the
+  fits requests wait for.
+
+Fits are deterministic (the study's seed), so which process or thread ran one
+does not change its numbers.
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import threading
+import time
+from collections.abc import Callable, Hashable, Sequence
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+
+from backend.learning.config import LearnerConfig
+from backend.learning.pooled import AnnotatorAnswers, PooledModel, fit_pooled, pooled_curve
+from backend.lru import LruCache
+from backend.services import metrics
+
+log = logging.getLogger(__name__)
+
+FitKind = Literal["pooled", "curve"]
+"""A study's weights (every answer), or one point of its learning curve."""
+
+
+@dataclass(frozen=True, eq=False)
+class PooledFit:
+    """One fit, as it crosses into a worker process: everything it is computed from.
+
+    ``annotators`` for the study's weights (:func:`fit_pooled` with each annotator's
+    own posterior), or ``upto`` for a curve point (:func:`pooled_curve`'s last point
+    over these answers in time order). Deterministic from these fields alone.
+    """
+
+    kind: FitKind
+    features: NDArray[np.float64]
+    """(K, G) the study's shared candidates' features."""
+    config: LearnerConfig
+    seed: int
+    mode: str
+    annotators: tuple[AnnotatorAnswers, ...] = ()
+    upto: tuple[tuple[str, int, int, int], ...] = ()
+    """(annotator, a, b, choice code) in the order given: a curve point's answers."""
+
+    @property
+    def n_answers(self) -> int:
+        """The informative answers the fit pools."""
+        if self.kind == "curve":
+            return len(self.upto)
+        return sum(a.n for a in self.annotators)
+
+    def run(self) -> PooledModel:
+        if self.kind == "curve":
+            return pooled_curve(
+                self.features, self.upto, self.config, seed=self.seed, every=len(self.upto),
+                mode=self.mode,
+            )[-1]  # fmt: skip
+        return fit_pooled(
+            self.features, list(self.annotators), self.config, seed=self.seed, mode=self.mode
+        )
+
+
+def run_fit(fit: PooledFit) -> tuple[PooledModel, float]:
+    """The fit's model and the CPU seconds it took (in the process that ran it)."""
+    began = time.process_time()
+    model = fit.run()
+    return model, time.process_time() - began
+
+
+@dataclass(eq=False)
+class _Job:
+    key: Hashable
+    fit: PooledFit
+    group: Hashable
+    """(study id, kind[, condition]): a newer background job of a group supersedes a queued one."""
+    wanted: bool
+    """A request waits for it: it goes first and is never superseded."""
+    future: Future[PooledModel] = field(default_factory=Future)
+    began: float = 0.0
+
+
+@dataclass(frozen=True)
+class FitState:
+    """Where the fits of one process stand now."""
+
+    running: int
+    queued: int
+    done: int
+    """Fits finished since the process started."""
+
+
+class FitPool:
+    """Pooled fits on ``workers`` processes (0: one thread here), results kept in ``cache``."""
+
+    def __init__(self, workers: int, cache: LruCache[Hashable, Any]) -> None:
+        self.workers = max(0, int(workers))
+        self.cache = cache
+        self._lock = threading.Lock()
+        self._executor: Executor | None = None
+        self._queue: list[_Job] = []
+        self._running: dict[Hashable, _Job] = {}
+        self._done = 0
+        self._closed = False
+        self._refreshing: set[Hashable] = set()
+        self._refresher: ThreadPoolExecutor | None = None
+
+    # ------------------------------------------------------------------ asking
+    def model(
+        self, key: Hashable, fit: Callable[[], PooledFit], group: Hashable
+    ) -> Future[PooledModel]:
+        """The fit of ``key``: done when cached, else the running or queued one, else a new one
+        ahead of the background fits (``fit()`` makes its inputs only then)."""
+        return self._ask(key, fit, group, wanted=True)
+
+    def schedule(self, key: Hashable, fit: Callable[[], PooledFit], group: Hashable) -> None:
+        """Fit ``key`` in the background unless it is cached, running or queued; a queued
+        background fit of the same ``group`` (older answers nobody asked for) is dropped."""
+        self._ask(key, fit, group, wanted=False)
+
+    def _ask(
+        self, key: Hashable, fit: Callable[[], PooledFit], group: Hashable, *, wanted: bool
+    ) -> Future[PooledModel]:
+        with self._lock:
+            job = self._find(key)
+            if job is not None:
+                if wanted and not job.wanted:
+                    job.wanted = True
+                    self._queue.sort(key=lambda j: not j.wanted)  # stable: asked ones first
+                return job.future
+            cached = self.cache.get(key)  # a fit is cached before it leaves ``_running``
+        if cached is not None:
+            return _done(cached)
+        job = _Job(key, fit(), group, wanted)  # its inputs are made outside the lock
+        with self._lock:
+            same = self._find(key)
+            if same is not None:
+                return same.future
+            cached = self.cache.get(key)
+            if cached is not None:
+                return _done(cached)
+            if self._closed:
+                job.future.cancel()
+                return job.future
+            if not wanted:
+                stale = [j for j in self._queue if j.group == group and not j.wanted]
+                for old in stale:
+                    self._queue.remove(old)
+                    old.future.cancel()
+            self._queue.append(job)
+            self._queue.sort(key=lambda j: not j.wanted)
+        self._dispatch()
+        return job.future
+
+    def refresh(self, group: Hashable, work: Callable[[], None]) -> None:
+        """Run ``work`` (which reads a study's answers and schedules its fits) on this pool's
+        background thread, unless a refresh of ``group`` is waiting there already: it will
+        read the answers when it starts, the newest ones included."""
+        with self._lock:
+            if self._closed or group in self._refreshing:
+                return
+            self._refreshing.add(group)
+            if self._refresher is None:
+                self._refresher = ThreadPoolExecutor(1, thread_name_prefix="study-refresh")
+            refresher = self._refresher
+        refresher.submit(self._refresh_once, group, work)
+
+    def _refresh_once(self, group: Hashable, work: Callable[[], None]) -> None:
+        with self._lock:
+            self._refreshing.discard(group)  # from now on, a newer answer asks again
+        try:
+            work()
+        except Exception:  # a background refresh has no request to fail: the next ask refits
+            log.exception("Scheduling the fits of %r failed", group)
+
+    # ------------------------------------------------------------------ running
+    def _find(self, key: Hashable) -> _Job | None:
+        """The running or queued job of ``key`` (under the lock)."""
+        return self._running.get(key) or next((j for j in self._queue if j.key == key), None)
+
+    def _started(self) -> Executor:
+        if self._executor is None:
+            if self.workers == 0:
+                self._executor = ThreadPoolExecutor(1, thread_name_prefix="study-fit")
+            else:
+                # Spawned, as the belief workers are: no copy of this process's threads or locks.
+                self._executor = ProcessPoolExecutor(
+                    self.workers, mp_context=multiprocessing.get_context("spawn")
+                )
+        return self._executor
+
+    def _dispatch(self) -> None:
+        """Start queued jobs while fewer than the pool's width run."""
+        width = max(1, self.workers)
+        while True:
+            with self._lock:
+                if self._closed or not self._queue or len(self._running) >= width:
+                    return
+                job = self._queue.pop(0)
+                if not job.future.set_running_or_notify_cancel():
+                    continue
+                self._running[job.key] = job
+                job.began = time.monotonic()
+                executor = self._started()
+            try:
+                inner = executor.submit(run_fit, job.fit)
+            except RuntimeError as exc:  # shut down meanwhile
+                self._finish(job, None, exc)
+                return
+            inner.add_done_callback(lambda f, job=job: self._collect(job, f))
+
+    def _collect(self, job: _Job, inner: Future[tuple[PooledModel, float]]) -> None:
+        try:
+            model, cpu = inner.result()
+        except BaseException as exc:  # the asking request re-raises it
+            self._finish(job, None, exc)
+        else:
+            self.cache.put(job.key, model)
+            metrics.STUDY_FITS.inc(kind=job.fit.kind)
+            metrics.STUDY_FIT_SECONDS.observe(time.monotonic() - job.began, kind=job.fit.kind)
+            metrics.STUDY_FIT_CPU_SECONDS.inc(cpu, kind=job.fit.kind)
+            self._finish(job, model, None)
+        self._dispatch()
+
+    def _finish(self, job: _Job, model: PooledModel | None, exc: BaseException | None) -> None:
+        with self._lock:
+            self._running.pop(job.key, None)
+            self._done += exc is None
+        if exc is None:
+            job.future.set_result(model)  # type: ignore[arg-type]  # set when exc is None
+        else:
+            job.future.set_exception(exc)
+
+    # ------------------------------------------------------------------ state
+    def state(self) -> FitState:
+        with self._lock:
+            return FitState(running=len(self._running), queued=len(self._queue), done=self._done)
+
+    def busy(self, keys: Sequence[Hashable]) -> bool:
+        """Whether any of ``keys`` is running or queued."""
+        with self._lock:
+            return any(k in self._running for k in keys) or any(j.key in keys for j in self._queue)
+
+    def forget(self, predicate: Callable[[Hashable], bool]) -> None:
+        """Drop queued background fits whose key ``predicate`` picks (a deleted study's)."""
+        with self._lock:
+            dropped = [j for j in self._queue if predicate(j.key) and not j.wanted]
+            for job in dropped:
+                self._queue.remove(job)
+                job.future.cancel()
+
+    def shutdown(self) -> None:
+        with self._lock:
+            self._closed = True
+            queued, self._queue = self._queue, []
+            executor, self._executor = self._executor, None
+            refresher, self._refresher = self._refresher, None
+        for job in queued:
+            job.future.cancel()
+        if refresher is not None:
+            refresher.shutdown(wait=True, cancel_futures=True)
+        if executor is not None:
+            executor.shutdown(wait=True, cancel_futures=True)
+
+
+def _done(model: PooledModel) -> Future[PooledModel]:
+    future: Future[PooledModel] = Future()
+    future.set_result(model)
+    return future
