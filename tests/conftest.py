@@ -119,6 +119,32 @@ POSTGRES_SERVER = "postgresql+psycopg://postgres@127.0.0.1:5432/test"
 """The local PostgreSQL server the database tests use (trust auth)."""
 
 
+def random_pooled_fit(annotators: int, answers: int, seed: int = 0) -> Any:
+    """A real study fit (``backend.services.fits.PooledFit``) of random annotators over 15
+    candidates: 10 x 40 answers take seconds, 2 x 4 a fraction of one."""
+    from backend.learning.config import LearnerConfig  # test-only: the fit types, when used
+    from backend.learning.pooled import AnnotatorAnswers
+    from backend.services.fits import PooledFit
+
+    rng = np.random.default_rng(seed)
+    features = rng.normal(size=(15, 6))
+    pool = tuple(
+        AnnotatorAnswers(
+            f"a{j}",
+            np.array([rng.choice(15, 2, replace=False) for _ in range(answers)]),
+            rng.integers(0, 2, answers),
+        )
+        for j in range(annotators)
+    )
+    return PooledFit("pooled", features, LearnerConfig.default(), seed, "traversability", pool)
+
+
+@pytest.fixture(scope="session")
+def pooled_fit_of() -> Callable[..., Any]:
+    """``random_pooled_fit``: a real study fit of random annotators (annotators, answers, seed)."""
+    return random_pooled_fit
+
+
 @pytest.fixture(scope="session")
 def postgres_schema_factory() -> Any:
     """Make URLs whose connections live in a fresh PostgreSQL schema; all dropped at the end.

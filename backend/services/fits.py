@@ -137,10 +137,13 @@ class FitPool:
         ahead of the background fits (``fit()`` makes its inputs only then)."""
         return self._ask(key, fit, group, wanted=True)
 
-    def schedule(self, key: Hashable, fit: Callable[[], PooledFit], group: Hashable) -> None:
+    def schedule(
+        self, key: Hashable, fit: Callable[[], PooledFit], group: Hashable
+    ) -> Future[PooledModel]:
         """Fit ``key`` in the background unless it is cached, running or queued; a queued
-        background fit of the same ``group`` (older answers nobody asked for) is dropped."""
-        self._ask(key, fit, group, wanted=False)
+        background fit of the same ``group`` (older answers nobody asked for) is dropped
+        (its future cancelled)."""
+        return self._ask(key, fit, group, wanted=False)
 
     def _ask(
         self, key: Hashable, fit: Callable[[], PooledFit], group: Hashable, *, wanted: bool

@@ -18,14 +18,11 @@ from dataclasses import dataclass
 from typing import Any
 
 import httpx
-import numpy as np
 import pytest
 import uvicorn
 
 from backend.app import create_app
 from backend.config import Settings
-from backend.learning.config import LearnerConfig
-from backend.learning.pooled import AnnotatorAnswers
 from backend.services.fits import PooledFit
 from backend.services.runtime import Runtime
 
@@ -122,21 +119,6 @@ def server(
         thread.join(timeout=60)
 
 
-def long_fit(annotators: int = 10, answers: int = 40) -> PooledFit:
-    """A real pooled fit of many answers (seconds): random annotators over 15 candidates."""
-    rng = np.random.default_rng(0)
-    features = rng.normal(size=(15, 6))
-    pool = tuple(
-        AnnotatorAnswers(
-            f"a{j}",
-            np.array([rng.choice(15, 2, replace=False) for _ in range(answers)]),
-            rng.integers(0, 2, answers),
-        )
-        for j in range(annotators)
-    )
-    return PooledFit("pooled", features, LearnerConfig.default(), 0, "traversability", pool)
-
-
 # ---------------------------------------------------------------------- fits
 def test_an_answer_makes_its_studys_fits_ready_without_a_request(server: Server) -> None:
     with server.client() as api:
@@ -160,14 +142,16 @@ def test_an_answer_makes_its_studys_fits_ready_without_a_request(server: Server)
 
 
 def test_requests_are_served_while_a_long_fit_runs_and_weights_await_theirs(
-    server: Server,
+    server: Server, pooled_fit_of: Callable[..., PooledFit]
 ) -> None:
     with server.client() as api:
         study = server.study(api, "busy")
         (ann,) = server.invite(api, study, "ann")
         server.idle()
         # The one fit worker is taken by a fit of 400 answers: this study's fits wait behind it.
-        occupied = server.runtime.fits.model(("long", study["id"]), long_fit, ("long",))
+        occupied = server.runtime.fits.model(
+            ("long", study["id"]), lambda: pooled_fit_of(10, 40), ("long",)
+        )
         server.label(api, ann, 4)
         status = api.get(f"/api/studies/{study['id']}/weights/status", headers=server.admin)
         assert status.status_code == 200

@@ -1,0 +1,88 @@
+"""The fit pool: one fit per answer set, a request's fit first, older background fits dropped."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Callable, Hashable
+from concurrent.futures import Future
+from typing import Any
+
+import numpy as np
+
+from backend.learning.pooled import PooledModel
+from backend.lru import LruCache
+from backend.services.fits import FitPool, PooledFit
+
+
+def _order(futures: dict[str, Future[PooledModel]]) -> tuple[list[str], threading.Event]:
+    """The names of ``futures`` in the order they finish, and an event set when all have."""
+    finished: list[str] = []
+    all_done = threading.Event()
+
+    def note(name: str) -> None:
+        finished.append(name)
+        if len(finished) == len(futures):
+            all_done.set()
+
+    for name, future in futures.items():
+        future.add_done_callback(lambda _f, name=name: note(name))
+    return finished, all_done
+
+
+def test_a_request_goes_before_background_fits_and_a_newer_one_supersedes_a_queued_one(
+    pooled_fit_of: Callable[..., PooledFit],
+) -> None:
+    cache: LruCache[Hashable, Any] = LruCache(16)
+    pool = FitPool(0, cache)
+    try:
+        busy = pool.model(("busy",), lambda: pooled_fit_of(6, 20), ("busy",))
+        older = pool.schedule(("s", 1), lambda: pooled_fit_of(2, 3, seed=1), ("study", "pooled"))
+        assert pool.state().queued == 1
+        newer = pool.schedule(("s", 2), lambda: pooled_fit_of(2, 4, seed=2), ("study", "pooled"))
+        assert older.cancelled() and pool.state().queued == 1
+        other = pool.schedule(("t", 1), lambda: pooled_fit_of(2, 3, seed=3), ("other", "pooled"))
+        asked = pool.model(("u", 1), lambda: pooled_fit_of(2, 2, seed=4), ("third", "pooled"))
+        # Asking for a queued background fit takes that fit (and moves it ahead), no second one.
+        assert (
+            pool.model(("t", 1), lambda: pooled_fit_of(2, 3, seed=3), ("other", "pooled")) is other
+        )
+        finished, all_done = _order({"busy": busy, "newer": newer, "other": other, "asked": asked})
+        assert all_done.wait(300)
+        assert finished == ["busy", "asked", "other", "newer"]  # asked ones first, in turn
+        assert pool.state().done == 4
+        # The same numbers as the fit run here, and kept: asking again fits nothing.
+        direct = pooled_fit_of(2, 4, seed=2).run()
+        np.testing.assert_array_equal(newer.result().mean, direct.mean)
+        again = pool.model(("s", 2), lambda: pooled_fit_of(2, 4, seed=2), ("study", "pooled"))
+        assert again.done() and again.result() is newer.result() and pool.state().done == 4
+    finally:
+        pool.shutdown()
+
+
+def test_a_refresh_waiting_already_is_not_queued_twice() -> None:
+    pool = FitPool(0, LruCache(4))
+    started, gate, runs = threading.Event(), threading.Event(), []
+    last = threading.Event()
+
+    def refresh(n: int) -> None:
+        started.set()
+        gate.wait(60)
+        runs.append(n)
+        if n == 4:
+            last.set()
+
+    try:
+        pool.refresh("study", lambda: refresh(1))  # running: waits at the gate
+        assert started.wait(60)
+        pool.refresh("study", lambda: refresh(2))  # waits behind it
+        pool.refresh("study", lambda: refresh(3))  # the waiting one will read the newest answers
+        gate.set()
+        deadline = time.monotonic() + 60
+        while len(runs) < 2 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        pool.refresh("study", lambda: refresh(4))  # after the second ended: queued anew
+        assert last.wait(60)
+    finally:
+        pool.shutdown()
+    assert runs == [1, 2, 4]
