@@ -263,6 +263,7 @@ def _labels_at(world, bounds, lonlat):
     return world.labels[cells[:, 0], cells[:, 1]]
 
 
+@pytest.mark.slow  # imports the whole extract at 1 m
 def test_toolonlahti_cut_by_the_edge_is_water(helsinki, helsinki_pbf, helsinki_bounds):
     """The bay's shore enters through the extract's north edge and leaves through its west one.
 
@@ -291,6 +292,7 @@ def test_toolonlahti_cut_by_the_edge_is_water(helsinki, helsinki_pbf, helsinki_b
     assert labels.size > 8000 and share >= 0.8, f"{share:.0%} of Töölönlahti's cells are water"
 
 
+@pytest.mark.slow  # imports the whole extract at 1 m
 def test_helsinki_coastline_has_the_sea_on_its_right(helsinki, helsinki_pbf, helsinki_bounds):
     import osmium
 
