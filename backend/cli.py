@@ -132,14 +132,18 @@ def _world_info(ns: argparse.Namespace) -> None:
         help="stretch the DEM over the map instead of placing it by its coordinates",
     ),
     arg("--rules", default=None, help="YAML tag rules in place of the defaults (docs/osm.md)"),
-    arg("--background", default="grass", help="the class of cells no rule covers"),
+    arg(
+        "--background",
+        default=None,
+        help="the class of cells outside every area a rule covers (default: paved; docs/osm.md)",
+    ),
     arg("--out", required=True, help="output .npz path"),
     arg("--png", default=None, help="also render the map to this PNG"),
 )
 def _import_osm(ns: argparse.Namespace) -> None:
     # Loaded by this command alone (see the module docstring).
     from backend.world.formats import save_npz
-    from backend.world.osm import DEFAULT_RULES, import_osm
+    from backend.world.osm import BACKGROUND, DEFAULT_RULES, import_osm
 
     world = import_osm(
         ns.file,
@@ -148,7 +152,7 @@ def _import_osm(ns: argparse.Namespace) -> None:
         dem=ns.dem,
         dem_stretch=ns.dem_stretch,
         rules=ns.rules or DEFAULT_RULES,
-        background=ns.background,
+        background=ns.background or BACKGROUND,
     )
     save_npz(world, ns.out)
     shares = sorted(world.class_shares().items(), key=lambda kv: -kv[1])

@@ -98,7 +98,8 @@ LEARNERS: tuple[str, ...] = ("default", "thesis")
 
 # What a careful expert of the flooded-grounds world values, before each seed's
 # own variation: roads and sidewalks are fast, water and rock are slow; buildings,
-# walls and trees hide best, open ground hides nothing. Groups not listed get 0.
+# walls and trees hide best, open ground hides nothing; railway tracks (real maps
+# only) are slow to cross and hide nothing. Groups not listed get 0.
 BASE_TRAVERSABILITY: dict[str, float] = {
     "tree_bush": -0.5,
     "building_sidewalk_wall_fence": 0.4,
@@ -107,6 +108,7 @@ BASE_TRAVERSABILITY: dict[str, float] = {
     "rock": -0.6,
     "grass": 0.3,
     "road": 1.0,
+    "rail": -0.4,
 }
 BASE_CONCEALMENT: dict[str, float] = {
     "tree_bush": 0.8,
@@ -116,6 +118,7 @@ BASE_CONCEALMENT: dict[str, float] = {
     "rock": 0.5,
     "grass": 0.05,
     "road": 0.0,
+    "rail": 0.0,
 }
 
 THESIS_REFERENCE: dict[str, Any] = {

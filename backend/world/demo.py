@@ -54,7 +54,13 @@ from backend.world.canvas import (
     smooth_noise,
     smoothstep,
 )
-from backend.world.classes import DEFAULT_CLASSES, DEFAULT_GROUPS, DEFAULT_LETHAL, THESIS_CLASSES
+from backend.world.classes import (
+    DEFAULT_CLASSES,
+    DEFAULT_GROUPS,
+    DEFAULT_LETHAL,
+    THESIS_CLASSES,
+    present_groups,
+)
 from backend.world.model import World
 from backend.world.town import CentreLine, Town
 
@@ -85,14 +91,16 @@ def demo_world(seed: int = 0, size: int = 256, resolution: float = 1.0) -> World
     Returns
     -------
     World
-        ``DEFAULT_CLASSES`` (the 25 thesis classes and ``road``), every one of
-        the 25 present, ``DEFAULT_GROUPS`` and ``DEFAULT_LETHAL``, origin (0, 0).
+        ``DEFAULT_CLASSES`` (the 25 thesis classes, then ``road`` and the
+        classes of real maps), every one of the 25 present, the
+        ``DEFAULT_GROUPS`` it has cells of (all but ``rail``) and
+        ``DEFAULT_LETHAL``, origin (0, 0).
 
     Examples
     --------
     >>> w = demo_world(seed=0, size=64)
     >>> w.shape, len(w.classes)
-    ((64, 64), 26)
+    ((64, 64), 29)
     """
     if isinstance(size, bool) or not isinstance(size, int | np.integer):
         raise ValueError(f"The demo world size must be an integer number of cells; got {size!r}.")
@@ -145,7 +153,7 @@ class _Builder:
             labels=labels,
             elevation=elevation,
             object_height=height,
-            groups=DEFAULT_GROUPS,
+            groups=present_groups(DEFAULT_GROUPS, DEFAULT_CLASSES, labels),
             lethal=DEFAULT_LETHAL,
             resolution=resolution,
             origin=(0.0, 0.0),

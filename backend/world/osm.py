@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -32,7 +32,7 @@ from numpy.typing import NDArray
 from PIL import Image, ImageDraw
 from scipy import ndimage
 
-from backend.world.classes import DEFAULT_CLASSES, DEFAULT_GROUPS, DEFAULT_LETHAL
+from backend.world.classes import DEFAULT_CLASSES, DEFAULT_GROUPS, DEFAULT_LETHAL, present_groups
 from backend.world.grid import Grid
 from backend.world.model import World
 
@@ -66,6 +66,8 @@ class TagRule:
     """OSM objects of ``geometry`` whose tags all match ``tags`` become class ``cls``.
 
     ``tags`` maps a key to the accepted values, or to ``None`` for any value.
+    ``unless`` maps a key to values that rule the object out (``None``: any
+    value of that key does), e.g. a railway in a tunnel is not on the ground.
     ``width`` is a line's width or a point's diameter in metres (a ``width``
     tag on the object wins for lines). ``height`` overrides the class's default
     object height.
@@ -77,26 +79,74 @@ class TagRule:
     priority: int = 0
     width: float = 0.0
     height: float | None = None
+    unless: Mapping[str, tuple[str, ...] | None] = field(default_factory=dict)
 
     def matches(self, tags: Mapping[str, str]) -> bool:
         for key, values in self.tags.items():
             value = tags.get(key)
             if value is None or (values is not None and value not in values):
                 return False
+        for key, values in self.unless.items():
+            value = tags.get(key)
+            if value is not None and (values is None or value in values):
+                return False
         return True
 
 
 def _rule(spec: str, cls: str, geometry: Geometry, priority: int, width: float = 0.0) -> TagRule:
-    """``"key=a|b,key2"`` -> a rule (``key`` alone: any value)."""
-    tags: dict[str, tuple[str, ...] | None] = {}
-    for part in spec.split(","):
-        key, _, values = part.partition("=")
-        tags[key.strip()] = tuple(v.strip() for v in values.split("|")) if values else None
-    return TagRule(tags=tags, cls=cls, geometry=geometry, priority=priority, width=width)
+    """``"key=a|b,key2,key3!=c|d,!key4"`` -> a rule.
 
+    ``key`` alone: any value; ``key!=c|d``: not when the object's ``key`` is
+    ``c`` or ``d``; ``!key``: not when the object has ``key`` at all.
+    """
+    tags: dict[str, tuple[str, ...] | None] = {}
+    unless: dict[str, tuple[str, ...] | None] = {}
+    for part in spec.split(","):
+        part = part.strip()
+        if part.startswith("!"):
+            unless[part[1:].strip()] = None
+            continue
+        key, sep, values = part.partition("!=") if "!=" in part else part.partition("=")
+        parsed = tuple(v.strip() for v in values.split("|")) if values else None
+        (unless if sep == "!=" else tags)[key.strip()] = parsed
+    if not tags:
+        raise ValueError(f"The tags '{spec}' accept nothing: give at least one key=value or key.")
+    return TagRule(
+        tags=tags, cls=cls, geometry=geometry, priority=priority, width=width, unless=unless
+    )
+
+
+# Ways under the ground or under a roof: a tunnel, a covered way, a negative layer.
+UNDERGROUND = (
+    "tunnel!=yes|building_passage|culvert|avalanche_protector|flooded,"
+    "covered!=yes,location!=underground|indoor,layer!=-1|-2|-3|-4|-5"
+)
+# Tracks on the ground (not abandoned or razed: nothing is left of those).
+RAILWAYS = "railway=rail|light_rail|subway|narrow_gauge|monorail|funicular|preserved|disused"
+
+# What the unbuilt ground of a land use is: town land is paved (yards, courtyards,
+# forecourts), work land gravel or bare ground, green land use grass.
+PAVED_LANDUSE = (
+    "residential|commercial|retail|civic|civil|institutional|education|religious|garages"
+)
+GRAVEL_LANDUSE = (
+    "industrial|construction|brownfield|railway|port|depot|quarry|landfill|farmyard|military"
+)
+GREEN_LANDUSE = "cemetery|allotments|orchard|farmland|flowerbed|plant_nursery|vineyard|greenfield"
+# The grounds of schools, hospitals, churches and offices of state: yards, paved.
+PAVED_GROUNDS = (
+    "school|university|college|kindergarten|hospital|clinic|place_of_worship|townhall|"
+    "courthouse|library|theatre|fire_station|police|marketplace"
+)
 
 # Lowest priority first. The table in docs/osm.md lists the same rules.
 DEFAULT_RULES: tuple[TagRule, ...] = (
+    # Land use (priorities 1-9): the ground of a block, under every real object.
+    _rule("place=city_block|plot", "paved", "area", 1),
+    _rule(f"landuse={PAVED_LANDUSE}", "paved", "area", 2),
+    _rule(f"landuse={GRAVEL_LANDUSE}", "gravel", "area", 2),
+    _rule(f"landuse={GREEN_LANDUSE}", "grass", "area", 2),
+    _rule(f"amenity={PAVED_GROUNDS}", "paved", "area", 3),
     _rule("landuse=grass|meadow|village_green|recreation_ground", "grass", "area", 10),
     _rule("leisure=park|pitch|garden|playground|common", "grass", "area", 10),
     _rule("natural=grassland|heath", "grass", "area", 10),
@@ -116,6 +166,8 @@ DEFAULT_RULES: tuple[TagRule, ...] = (
     _rule("amenity=parking", "road", "area", 45),
     _rule("highway=pedestrian|footway", "sidewalk", "area", 50),
     _rule("place=square", "sidewalk", "area", 50),
+    _rule(f"railway=platform,{UNDERGROUND}", "sidewalk", "area", 50),
+    _rule(f"highway=platform,{UNDERGROUND}", "sidewalk", "area", 50),
     _rule("highway=motorway|trunk", "road", "line", 55, 14.0),
     _rule("highway=primary", "road", "line", 55, 10.0),
     _rule("highway=secondary", "road", "line", 55, 8.0),
@@ -131,8 +183,14 @@ DEFAULT_RULES: tuple[TagRule, ...] = (
     ),
     _rule("footway=sidewalk", "sidewalk", "line", 57, 2.5),
     _rule("natural=tree_row", "tree", "line", 58, 6.0),
+    # Tracks lie in the street they run along: over its road, under its bridges.
+    _rule(f"{RAILWAYS},{UNDERGROUND}", "rail", "line", 60, 4.0),
+    _rule(f"railway=tram,{UNDERGROUND}", "rail", "line", 60, 2.5),
     _rule("highway,bridge=yes|viaduct", "bridge", "line", 65, 6.0),
     _rule("man_made=bridge|pier", "bridge", "area", 65),
+    # A railway bridge is tracks: rail over whatever it crosses.
+    _rule(f"{RAILWAYS},bridge=yes|viaduct", "rail", "line", 66, 4.0),
+    _rule("railway=tram,bridge=yes|viaduct", "rail", "line", 66, 2.5),
     _rule("natural=tree", "tree", "point", 70, 6.0),
     _rule("natural=stone", "stones", "point", 70, 2.0),
     _rule("barrier=hedge", "bush", "line", 80, 1.5),
@@ -146,6 +204,10 @@ DEFAULT_RULES: tuple[TagRule, ...] = (
     _rule("man_made=tower", "tower", "area", 100),
     _rule("man_made=tower", "tower", "point", 100, 6.0),
 )
+BACKGROUND = "paved"
+"""The class of a cell outside every area a rule covers: in a town's extract,
+ground no one mapped is most likely paved (a yard, a strip beside a street);
+``background=`` (``--background``) says otherwise, e.g. ``grass`` in the country."""
 
 
 def load_rules(path: str | Path) -> tuple[TagRule, ...]:
@@ -175,9 +237,7 @@ def load_rules(path: str | Path) -> tuple[TagRule, ...]:
                 f"Tag rule {i + 1} in {path}: geometry must be area, line or point, not {rule.geometry!r}."
             )
         if "height" in item:
-            rule = TagRule(
-                rule.tags, rule.cls, rule.geometry, rule.priority, rule.width, float(item["height"])
-            )
+            rule = replace(rule, height=float(item["height"]))
         rules.append(rule)
     return tuple(rules)
 
@@ -371,13 +431,45 @@ def read_osm(
     return extract
 
 
+def _band(
+    draw_l: ImageDraw.ImageDraw,
+    draw_h: ImageDraw.ImageDraw,
+    pts: list[tuple[float, float]],
+    width: float,
+    value: int,
+    height: float,
+) -> None:
+    """A line as one rectangle a segment and a disc a vertex, ``width`` cells across.
+
+    Pillow's own lines two pixels wide stray up to a cell to one side of where
+    the line lies (a sixth of the cells under a tram track's centre were left
+    out). Pillow fills every pixel such a shape touches, so a band half a cell
+    narrower than the line covers about as many cells as the line would, and
+    every cell it passes through.
+    """
+    p = np.asarray(pts, np.float64)
+    r = width / 2
+    d = np.diff(p, axis=0)
+    length = np.hypot(d[:, 0], d[:, 1])
+    keep = length > 0
+    normal = np.stack([-d[keep, 1], d[keep, 0]], 1) * (r / length[keep, None])
+    for a, b, n in zip(p[:-1][keep], p[1:][keep], normal, strict=True):
+        corners = [tuple(a + n), tuple(b + n), tuple(b - n), tuple(a - n)]
+        draw_l.polygon(corners, fill=value)
+        draw_h.polygon(corners, fill=height)
+    for u, v in p:
+        box = (u - r, v - r, u + r, v + r)
+        draw_l.ellipse(box, fill=value)
+        draw_h.ellipse(box, fill=height)
+
+
 def rasterise(
     extract: OsmExtract,
     *,
     bbox: tuple[float, float, float, float] | None = None,
     resolution: float = 1.0,
     classes: Sequence[str] = DEFAULT_CLASSES,
-    background: str = "grass",
+    background: str = BACKGROUND,
 ) -> tuple[NDArray[np.uint8], NDArray[np.float32], LocalProjection, Grid]:
     """Paint the extract's shapes into (labels, object heights) over ``bbox`` (lon/lat)."""
     if bbox is None:
@@ -422,7 +514,16 @@ def rasterise(
         u, v = grid.world_to_pixel(x, y)
         return list(zip(np.atleast_1d(u).tolist(), np.atleast_1d(v).tolist(), strict=True))
 
-    for shape in sorted(extract.shapes, key=lambda s: (s.priority, s.order)):
+    # Higher priorities paint over lower; of two areas of one priority the smaller
+    # paints over the larger it lies in (a depot in a district of the same rank).
+    def paint_order(shape: _Shape) -> tuple[int, float, int]:
+        if shape.geometry != "area":
+            return (shape.priority, 0.0, shape.order)
+        lon, lat = shape.rings[0][:, 0], shape.rings[0][:, 1]
+        area = 0.5 * abs(float(np.dot(lon, np.roll(lat, 1)) - np.dot(lat, np.roll(lon, 1))))
+        return (shape.priority, -area, shape.order)
+
+    for shape in sorted(extract.shapes, key=paint_order):
         value, h = index[shape.cls], shape.height
         if shape.geometry == "point":
             (u, v), r = pixels(shape.rings[0])[0], max(shape.width / 2 / resolution, 0.0)
@@ -436,6 +537,9 @@ def rasterise(
         elif shape.geometry == "line":
             pts = pixels(shape.rings[0])
             w = max(1, int(round(shape.width / resolution)))
+            if w == 2:
+                _band(draw_l, draw_h, pts, max(shape.width / resolution - 0.5, 1.5), value, h)
+                continue
             draw_l.line(pts, fill=value, width=w, joint="curve" if w > 2 else None)
             draw_h.line(pts, fill=h, width=w, joint="curve" if w > 2 else None)
         else:
@@ -592,7 +696,7 @@ def import_osm(
     dem: str | Path | Dem | None = None,
     dem_stretch: bool = False,
     rules: Sequence[TagRule] | str | Path = DEFAULT_RULES,
-    background: str = "grass",
+    background: str = BACKGROUND,
     name: str | None = None,
     fmt: str | None = None,
     label: str | None = None,
@@ -621,7 +725,7 @@ def import_osm(
         labels=labels,
         elevation=elevation,
         object_height=heights,
-        groups=DEFAULT_GROUPS,
+        groups=present_groups(DEFAULT_GROUPS, classes, labels),
         lethal=DEFAULT_LETHAL,
         resolution=resolution,
         origin=grid.origin,
@@ -635,5 +739,9 @@ def rule_table(rules: Iterable[TagRule] = DEFAULT_RULES) -> str:
     rows = ["| tags | geometry | class | width m | priority |", "|---|---|---|---|---|"]
     for r in sorted(rules, key=lambda r: (r.priority, r.cls)):
         tags = ", ".join(f"`{k}={'|'.join(v)}`" if v else f"`{k}=*`" for k, v in r.tags.items())
+        if r.unless:
+            tags += " unless " + ", ".join(
+                f"`{k}={'|'.join(v)}`" if v else f"`{k}=*`" for k, v in r.unless.items()
+            )
         rows.append(f"| {tags} | {r.geometry} | {r.cls} | {r.width:g} | {r.priority} |")
     return "\n".join(rows)

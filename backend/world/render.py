@@ -45,6 +45,9 @@ PALETTE: dict[str, tuple[int, int, int]] = {
     "vehicle": (40, 90, 200),
     "stones": (160, 156, 146),
     "road": (90, 90, 96),
+    "paved": (164, 164, 170),
+    "gravel": (196, 172, 128),
+    "rail": (96, 44, 88),
 }
 """Class name -> RGB colour of every class of ``DEFAULT_CLASSES``."""
 

@@ -161,11 +161,11 @@ class PlanSettings {
 
 const round = (v) => Math.round(v * 1000) / 1000;
 
-// Typed weights a planner would start from: roads and grass good, water bad; trees and
-// buildings conceal.
+// Typed weights a planner would start from: roads and grass good, water and railway
+// tracks bad; trees and buildings conceal.
 const DEFAULT_TYPED = {
-  traversability: { road: 1, grass: 0.6, sand: 0.2, tree_bush: -0.4, rock: -0.5, water: -1, building_sidewalk_wall_fence: 0.3 },
-  concealment: { tree_bush: 1, building_sidewalk_wall_fence: 0.9, rock: 0.4, water: -0.5, sand: -0.2, grass: -0.3, road: -0.6 },
+  traversability: { road: 1, grass: 0.6, sand: 0.2, tree_bush: -0.4, rock: -0.5, water: -1, building_sidewalk_wall_fence: 0.3, rail: -0.5 },
+  concealment: { tree_bush: 1, building_sidewalk_wall_fence: 0.9, rock: 0.4, water: -0.5, sand: -0.2, grass: -0.3, road: -0.6, rail: -0.6 },
 };
 
 // ------------------------------------------------------------------ result maps

@@ -84,7 +84,8 @@ def test_an_osm_xml_upload_becomes_a_scene_with_its_attribution(client: TestClie
     centre = world.labels[world.height // 2, world.width // 2]
     corner = world.labels[0, 0]
     assert centre == building and world.object_height[world.height // 2, world.width // 2] > 0
-    assert corner == world.classes.index("grass")
+    # Outside every mapped area the ground is taken to be paved (a town's unmapped yard).
+    assert corner == world.classes.index("paved")
     # The building covers about a third of each side: ~18 x 18 cells.
     assert 250 <= int(np.sum(world.labels == building)) <= 420
     assert "building" in body["lethal"]

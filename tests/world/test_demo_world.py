@@ -37,7 +37,10 @@ def test_defaults_and_metadata(demo_world_64: World) -> None:
     w = demo_world_64
     assert w.shape == (64, 64)
     assert w.classes == DEFAULT_CLASSES
-    assert w.groups == DEFAULT_GROUPS
+    # Every default group but the railway tracks, which a demo world has none of: a group
+    # no cell has would be a feature no answer can teach.
+    assert w.groups == {g: m for g, m in DEFAULT_GROUPS.items() if g != "rail"}
+    assert "rail" not in w.group_names
     assert w.lethal == DEFAULT_LETHAL
     assert w.origin == (0.0, 0.0) and w.resolution == 1.0
     assert w.labels.dtype == np.uint8

@@ -9,7 +9,7 @@ import pytest
 from PIL import Image
 
 from backend.cli import main
-from backend.world import THESIS_CLASSES
+from backend.world import DEFAULT_CLASSES, THESIS_CLASSES
 from backend.world.demo import demo_world
 from backend.world.formats import load_npz, save_ros_bundle, save_semantic_image
 
@@ -23,7 +23,7 @@ def test_demo_world_writes_the_same_world_as_the_library(
         == 0
     )
     printed = capsys.readouterr().out
-    assert "64 x 64 cells" in printed and "26 classes" in printed
+    assert "64 x 64 cells" in printed and f"{len(DEFAULT_CLASSES)} classes" in printed
     w = load_npz(out)
     assert np.array_equal(w.labels, demo_world(seed=1, size=64).labels)
     assert all(c in w.classes for c in THESIS_CLASSES)

@@ -512,9 +512,10 @@ def _png(rgb: np.ndarray) -> bytes:
 def test_hand_made_image_and_default_groups() -> None:
     rgb = np.zeros((2, 2, 3), np.uint8)
     rgb[0, 0] = (70, 130, 190)
+    rgb[1, 1] = (255, 255, 255)
     legend = {"#000000": "grass", "#4682be": "water", "#ffffff": "building"}
     w = load_semantic_image(_png(rgb), legend)
-    assert np.array_equal(w.labels, [[1, 0], [0, 0]])
+    assert np.array_equal(w.labels, [[1, 0], [0, 2]])
     assert w.classes == ("grass", "water", "building")
     # Only the default groups that name a legend class survive, restricted to those classes.
     assert w.groups == {
@@ -523,6 +524,10 @@ def test_hand_made_image_and_default_groups() -> None:
         "grass": ("grass",),
     }
     assert w.lethal == ("building",)
+    # A legend class no cell has gives no group: nothing on the map would teach its weight.
+    rgb[1, 1] = 0
+    w = load_semantic_image(_png(rgb), legend)
+    assert w.group_names == ("water", "grass") and w.lethal == ("building",)
 
 
 def test_unknown_colour_names_the_colour_and_a_cell() -> None:

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image
 
-from backend.world.classes import DEFAULT_GROUPS, DEFAULT_LETHAL
+from backend.world.classes import DEFAULT_GROUPS, DEFAULT_LETHAL, present_groups
 from backend.world.formats.common import (
     MAX_CLASSES,
     Source,
@@ -128,7 +128,8 @@ def load_semantic_image(
         Classes take the legend's order.
     groups, lethal
         Default: the default groups and lethal classes, restricted to the
-        legend's classes (a group left with none is dropped).
+        legend's classes; a group no cell of the image has is dropped (it
+        would be a feature nothing teaches).
     tolerance
         Largest per-channel difference at which a pixel colour is snapped to
         the nearest legend colour (0 = exact colours only, as a segmentation
@@ -187,11 +188,11 @@ def load_semantic_image(
     labels = to_class[inverse].reshape(codes.shape).astype(np.uint8)
     known = set(classes)
     if groups is None:
-        groups = {
-            g: tuple(m for m in members if m in known)
-            for g, members in DEFAULT_GROUPS.items()
-            if any(m in known for m in members)
-        }
+        groups = present_groups(
+            {g: tuple(m for m in members if m in known) for g, members in DEFAULT_GROUPS.items()},
+            classes,
+            labels,
+        )
     if lethal is None:
         lethal = tuple(c for c in DEFAULT_LETHAL if c in known)
     return build_world(
