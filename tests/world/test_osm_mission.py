@@ -46,21 +46,20 @@ def _ends_of_view(world, vis, adversary):
     return pts[i].tolist(), pts[j].tolist()
 
 
-def test_a_concealment_session_on_helsinki(city):
+def concealment_session(city):
+    """The whole session on ``city``: the adversary's view, 30 answers, the two missions.
+
+    One home for the steps, which the test below checks and ``osm_pictures.py`` draws.
+    """
     x_min, x_max, y_min, y_max = city.grid.extent
     cx, cy = (x_min + x_max) / 2, (y_min + y_max) / 2
     adversary = _nearest(city, (cx, cy - 250), ["road"])
     vis = visibility(city, adversary)
-    seen = float(np.mean(vis.visible))
-    # Among buildings an adversary sees its streets, not the city.
-    assert 0.005 < seen < 0.3
     g = list(city.group_names).index("building_sidewalk_wall_fence")
-    assert vis.gamma[..., g].mean() > 0.5  # most of the city is hidden by buildings
 
     # A mission along the adversary's street: from one end of what it sees to the other.
     start, goal = _ends_of_view(city, vis, adversary)
     candidates = make_candidates(city, start, goal, k=15, seed=3, mode="concealment", gamma=vis)
-    assert len(candidates.trajectories) >= 10, candidates.message
 
     # The expert values buildings (and a little trees) as concealers, nothing else.
     truth = np.zeros(city.n_groups)
@@ -69,20 +68,43 @@ def test_a_concealment_session_on_helsinki(city):
     truth /= np.linalg.norm(truth)
     expert = SimulatedExpert(truth, beta=30.0, mode="concealment", seed=1)
     record = simulate_session(candidates.features, expert, queries=30, seed=2)
-    assert len(record.answers) == 30
     learned = record.belief.mean
-    assert np.argmax(learned) == g
 
     # Plan with the learned weights: concealed versus the plain shortest route.
     conceal = build_costmap(city, concealment=learned, gamma=vis.gamma, context="conceal")
     fast = build_costmap(city, traversability=np.ones(city.n_groups), context="traverse")
     hidden = plan_path(conceal, start, goal)
     direct = plan_path(fast, start, goal)
-    m_hidden = path_metrics(city, hidden.cells, costmap=conceal, visible=vis.visible)
-    m_direct = path_metrics(city, direct.cells, costmap=fast, visible=vis.visible)
+    return {
+        "adversary": adversary,
+        "vis": vis,
+        "concealer": g,
+        "candidates": candidates,
+        "truth": truth,
+        "record": record,
+        "learned": learned,
+        "hidden": hidden,
+        "direct": direct,
+        "m_hidden": path_metrics(city, hidden.cells, costmap=conceal, visible=vis.visible),
+        "m_direct": path_metrics(city, direct.cells, costmap=fast, visible=vis.visible),
+    }
+
+
+def test_a_concealment_session_on_helsinki(city):
+    s = concealment_session(city)
+    vis, g = s["vis"], s["concealer"]
+    seen = float(np.mean(vis.visible))
+    # Among buildings an adversary sees its streets, not the city.
+    assert 0.005 < seen < 0.3
+    assert vis.gamma[..., g].mean() > 0.5  # most of the city is hidden by buildings
+    assert len(s["candidates"].trajectories) >= 10, s["candidates"].message
+    assert len(s["record"].answers) == 30
+    learned = s["learned"]
+    assert np.argmax(learned) == g
+    m_hidden, m_direct = s["m_hidden"], s["m_direct"]
     assert m_hidden["failure"] is None and m_direct["failure"] is None
     # The concealed mission keeps to building shadows: far less of it in sight...
     assert m_hidden["unconcealed_fraction"] < 0.5 * m_direct["unconcealed_fraction"] + 1e-9
     # ...at the price of a longer, but not absurd, drive.
     assert m_direct["length_m"] <= m_hidden["length_m"] < 3 * m_direct["length_m"]
-    assert alignment(learned, truth, "concealment") > 0.8
+    assert alignment(learned, s["truth"], "concealment") > 0.8
