@@ -116,11 +116,9 @@ def _rule(spec: str, cls: str, geometry: Geometry, priority: int, width: float =
     )
 
 
-# Ways under the ground or under a roof: a tunnel, a covered way, a negative layer.
-UNDERGROUND = (
-    "tunnel!=yes|building_passage|culvert|avalanche_protector|flooded,"
-    "covered!=yes,location!=underground|indoor,layer!=-1|-2|-3|-4|-5"
-)
+# Ways under the ground: in a tunnel, underground, or on a level below it. (A way
+# through a building's passage or under a roof is on the ground, and drawn.)
+UNDERGROUND = "tunnel!=yes|culvert|flooded,location!=underground,layer!=-1|-2|-3|-4|-5"
 # Tracks on the ground (not abandoned or razed: nothing is left of those).
 RAILWAYS = "railway=rail|light_rail|subway|narrow_gauge|monorail|funicular|preserved|disused"
 
@@ -164,24 +162,24 @@ DEFAULT_RULES: tuple[TagRule, ...] = (
     _rule("waterway=stream", "water", "line", 42, 3.0),
     _rule("waterway=ditch|drain", "water", "line", 42, 1.5),
     _rule("amenity=parking", "road", "area", 45),
-    _rule("highway=pedestrian|footway", "sidewalk", "area", 50),
+    _rule(f"highway=pedestrian|footway,{UNDERGROUND}", "sidewalk", "area", 50),
     _rule("place=square", "sidewalk", "area", 50),
     _rule(f"railway=platform,{UNDERGROUND}", "sidewalk", "area", 50),
     _rule(f"highway=platform,{UNDERGROUND}", "sidewalk", "area", 50),
-    _rule("highway=motorway|trunk", "road", "line", 55, 14.0),
-    _rule("highway=primary", "road", "line", 55, 10.0),
-    _rule("highway=secondary", "road", "line", 55, 8.0),
-    _rule("highway=tertiary", "road", "line", 55, 7.0),
-    _rule("highway=residential|unclassified|living_street", "road", "line", 55, 6.0),
-    _rule("highway=service", "road", "line", 55, 4.0),
+    _rule(f"highway=motorway|trunk,{UNDERGROUND}", "road", "line", 55, 14.0),
+    _rule(f"highway=primary,{UNDERGROUND}", "road", "line", 55, 10.0),
+    _rule(f"highway=secondary,{UNDERGROUND}", "road", "line", 55, 8.0),
+    _rule(f"highway=tertiary,{UNDERGROUND}", "road", "line", 55, 7.0),
+    _rule(f"highway=residential|unclassified|living_street,{UNDERGROUND}", "road", "line", 55, 6.0),
+    _rule(f"highway=service,{UNDERGROUND}", "road", "line", 55, 4.0),
     _rule(
-        "highway=footway|path|cycleway|pedestrian|steps|track|bridleway",
+        f"highway=footway|path|cycleway|pedestrian|steps|track|bridleway,{UNDERGROUND}",
         "sidewalk",
         "line",
         56,
         2.5,
     ),
-    _rule("footway=sidewalk", "sidewalk", "line", 57, 2.5),
+    _rule(f"footway=sidewalk,{UNDERGROUND}", "sidewalk", "line", 57, 2.5),
     _rule("natural=tree_row", "tree", "line", 58, 6.0),
     # Tracks lie in the street they run along: over its road, under its bridges.
     _rule(f"{RAILWAYS},{UNDERGROUND}", "rail", "line", 60, 4.0),

@@ -126,16 +126,20 @@ def railways(tmp_path_factory) -> Path:
     # A railway bridge over the street; a road bridge over the surface tracks.
     e.line([(60, 110), (60, 130)], railway="rail", bridge="yes", layer="1")
     e.line([(150, 10), (150, 30)], highway="tertiary", bridge="yes", layer="1")
-    e.line([(10, 160), (230, 160)], railway="light_rail", covered="yes")
+    e.line([(10, 160), (230, 160)], railway="light_rail", location="underground")
+    e.line([(10, 140), (230, 140)], railway="tram", tunnel="building_passage")
+    # A pedestrian underpass below the street.
+    e.line([(200, 105), (200, 135)], highway="footway", tunnel="yes", layer="-1")
     e.line([(10, 180), (230, 180)], railway="narrow_gauge")
     return e.write(tmp_path_factory.mktemp("rails") / "rails.osm.pbf")
 
 
 def test_tracks_on_the_ground_are_drawn_tunnels_and_abandoned_lines_are_not(railways):
     world = import_osm(railways, resolution=1.0)
-    for y in (20, 180):  # on the ground
+    for y in (20, 140, 180):  # on the ground (through a building's passage too)
         assert _at(world, 100, y) == "rail", y
-    for y in (40, 60, 80, 100, 160):  # tunnel, below ground, abandoned, subway tunnel, covered
+    # A tunnel, below ground, abandoned, a subway tunnel, underground.
+    for y in (40, 60, 80, 100, 160):
         assert _at(world, 100, y) == "paved", y
     # A track is about 4 m wide (ballast and sleepers); a tram's 2.5 m.
     column = np.array([_at(world, 100, y) for y in np.arange(10, 30, 0.5)])
@@ -155,6 +159,7 @@ def test_a_tram_lies_in_its_street_and_bridges_keep_their_level(railways):
     assert _at(world, 60, 120) == "rail"  # the railway bridge over the street
     assert _at(world, 150, 20) == "bridge"  # the road bridge over the tracks
     assert _at(world, 170, 20) == "rail"
+    assert _at(world, 200, 122) == "road" and _at(world, 200, 130) == "paved"  # the underpass
 
 
 def test_rules_can_rule_tags_out_and_make_tracks_lethal(railways, tmp_path):
