@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 from matplotlib.path import Path as PolyPath
 
+from backend.world.classes import DEFAULT_CLASSES, DEFAULT_LETHAL, THESIS_CLASSES
 from backend.world.osm import DEFAULT_RULES, LocalProjection, import_osm, load_rules, read_osm
 
 LON0, LAT0 = 24.93, 60.16
@@ -66,6 +67,13 @@ def _at(world, x: float, y: float) -> str:
     ox, oy = world.grid.origin
     (r, c) = world.grid.points_to_cells(np.array([[ox + x, oy + y]]))[0]
     return world.classes[world.labels[r, c]]
+
+
+def test_the_classes_of_real_maps_come_after_the_thesis_classes():
+    # Stored worlds keep class indices: new classes are only ever appended.
+    assert DEFAULT_CLASSES[:26] == (*THESIS_CLASSES, "road")
+    assert DEFAULT_CLASSES[26:] == ("paved", "gravel", "rail")
+    assert not {"paved", "gravel", "rail"} & set(DEFAULT_LETHAL)
 
 
 # ---------------------------------------------------------------------- land use
