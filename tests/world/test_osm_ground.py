@@ -81,6 +81,8 @@ def test_the_classes_of_real_maps_come_after_the_thesis_classes():
 def town(tmp_path_factory) -> Path:
     """A residential block with a park and a house in it, industrial and commercial land beside."""
     e = _Extract(300, 200)
+    # A depot in the block, written first: the smaller area paints over the larger.
+    e.box(30, 100, 80, 160, landuse="depot")
     e.box(20, 20, 180, 180, landuse="residential")
     e.box(30, 30, 80, 80, leisure="park")
     e.box(100, 100, 160, 160, building="yes")
@@ -95,6 +97,7 @@ def test_land_use_gives_the_ground_real_objects_paint_over_it(town):
     assert _at(world, 120, 50) == "paved"  # a courtyard of the residential block
     assert _at(world, 50, 50) == "grass"  # the park inside it
     assert _at(world, 130, 130) == "building"  # the house inside it
+    assert _at(world, 50, 130) == "gravel"  # the depot inside it
     assert _at(world, 240, 50) == "gravel"  # industrial land
     assert _at(world, 260, 170) == "paved"  # commercial land
     assert _at(world, 225, 135) == "road"  # a car park on it
@@ -168,6 +171,18 @@ def test_a_tram_lies_in_its_street_and_bridges_keep_their_level(railways):
     assert _at(world, 150, 20) == "bridge"  # the road bridge over the tracks
     assert _at(world, 170, 20) == "rail"
     assert _at(world, 200, 122) == "road" and _at(world, 200, 130) == "paved"  # the underpass
+
+
+def test_a_thin_diagonal_line_covers_every_cell_it_passes_through(tmp_path):
+    e = _Extract(100, 100)
+    e.line([(10, 13), (90, 71)], highway="footway")  # 2.5 m: two cells wide at 1 m
+    world = import_osm(e.write(tmp_path / "path.osm.pbf"), resolution=1.0)
+    t = np.linspace(0, 1, 400)
+    under = [_at(world, 10 + 80 * k, 13 + 58 * k) for k in t]
+    assert all(c == "sidewalk" for c in under)
+    # ...and is about as wide as it is: 2.5 m over its 99 m, give or take a cell.
+    cells = int(np.sum(world.labels == world.class_index("sidewalk")))
+    assert 1.5 * 99 <= cells <= 3.5 * 99
 
 
 def test_rules_can_rule_tags_out_and_make_tracks_lethal(railways, tmp_path):
