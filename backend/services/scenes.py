@@ -25,7 +25,7 @@ from backend.store.repositories import SceneRepository
 from backend.world import World
 from backend.world.demo import demo_world
 from backend.world.formats import load_npz, load_ros_bundle, npz_bytes
-from backend.world.osm import import_osm, osm_format
+from backend.world.osm import BACKGROUND, import_osm, osm_format
 from backend.world.render import png_bytes, render_map
 
 log = logging.getLogger(__name__)
@@ -177,12 +177,14 @@ def import_scene_file(
     filename: str,
     name: str = "",
     resolution: float | None = None,
+    background: str | None = None,
 ) -> SceneView:
     """A new scene from an uploaded file at ``path``, its format told by ``filename``.
 
     A native ``.npz``, a ROS bundle ``.zip``, or an OpenStreetMap extract
     (``.osm.pbf`` / ``.osm``) rasterised at ``resolution`` metres per cell
-    (default 1.0; only OpenStreetMap uploads take one). Raises ``ValueError``
+    (default 1.0) with ``background`` outside every mapped area (default
+    ``paved``); only OpenStreetMap uploads take either. Raises ``ValueError``
     (the format's own message, naming ``filename``) when the file is malformed.
     """
     osm = osm_format(filename)
@@ -190,13 +192,21 @@ def import_scene_file(
         cell = 1.0 if resolution is None else resolution
         # The upload sits under a temporary name: fmt says what it is, label how to name it.
         stem = Path(filename).name.split(".")[0] or "OpenStreetMap"
-        world = import_osm(path, fmt=osm, label=filename, resolution=cell, name=stem)
+        ground = background or BACKGROUND
+        world = import_osm(
+            path, fmt=osm, label=filename, resolution=cell, name=stem, background=ground
+        )
         return add_world(
             db,
             world,
             name=name or stem,
             source="upload",
-            detail={"filename": filename, "format": f"osm-{osm}", "resolution": cell},
+            detail={
+                "filename": filename,
+                "format": f"osm-{osm}",
+                "resolution": cell,
+                "background": ground,
+            },
         )
     suffix = Path(filename).suffix.lower()
     if suffix not in UPLOAD_SUFFIXES:
@@ -207,6 +217,11 @@ def import_scene_file(
     if resolution is not None:
         raise ValueError(
             f"'{filename}' carries its own resolution; 'resolution' applies only to "
+            "OpenStreetMap uploads (.osm.pbf or .osm), so leave it out."
+        )
+    if background is not None:
+        raise ValueError(
+            f"'{filename}' carries its own classes; 'background' applies only to "
             "OpenStreetMap uploads (.osm.pbf or .osm), so leave it out."
         )
     # Read as bytes, so that messages about a malformed file name no temporary path.

@@ -501,7 +501,10 @@ def rasterise(
                 f"A tag rule names class '{shape.cls}', which is not one of the classes {list(classes)}."
             )
     if background not in index:
-        raise ValueError(f"The background class '{background}' is not one of the classes.")
+        raise ValueError(
+            f"The background class '{background}' is not one of the classes; "
+            f"give one of {', '.join(classes)}."
+        )
 
     labels = Image.new("L", (width, height), index[background])
     heights = Image.new("F", (width, height), 0.0)

@@ -125,6 +125,24 @@ def test_a_resolution_given_twice_differently_or_for_a_native_file_is_a_400(
     assert r.status_code == 400 and "OpenStreetMap" in r.json()["detail"]
 
 
+def test_the_background_of_an_osm_upload_may_be_chosen(
+    client: TestClient, make_flat_world: Any
+) -> None:
+    from backend.world.formats import npz_bytes
+
+    r = _upload(client, "field.osm", TINY_OSM, form={"background": "grass"})
+    assert r.status_code == 201, r.text
+    world = _stored_world(client, r.json()["id"])
+    assert world.labels[0, 0] == world.classes.index("grass")
+    assert world.labels[world.height // 2, world.width // 2] == world.classes.index("building")
+    r = _upload(client, "field.osm", TINY_OSM, form={"background": "lava"})
+    assert r.status_code == 400
+    assert "'lava' is not one of the classes" in r.json()["detail"]
+    assert "grass" in r.json()["detail"]  # the choices are named
+    r = _upload(client, "yard.npz", npz_bytes(make_flat_world(4, 4)), form={"background": "grass"})
+    assert r.status_code == 400 and "OpenStreetMap" in r.json()["detail"]
+
+
 @pytest.mark.parametrize(
     ("name", "data"),
     [
@@ -161,7 +179,7 @@ def test_the_upload_is_documented_with_osm(client: TestClient) -> None:
     assert "resolution" in names  # the query parameter
     schema_ref = op["requestBody"]["content"]["multipart/form-data"]["schema"]["$ref"]
     form = client.get("/openapi.json").json()["components"]["schemas"][schema_ref.split("/")[-1]]
-    assert {"file", "name", "resolution"} <= set(form["properties"])
+    assert {"file", "name", "resolution", "background"} <= set(form["properties"])
 
 
 @pytest.mark.slow

@@ -67,7 +67,9 @@ Multipart, field `file`, one of:
 - an OpenStreetMap extract, `.osm.pbf` or `.osm` (XML): its features are
   rasterised into the terrain classes at `resolution` metres per cell
   (form field or query parameter, 0.25..50, default 1.0; only OpenStreetMap
-  uploads take it). The scene's `attribution` is then
+  uploads take it), and cells outside every mapped area take the class of
+  the form field `background` (default `paved`; `grass` for the country).
+  The scene's `attribution` is then
   `"© OpenStreetMap contributors"`; show it with the map (ODbL).
 
 An optional form field `name` names the scene (default: the file's name).
@@ -105,6 +107,16 @@ async def upload_scene(
             examples=[2.0],
         ),
     ] = None,
+    background: Annotated[
+        str | None,
+        Form(
+            max_length=60,
+            pattern=NO_NUL,
+            description="An OpenStreetMap upload's class for cells outside every mapped area "
+            "(default paved).",
+            examples=["grass"],
+        ),
+    ] = None,
     resolution_query: Annotated[
         float | None,
         Query(
@@ -140,7 +152,12 @@ async def upload_scene(
                     "or an OpenStreetMap .osm.pbf."
                 )
             return scenes.import_scene_file(
-                db, path=tmp, filename=filename, name=name, resolution=cell_size
+                db,
+                path=tmp,
+                filename=filename,
+                name=name,
+                resolution=cell_size,
+                background=background,
             )
 
     return await run_in_threadpool(store)
