@@ -241,6 +241,22 @@ def _requests(server: LiveServer, method: str, route: str, status: str | None = 
     return total
 
 
+def _waiting_at(port: int) -> int:
+    """What waits, unread, at a local TCP port: connections not yet accepted by its listening
+    socket plus bytes not yet read by its accepted ones (Linux's /proc/net/tcp)."""
+    total = 0
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        try:
+            rows = Path(table).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for row in rows:
+            local, queues = row.split()[1], row.split()[4]
+            if int(local.rsplit(":", 1)[1], 16) == port:
+                total += int(queues.split(":")[1], 16)
+    return total
+
+
 def _logged_ids(server: LiveServer) -> set[str]:
     """The request ids on the JSON lines of ``server``'s log."""
     ids = set()
@@ -439,15 +455,26 @@ def test_with_a_process_killed_mid_session_the_proxy_goes_on_and_no_answer_is_lo
         def send(name: str, call: Callable[[], httpx.Response]) -> threading.Thread:
             thread = threading.Thread(target=lambda: results.__setitem__(name, call()))
             thread.start()
-            time.sleep(0.3)  # nginx has sent it on before the next one arrives
             return thread
 
+        def until(arrived: Callable[[], bool]) -> None:
+            deadline = time.monotonic() + 30
+            while not arrived():
+                assert time.monotonic() < deadline, "nginx did not pass the request on"
+                time.sleep(0.01)
+
+        port = d.one.port
         with d.proxy.client(d.one.admin_token) as other:  # connections of their own
-            threads = [
-                send("answer", lambda: _answer(d.api, s, q["query_id"], "b")),  # to the first
-                send("to the second", lambda: other.get(f"/api/sessions/{s['id']}/weights")),
-                send("query", lambda: other.get(f"/api/sessions/{s['id']}/query")),  # first
-            ]
+            waiting = _waiting_at(port)  # one at a time, so that round-robin says where each goes
+            threads = [send("answer", lambda: _answer(d.api, s, q["query_id"], "b"))]  # first
+            until(lambda: _waiting_at(port) > waiting)
+            threads.append(
+                send("to the second", lambda: other.get(f"/api/sessions/{s['id']}/weights"))
+            )
+            until(lambda: "to the second" in results)
+            waiting = _waiting_at(port)
+            threads.append(send("query", lambda: other.get(f"/api/sessions/{s['id']}/query")))
+            until(lambda: _waiting_at(port) > waiting)  # to the first
             d.one.process.kill()  # SIGKILL: no shutdown, no flush
             d.one.process.wait(timeout=10)
             for thread in threads:
