@@ -289,6 +289,10 @@ def test_the_proxys_body_limit_and_refusal_are_the_apis() -> None:
     conf = NGINX_CONF.read_text()
     (body,) = re.findall(r"return 413 '([^']*)'", conf)
     assert json.loads(body.replace("\\n", "\n")) == refusal  # nginx's \n, a new line
+    # Each of nginx's own answers is the API's kind: JSON with a sentence in "detail".
+    answers = re.findall(r"return (\d{3}) '([^']*)'", conf)
+    assert {code for code, _ in answers} == {"413", "502", "504"}
+    assert all(json.loads(text.replace("\\n", "\n"))["detail"] for _, text in answers)
 
 
 # ---------------------------------------------------------------------- nginx for real
