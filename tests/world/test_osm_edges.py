@@ -325,8 +325,10 @@ def test_helsinki_coastline_has_the_sea_on_its_right(helsinki, helsinki_pbf, hel
         return np.array(helsinki.classes)[labels]
 
     sea, land = classes_at(sea_side), classes_at(land_side)
-    # Piers and bridges along the shore stand on the sea and paint over it.
-    assert np.mean(sea == "water") >= 0.75 and np.mean(np.isin(sea, ["water", "bridge"])) >= 0.95
+    # Piers and bridges along the shore stand on the sea and paint over it; a tram or
+    # railway on a bridge is drawn as its track.
+    on_water = ["water", "bridge", "rail"]
+    assert np.mean(sea == "water") >= 0.75 and np.mean(np.isin(sea, on_water)) >= 0.95
     assert np.mean(land == "water") <= 0.05
     # Kaisaniemenlahti is sea; the railway station and the Senate Square are not.
     places = np.array([[24.9460, 60.1768], [24.9414, 60.1710], [24.9525, 60.1693]])
