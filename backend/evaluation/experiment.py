@@ -86,6 +86,7 @@ from backend.planning import (
 )
 from backend.planning.costs import thesis_metres_weights
 from backend.planning.features import trajectory_features
+from backend.planning.passability import connected, standing_values
 from backend.sight import visibility
 from backend.world import World
 
@@ -316,9 +317,13 @@ def sample_missions(
         cells = np.stack([s, g, a])
         pts = world.grid.cells_to_points(cells)
         box = _box(world, cells, config.margin_m)
+        sub = world.crop(*box)
+        inside = cells - np.array([box[0], box[2]])
+        if not connected(standing_values(sub), inside[0], inside[1]):
+            continue  # obstacles separate start and goal in the mission's map
         if config.start_in_sight:
             # As in the thesis: the robot starts in the adversary's direct line of sight.
-            vis = visibility(world.crop(*box), pts[2])
+            vis = visibility(sub, pts[2])
             if not vis.visible[s[0] - box[0], s[1] - box[2]]:
                 continue
         out.append(

@@ -11,7 +11,8 @@ they make anything, so every caller refuses the same point with the same
 sentence.
 
 :func:`standing_values` is the footprint's own layer (lethal, inscribed,
-free) for a world and an inscribed radius, for callers without a costmap.
+free) for a world and an inscribed radius, for callers without a costmap;
+:func:`connected` says whether a drive between two cells exists on it.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy import ndimage
 
 from backend.planning.costs import INSCRIBED, LETHAL, NO_INFORMATION
 from backend.planning.inflation import (
@@ -52,6 +54,28 @@ def standing_values(
     radius = float(inscribed_radius)
     params = InflationParams(inscribed_radius=radius, inflation_radius=radius)
     return inflation_values(obstacle_distance(world.lethal_mask, world.resolution), params)
+
+
+def connected(
+    values: NDArray[np.uint8],
+    a: Sequence[int] | NDArray[np.integer],
+    b: Sequence[int] | NDArray[np.integer],
+) -> bool:
+    """Whether the robot can drive from cell ``a`` to cell ``b`` (row, col) over ``values``.
+
+    Both must lie in one region of cells below INSCRIBED joined through their sides:
+    the planner's 8-connected moves without corner cutting reach exactly these.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> values = np.zeros((3, 3), np.uint8); values[:, 1] = 254
+    >>> connected(values, (0, 0), (2, 0)), connected(values, (0, 0), (0, 2))
+    (True, False)
+    """
+    regions, _ = ndimage.label(np.asarray(values) < INSCRIBED)
+    ra, rb = regions[int(a[0]), int(a[1])], regions[int(b[0]), int(b[1])]
+    return bool(ra != 0 and ra == rb)
 
 
 def check_standing(
