@@ -12,6 +12,9 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
 
+from backend.learning.config import LearnerConfig
+from backend.learning.pooled import AnnotatorAnswers
+from backend.services.fits import PooledFit
 from backend.world import World
 
 # Shared, loaded machines make timings meaningless (no deadlines), and CI must
@@ -119,13 +122,9 @@ POSTGRES_SERVER = "postgresql+psycopg://postgres@127.0.0.1:5432/test"
 """The local PostgreSQL server the database tests use (trust auth)."""
 
 
-def random_pooled_fit(annotators: int, answers: int, seed: int = 0) -> Any:
-    """A real study fit (``backend.services.fits.PooledFit``) of random annotators over 15
+def random_pooled_fit(annotators: int, answers: int, seed: int = 0) -> PooledFit:
+    """A real study fit of random annotators over 15
     candidates: 10 x 40 answers take seconds, 2 x 4 a fraction of one."""
-    from backend.learning.config import LearnerConfig  # test-only: the fit types, when used
-    from backend.learning.pooled import AnnotatorAnswers
-    from backend.services.fits import PooledFit
-
     rng = np.random.default_rng(seed)
     features = rng.normal(size=(15, 6))
     pool = tuple(
@@ -140,7 +139,7 @@ def random_pooled_fit(annotators: int, answers: int, seed: int = 0) -> Any:
 
 
 @pytest.fixture(scope="session")
-def pooled_fit_of() -> Callable[..., Any]:
+def pooled_fit_of() -> Callable[..., PooledFit]:
     """``random_pooled_fit``: a real study fit of random annotators (annotators, answers, seed)."""
     return random_pooled_fit
 

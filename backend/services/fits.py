@@ -12,7 +12,8 @@ next load finds them ready, or running and nearly done.
 - A fit is keyed by exactly what it is computed from (a study's answers), so the
   same answers are fitted once; its result goes into the runtime's study cache.
 - A request asking for a fit gets the running one's future, or its own fit
-  ahead of every background one; it awaits it without holding the event loop.
+  ahead of every background one (a study's weights before curve points); it
+  awaits it without holding the event loop.
 - A background fit of a newer answer set supersedes a queued (not yet started)
   background fit of the same study and kind, which nobody asked for: a burst of
   answers costs the fit running now and one more, never one per answer.
@@ -20,27 +21,45 @@ next load finds them ready, or running and nearly done.
   fits requests wait for.
 
 Fits are deterministic (the study's seed), so which process or thread ran one
-does not change its numbers.
+does not change its numbers. With Redis configured for sharing
+(:mod:`backend.store.chains`), every fit made is also stored there under a digest
+of its key, and a fit not cached here is looked for there before it is made: a
+second server process reading the same study takes the first one's fit. (The
+database sharing of belief chains has no table for fits; there each process
+fits an answer set once itself.)
 """
 
 from __future__ import annotations
 
+import hashlib
+import io
+import json
 import logging
 import multiprocessing
 import threading
 import time
+import zipfile
 from collections.abc import Callable, Hashable, Sequence
-from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import (
+    BrokenExecutor,
+    Executor,
+    Future,
+    ProcessPoolExecutor,
+    ThreadPoolExecutor,
+)
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any, Literal
 
 import numpy as np
 from numpy.typing import NDArray
 
+from backend import __version__
 from backend.learning.config import LearnerConfig
 from backend.learning.pooled import AnnotatorAnswers, PooledModel, fit_pooled, pooled_curve
 from backend.lru import LruCache
 from backend.services import metrics
+from backend.store.chains import ChainStore
 
 log = logging.getLogger(__name__)
 
@@ -92,6 +111,50 @@ def run_fit(fit: PooledFit) -> tuple[PooledModel, float]:
     return model, time.process_time() - began
 
 
+def shared_key(key: Hashable) -> str:
+    """The key a fit is shared under: a digest of its key (and of this code's version)."""
+    return hashlib.sha256(repr((__version__, key)).encode()).hexdigest()
+
+
+def model_bytes(model: PooledModel) -> bytes:
+    """``model`` as an ``.npz`` of its arrays and a JSON of the rest (no pickles)."""
+    names = sorted(model.individual)
+    rest = {
+        "reliability": model.reliability, "rationality": model.rationality,
+        "lapse": model.lapse, "names": names, "n_answers": int(model.n_answers),
+        "uninformed_groups": [int(g) for g in model.uninformed_groups],
+        "n_annotators": int(model.n_annotators),
+    }  # fmt: skip
+    d = model.mean.shape[0]
+    buf = io.BytesIO()
+    np.savez(
+        buf, mean=model.mean, std=model.std, weights=model.weights, samples=model.samples,
+        individual=np.array([model.individual[n] for n in names], np.float64).reshape(-1, d),
+        rest=np.frombuffer(json.dumps(rest).encode(), np.uint8),
+    )  # fmt: skip
+    return buf.getvalue()
+
+
+def model_from_bytes(data: bytes) -> PooledModel:
+    """The model :func:`model_bytes` wrote (``ValueError`` for anything else)."""
+    try:
+        with np.load(io.BytesIO(data), allow_pickle=False) as z:
+            rest = json.loads(bytes(z["rest"]).decode())
+            individual = z["individual"]
+            return PooledModel(
+                mean=z["mean"], std=z["std"], weights=z["weights"], samples=z["samples"],
+                reliability={k: float(v) for k, v in rest["reliability"].items()},
+                rationality={k: float(v) for k, v in rest["rationality"].items()},
+                lapse={k: float(v) for k, v in rest["lapse"].items()},
+                individual={n: individual[i] for i, n in enumerate(rest["names"])},
+                n_answers=int(rest["n_answers"]),
+                uninformed_groups=tuple(int(g) for g in rest["uninformed_groups"]),
+                n_annotators=int(rest["n_annotators"]),
+            )  # fmt: skip
+    except (OSError, KeyError, TypeError, ValueError, zipfile.BadZipFile) as exc:
+        raise ValueError(f"Not a stored pooled model: {exc}") from exc
+
+
 @dataclass(eq=False)
 class _Job:
     key: Hashable
@@ -102,6 +165,7 @@ class _Job:
     """A request waits for it: it goes first and is never superseded."""
     future: Future[PooledModel] = field(default_factory=Future)
     began: float = 0.0
+    retried: bool = False
 
 
 @dataclass(frozen=True)
@@ -115,11 +179,17 @@ class FitState:
 
 
 class FitPool:
-    """Pooled fits on ``workers`` processes (0: one thread here), results kept in ``cache``."""
+    """Pooled fits on ``workers`` processes (0: one thread here), results kept in ``cache`` and,
+    with a ``shared`` store, shared with other server processes."""
 
-    def __init__(self, workers: int, cache: LruCache[Hashable, Any]) -> None:
+    def __init__(
+        self, workers: int, cache: LruCache[Hashable, Any], shared: ChainStore | None = None
+    ) -> None:
         self.workers = max(0, int(workers))
         self.cache = cache
+        self.shared = shared
+        self.shared_hits = 0
+        """Fits taken from the shared store instead of being made here."""
         self._lock = threading.Lock()
         self._executor: Executor | None = None
         self._queue: list[_Job] = []
@@ -153,11 +223,14 @@ class FitPool:
             if job is not None:
                 if wanted and not job.wanted:
                     job.wanted = True
-                    self._queue.sort(key=lambda j: not j.wanted)  # stable: asked ones first
+                    self._queue.sort(key=_priority)
                 return job.future
             cached = self.cache.get(key)  # a fit is cached before it leaves ``_running``
         if cached is not None:
             return _done(cached)
+        stored = self._from_shared(key)
+        if stored is not None:
+            return _done(stored)
         job = _Job(key, fit(), group, wanted)  # its inputs are made outside the lock
         with self._lock:
             same = self._find(key)
@@ -175,7 +248,7 @@ class FitPool:
                     self._queue.remove(old)
                     old.future.cancel()
             self._queue.append(job)
-            self._queue.sort(key=lambda j: not j.wanted)
+            self._queue.sort(key=_priority)
         self._dispatch()
         return job.future
 
@@ -199,6 +272,26 @@ class FitPool:
             work()
         except Exception:  # a background refresh has no request to fail: the next ask refits
             log.exception("Scheduling the fits of %r failed", group)
+
+    def ready(self, key: Hashable) -> bool:
+        """Whether the fit of ``key`` is made: cached here, or shared by another process."""
+        return self.cache.get(key) is not None or self._from_shared(key) is not None
+
+    def _from_shared(self, key: Hashable) -> PooledModel | None:
+        """The fit another process made and shared, kept here too; None when there is none."""
+        if self.shared is None:
+            return None
+        data = self.shared.get(shared_key(key))
+        if data is None:
+            return None
+        try:
+            model = model_from_bytes(data)
+        except ValueError:
+            return None  # written by other code: fit it here
+        self.cache.put(key, model)
+        with self._lock:
+            self.shared_hits += 1
+        return model
 
     # ------------------------------------------------------------------ running
     def _find(self, key: Hashable) -> _Job | None:
@@ -224,25 +317,51 @@ class FitPool:
                 if self._closed or not self._queue or len(self._running) >= width:
                     return
                 job = self._queue.pop(0)
-                if not job.future.set_running_or_notify_cancel():
-                    continue
+                if not job.future.running() and not job.future.set_running_or_notify_cancel():
+                    continue  # cancelled while queued (a retried job is running already)
                 self._running[job.key] = job
                 job.began = time.monotonic()
                 executor = self._started()
             try:
                 inner = executor.submit(run_fit, job.fit)
-            except RuntimeError as exc:  # shut down meanwhile
+            except RuntimeError as exc:  # shut down meanwhile, or its worker died
+                if self._restarted(job, executor, exc):
+                    continue
                 self._finish(job, None, exc)
                 return
-            inner.add_done_callback(lambda f, job=job: self._collect(job, f))
+            inner.add_done_callback(partial(self._collect, job, executor))
 
-    def _collect(self, job: _Job, inner: Future[tuple[PooledModel, float]]) -> None:
+    def _restarted(self, job: _Job, executor: Executor, exc: BaseException) -> bool:
+        """After a worker process died (killed, out of memory), a new pool takes the job again,
+        once; False when it already had its second try or the pool is closing."""
+        if not isinstance(exc, BrokenExecutor):
+            return False
+        with self._lock:
+            if self._executor is executor:
+                self._executor = None  # the next dispatch starts a fresh pool
+            if job.retried or self._closed:
+                return False
+            job.retried = True
+            self._running.pop(job.key, None)
+            self._queue.insert(0, job)
+        log.warning("A study fit worker died; fitting %r again on a new one", job.key)
+        return True
+
+    def _collect(
+        self, job: _Job, executor: Executor, inner: Future[tuple[PooledModel, float]]
+    ) -> None:
         try:
             model, cpu = inner.result()
         except BaseException as exc:  # the asking request re-raises it
-            self._finish(job, None, exc)
+            if not self._restarted(job, executor, exc):
+                self._finish(job, None, exc)
         else:
             self.cache.put(job.key, model)
+            if self.shared is not None:
+                self.shared.put(
+                    shared_key(job.key), session_id="", n_answers=job.fit.n_answers,
+                    data=model_bytes(model),
+                )  # fmt: skip
             metrics.STUDY_FITS.inc(kind=job.fit.kind)
             metrics.STUDY_FIT_SECONDS.observe(time.monotonic() - job.began, kind=job.fit.kind)
             metrics.STUDY_FIT_CPU_SECONDS.inc(cpu, kind=job.fit.kind)
@@ -286,8 +405,15 @@ class FitPool:
             job.future.cancel()
         if refresher is not None:
             refresher.shutdown(wait=True, cancel_futures=True)
+        if self.shared is not None:
+            self.shared.close()
         if executor is not None:
             executor.shutdown(wait=True, cancel_futures=True)
+
+
+def _priority(job: _Job) -> tuple[bool, bool]:
+    """Asked-for fits first, a study's weights before curve points; else in turn (a stable sort)."""
+    return (not job.wanted, job.fit.kind == "curve")
 
 
 def _done(model: PooledModel) -> Future[PooledModel]:

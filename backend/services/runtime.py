@@ -32,7 +32,7 @@ from backend.services.live import LiveView, ViewerPushes
 from backend.sight import VisibilityCache
 from backend.store import DataDir, make_engine, make_session_factory
 from backend.store.blobs import CachedFileStore, DatabaseFileStore
-from backend.store.chains import ChainSharing
+from backend.store.chains import ChainSharing, RedisChainStore
 from backend.world import World
 
 
@@ -89,7 +89,9 @@ class Runtime:
     viewer_pushes: ViewerPushes = field(default_factory=ViewerPushes)
 
     def __post_init__(self) -> None:
-        self.fits = FitPool(self.settings.study_fit_workers, self.studies)
+        self.fits = FitPool(
+            self.settings.study_fit_workers, self.studies, shared=fit_sharing(self.settings)
+        )
 
     def clear_caches(self) -> None:
         """Forget everything held in memory (as a restart would)."""
@@ -120,6 +122,14 @@ def chain_sharing(settings: Settings) -> ChainSharing:
     if kind == "database":
         return ChainSharing("database", settings.resolved_database_url)
     return ChainSharing()
+
+
+def fit_sharing(settings: Settings) -> RedisChainStore | None:
+    """Where this process shares studies' pooled fits: the belief chains' Redis, when they are
+    shared there (the database has no table for fits: each process fits for itself)."""
+    if settings.resolved_belief_sharing != "redis" or not settings.redis_url:
+        return None
+    return RedisChainStore(settings.redis_url, prefix=settings.redis_prefix, kind="fit")
 
 
 def build_runtime(settings: Settings) -> Runtime:

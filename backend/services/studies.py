@@ -743,7 +743,7 @@ def fit_status(db: Session, study_id: str) -> FitStatusView:
     key, inputs = _pooled_fit(db, study, answers)
     n = sum(1 for a in answers if a.answer.choice in CHOICE_CODES)
     runtime = runtime_of(db)
-    if runtime.studies.get(key) is not None:
+    if runtime.fits.ready(key):
         return FitStatusView(ready=True, n_answers=n, message=None)
     runtime.fits.schedule(key, inputs, (study.id, "pooled"))
     return FitStatusView(
@@ -982,7 +982,7 @@ def _curve_plan(
         ends = list(range(step, len(seq) + 1, step))
         if seq and (not ends or ends[-1] != len(seq)):
             ends.append(len(seq))
-        points = []
+        points: list[tuple[Hashable, Callable[[], PooledFit]]] = []
         for end in ends:
             upto = tuple(seq[:end])
 

@@ -7,7 +7,9 @@ may lose entries, expire them, or be unreachable for a while: every failure is a
 miss (logged), never an error of the request.
 
 - :class:`RedisChainStore`: ``SET`` with an expiry under ``<prefix>chain:<key>``;
-  the choice when several hosts share a Redis (``REDIS_URL``);
+  the choice when several hosts share a Redis (``REDIS_URL``); with another
+  ``kind`` it holds other derived values the same way (studies' pooled fits,
+  ``<prefix>fit:<key>``);
 - :class:`DatabaseChainStore`: rows of ``belief_chains`` in the service's
   database, the session's older states pruned as newer ones come;
 - :class:`ChainSharing`: which of them a process uses, as a small value that
@@ -67,18 +69,21 @@ class _Failures:
 
 
 class RedisChainStore:
-    """Chain states in Redis under ``<prefix>chain:<key>``, each expiring after ``ttl_s``."""
+    """Chain states in Redis under ``<prefix><kind>:<key>``, each expiring after ``ttl_s``."""
 
-    def __init__(self, url: str, *, prefix: str = "stealthnav:", ttl_s: int = 86_400) -> None:
+    def __init__(
+        self, url: str, *, prefix: str = "stealthnav:", ttl_s: int = 86_400, kind: str = "chain"
+    ) -> None:
         # The client is made here, in the process that uses it (a worker process makes its own).
         self._redis = redis.Redis.from_url(url, socket_timeout=2.0, socket_connect_timeout=2.0)
         self._errors: tuple[type[BaseException], ...] = (redis.RedisError, OSError)
         self.prefix = prefix
+        self.kind = kind
         self.ttl_s = int(ttl_s)
         self._failures = _Failures("Redis")
 
     def _key(self, key: str) -> str:
-        return f"{self.prefix}chain:{key}"
+        return f"{self.prefix}{self.kind}:{key}"
 
     def get(self, key: str) -> bytes | None:
         try:

@@ -189,6 +189,7 @@ export async function studyView(ui, id) {
   const reading = () => h("p", { class: "muted" }, h("span", { class: "spinner" }), " Reading the study…");
   const progressEl = h("div", { id: "study-progress" }, reading());
   const pooledEl = h("div", { id: "pooled-weights" }, reading());
+  const pooledNote = h("p", { class: "muted small pooled-note", id: "pooled-note", role: "status", hidden: true });
   const costmapEl = h("div", { id: "study-costmap", class: "study-costmap" });
   const conditionCurves = h("div", { class: "condition-curves", id: "condition-curves" });
   const curveNote = h("p", { class: "muted small curve-note", id: "curve-note", hidden: true });
@@ -218,7 +219,7 @@ export async function studyView(ui, id) {
       invite,
       h("section", { class: "card area-pooled", "aria-labelledby": "pooled-title" },
         h("div", { class: "card-head" }, h("h2", { id: "pooled-title" }, "Pooled weights"), h("span", { class: "muted small" }, "mean ± spread, every annotator weighed by reliability")),
-        pooledEl,
+        pooledNote, pooledEl,
         h("h3", { class: "sub" }, "The costmap they make"), costmapEl, attributionLine(scene)),
       h("section", { class: "card area-conditions", "aria-labelledby": "conditions-title" },
         h("div", { class: "card-head" }, h("h2", { id: "conditions-title" }, "Learning curve per condition"),
@@ -269,26 +270,57 @@ export async function studyView(ui, id) {
     if (curve) drawCurveNow();
     else noteStaleCurve();
   }
+  // The pooled model is refitted in the background after every answer (a second or more for a
+  // busy study): the page asks whether the fit of the answers stored now is ready, draws the rest
+  // at once, says the pooled weights are being updated, and draws them when their fit ends.
+  let shownWeights = null;
   async function redraw() {
     ui.view.setAttribute("aria-busy", "true");
     try {
-      const [st, weights, agreement] = await Promise.all([
+      const [st, status, agreement] = await Promise.all([
         ui.admin(() => api.get(base, { admin: true })),
-        ui.admin(() => api.get(`${base}/weights`, { admin: true })),
+        ui.admin(() => api.get(`${base}/weights/status`, { admin: true })),
         ui.admin(() => api.get(`${base}/agreement`, { admin: true })),
       ]);
       latest = st;
-      const rows = annotatorRows(st, weights, agreement);
-      drawStats(ui, statsEl, st, weights, agreement, rows);
-      drawFlags(flagsEl, rows);
-      drawProgress(progressEl, st, rows);
-      drawPooled(pooledEl, weights);
-      drawAgreement(matrixEl, agreement, rows);
-      drawIndividual(individualEl, weights, rows);
+      if (!status.ready) {
+        drawAll(st, shownWeights, agreement);
+        replace(pooledNote, h("span", { class: "spinner" }), ` ${status.message}`);
+        pooledNote.hidden = false;
+        document.body.dataset.pooledUpdating = String(status.n_answers);
+      }
+      let weights;
+      try {
+        weights = await ui.admin(() => api.get(`${base}/weights`, { admin: true }));
+      } catch (err) {
+        replace(pooledNote, h("span", { class: "notice error" }, `The pooled weights could not be updated: ${err.message}`));
+        pooledNote.hidden = false;
+        delete document.body.dataset.pooledUpdating;
+        return;
+      }
+      shownWeights = weights;
+      pooledNote.hidden = true;
+      delete document.body.dataset.pooledUpdating;
+      drawAll(st, weights, agreement);
       document.body.dataset.studyDrawn = String(st.n_answers);
     } finally {
       ui.view.setAttribute("aria-busy", "false");
     }
+  }
+  /** Everything but the curves; `weights` null while the study's first fit runs. */
+  function drawAll(st, weights, agreement) {
+    const rows = annotatorRows(st, weights, agreement);
+    drawStats(ui, statsEl, st, weights, agreement, rows);
+    drawFlags(flagsEl, rows);
+    drawProgress(progressEl, st, rows);
+    if (weights) {
+      drawPooled(pooledEl, weights);
+      drawIndividual(individualEl, weights, rows);
+    } else {
+      replace(pooledEl, h("p", { class: "muted" }, "They appear when their first fit ends."));
+      replace(individualEl, h("p", { class: "muted" }, "They appear with the pooled weights."));
+    }
+    drawAgreement(matrixEl, agreement, rows);
   }
   await drawModel({ curve: true });
   // While the study is open its numbers follow the annotators' answers on their own.

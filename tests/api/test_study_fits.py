@@ -12,6 +12,7 @@ from __future__ import annotations
 import socket
 import threading
 import time
+import uuid
 from collections import Counter
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
@@ -19,7 +20,9 @@ from typing import Any
 
 import httpx
 import pytest
+import redis
 import uvicorn
+from fastapi.testclient import TestClient
 
 from backend.app import create_app
 from backend.config import Settings
@@ -221,3 +224,48 @@ def test_invitations_at_the_same_instant_all_succeed_with_their_own_numbers(
         summary = api.get(f"/api/studies/{study['id']}", headers=server.admin).json()
     assert {c["name"]: c["n_annotators"] for c in summary["conditions"]} == {"one": 5, "two": 5}
     assert len({p["session_id"] for p in summary["progress"]}) == len(names)
+
+
+# ---------------------------------------------------------------------- several processes
+REDIS_URL = "redis://127.0.0.1:6379/0"
+
+
+def test_a_second_process_takes_the_first_ones_fit_from_redis(
+    tmp_path_factory: pytest.TempPathFactory, make_settings: Callable[..., Settings],
+    mission: dict[str, list[float]], admin: dict[str, str],
+) -> None:  # fmt: skip
+    try:
+        redis.Redis.from_url(REDIS_URL, socket_connect_timeout=2).ping()
+    except (redis.RedisError, OSError) as exc:
+        pytest.skip(f"No Redis answers at {REDIS_URL}: {exc}")
+    prefix = f"test-fits-{uuid.uuid4().hex[:8]}:"
+    settings = make_settings(tmp_path_factory.mktemp("shared-fits"), None, redis_url=REDIS_URL,
+                             redis_prefix=prefix, study_fit_workers=0)  # fmt: skip
+    try:
+        with TestClient(create_app(settings)) as first:
+            scene = first.get("/api/scenes").json()[0]["id"]
+            study = first.post("/api/studies", headers=admin, json={
+                "name": "shared", "scene_id": scene, "mode": "traversability",
+                "start": mission["start"], "goal": mission["goal"], "n_candidates": 4,
+                "target_answers": TARGET, "repeats": 0}).json()  # fmt: skip
+            (inv,) = first.post(f"/api/studies/{study['id']}/invitations",
+                                json={"annotators": ["ann"]}, headers=admin).json()  # fmt: skip
+            for _ in range(3):
+                q = first.get(f"/api/sessions/{inv['session_id']}/query").json()
+                first.post(f"/api/sessions/{inv['session_id']}/answers",
+                           json={"query_id": q["query_id"], "choice": "b"},
+                           headers={"X-Session-Token": inv["token"]}).raise_for_status()  # fmt: skip
+            made = first.get(f"/api/studies/{study['id']}/weights", headers=admin).json()
+        # Another server process over the same database and Redis: it fits nothing itself.
+        with TestClient(create_app(settings)) as second:
+            runtime = second.app.state.runtime  # type: ignore[attr-defined]
+            status = second.get(f"/api/studies/{study['id']}/weights/status", headers=admin)
+            taken = second.get(f"/api/studies/{study['id']}/weights", headers=admin).json()
+            assert taken == made
+            assert runtime.fits.shared_hits >= 1 and runtime.fits.state().done == 0
+            assert status.json() == {"ready": True, "n_answers": 3, "message": None}
+    finally:
+        client = redis.Redis.from_url(REDIS_URL)
+        for key in client.scan_iter(f"{prefix}*"):
+            client.delete(key)
+        client.close()

@@ -14,13 +14,14 @@ import json
 import re
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 from urllib.parse import parse_qs, urlparse
 
 import httpx
 import pytest
 
-from .live_server import LiveServer
+from .live_server import LiveServer, passable_mission, post_answer
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.xdist_group("browser")]
 
@@ -280,6 +281,77 @@ def test_a_study_made_labelled_and_read_on_the_pages(
         page.wait_for_selector("body[data-view='studies']")
         assert api_client.get(f"/api/studies/{study_id}").status_code == 404
         expect(page.locator(f"#studies-table tr[data-id='{study_id}']")).to_have_count(0)
+    finally:
+        context.close()
+    assert errors == []
+
+
+BUSY = (6, 20)
+"""A busier study's annotators and answers each: its pooled fit takes a second or more."""
+
+
+def test_the_study_page_says_while_the_pooled_weights_are_being_updated(
+    browser: Any,
+    live_server: LiveServer,
+    api_client: httpx.Client,
+    demo_scene: dict[str, Any],
+    tmp_path: Path,
+) -> None:
+    mission = passable_mission(api_client, demo_scene)
+    study = api_client.post("/api/studies", json={
+        "name": "Busy study", "scene_id": demo_scene["id"], "mode": "traversability",
+        "start": mission["start"], "goal": mission["goal"], "n_candidates": 8,
+        "target_answers": BUSY[1], "repeats": 0}).raise_for_status().json()  # fmt: skip
+    invited = (
+        api_client.post(
+            f"/api/studies/{study['id']}/invitations",
+            json={"annotators": [f"annotator {k}" for k in range(BUSY[0])]},
+        )
+        .raise_for_status()
+        .json()
+    )
+    sessions = [{"id": inv["session_id"], "token": inv["token"]} for inv in invited]
+
+    def answer(session: dict[str, Any], n: int) -> None:
+        for i in range(n):
+            q = api_client.get(f"/api/sessions/{session['id']}/query").raise_for_status().json()
+            post_answer(api_client, session, q["query_id"], "b" if i % 3 == 0 else "a")
+
+    for s in sessions[:-1]:
+        answer(s, BUSY[1])
+    answer(sessions[-1], BUSY[1] - 1)
+    total = BUSY[0] * BUSY[1]
+    context = browser.new_context(viewport={"width": 1280, "height": 900}, base_url=live_server.url)
+    context.set_default_timeout(60_000)
+    context.add_init_script(
+        f"sessionStorage.setItem('stealthnav.adminToken', {json.dumps(live_server.admin_token)})"
+    )
+    page = context.new_page()
+    errors: list[str] = []
+    page.on("pageerror", lambda exc: errors.append(str(exc)))
+    try:
+        page.goto(f"/admin#/study/{study['id']}")
+        page.wait_for_selector(f"body[data-study-drawn='{total - 1}']")
+        expect(page.locator("#pooled-weights rect")).to_have_count(len(study["features"]))
+        # One more answer starts a refit; the dashboard, asked now, says so, and keeps the
+        # weights of the answers before drawn until the new ones come.
+        answer(sessions[-1], 1)
+        page.click("#study-refresh")
+        page.wait_for_selector(f"body[data-pooled-updating='{total}']")
+        note = page.locator("#pooled-note")
+        expect(note).to_be_visible()
+        expect(note).to_contain_text(f"Updating the pooled weights to {total} answers...")
+        expect(page.locator("#pooled-weights rect")).to_have_count(len(study["features"]))
+        page.screenshot(path=str(tmp_path / "study-updating.png"), full_page=True)
+        page.wait_for_selector(f"body[data-study-drawn='{total}']")
+        expect(note).to_be_hidden()
+        assert page.get_attribute("body", "data-pooled-updating") is None
+        page.screenshot(path=str(tmp_path / "study-updated.png"), full_page=True)
+        weights = api_client.get(f"/api/studies/{study['id']}/weights").raise_for_status().json()
+        assert weights["n_answers"] == total
+        expect(page.locator("#pooled-weights svg")).to_have_attribute(
+            "aria-label", f"Pooled weights of {BUSY[0]} annotators, {total} answers"
+        )
     finally:
         context.close()
     assert errors == []

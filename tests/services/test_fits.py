@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import multiprocessing
+import os
+import signal
 import threading
 import time
 from collections.abc import Callable, Hashable
@@ -9,10 +12,11 @@ from concurrent.futures import Future
 from typing import Any
 
 import numpy as np
+import pytest
 
 from backend.learning.pooled import PooledModel
 from backend.lru import LruCache
-from backend.services.fits import FitPool, PooledFit
+from backend.services.fits import FitPool, PooledFit, model_bytes, model_from_bytes
 
 
 def _order(futures: dict[str, Future[PooledModel]]) -> tuple[list[str], threading.Event]:
@@ -86,3 +90,38 @@ def test_a_refresh_waiting_already_is_not_queued_twice() -> None:
     finally:
         pool.shutdown()
     assert runs == [1, 2, 4]
+
+
+def test_a_model_stored_for_other_processes_reads_back_exactly(
+    pooled_fit_of: Callable[..., PooledFit],
+) -> None:
+    model = pooled_fit_of(3, 4, seed=5).run()
+    back = model_from_bytes(model_bytes(model))
+    for name in ("mean", "std", "weights", "samples"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(model, name))
+    assert set(back.individual) == set(model.individual)
+    for who, mean in model.individual.items():
+        np.testing.assert_array_equal(back.individual[who], mean)
+    assert (back.reliability, back.rationality, back.lapse) == (
+        model.reliability, model.rationality, model.lapse)  # fmt: skip
+    assert (back.n_answers, back.uninformed_groups, back.n_annotators) == (
+        model.n_answers, model.uninformed_groups, model.n_annotators)  # fmt: skip
+    with pytest.raises(ValueError, match="Not a stored pooled model"):
+        model_from_bytes(b"something else")
+
+
+def test_a_fit_whose_worker_process_dies_is_made_again_on_a_new_one(
+    pooled_fit_of: Callable[..., PooledFit],
+) -> None:
+    pool = FitPool(1, LruCache(4))
+    try:
+        warm = pool.model(("warm",), lambda: pooled_fit_of(2, 2), ("warm",))
+        warm.result(timeout=300)  # the worker process is up
+        (worker,) = multiprocessing.active_children()
+        fit = pool.model(("killed",), lambda: pooled_fit_of(6, 20, seed=7), ("killed",))
+        time.sleep(0.2)
+        os.kill(worker.pid, signal.SIGKILL)  # type: ignore[arg-type]  # started: it has a pid
+        model = fit.result(timeout=300)
+        np.testing.assert_array_equal(model.mean, pooled_fit_of(6, 20, seed=7).run().mean)
+    finally:
+        pool.shutdown()
