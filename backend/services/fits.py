@@ -12,8 +12,9 @@ next load finds them ready, or running and nearly done.
 - A fit is keyed by exactly what it is computed from (a study's answers), so the
   same answers are fitted once; its result goes into the runtime's study cache.
 - A request asking for a fit gets the running one's future, or its own fit
-  ahead of every background one (a study's weights before curve points); it
-  awaits it without holding the event loop.
+  ahead of every background one (a study's weights before curve points), on a
+  worker of its own when the background fits take them all (at most one fit
+  more than ``workers`` runs); it awaits it without holding the event loop.
 - A background fit of a newer answer set supersedes a queued (not yet started)
   background fit of the same study and kind, which nobody asked for: a burst of
   answers costs the fit running now and one more, never one per answer.
@@ -301,20 +302,26 @@ class FitPool:
     def _started(self) -> Executor:
         if self._executor is None:
             if self.workers == 0:
-                self._executor = ThreadPoolExecutor(1, thread_name_prefix="study-fit")
+                self._executor = ThreadPoolExecutor(2, thread_name_prefix="study-fit")
             else:
                 # Spawned, as the belief workers are: no copy of this process's threads or locks.
+                # One more than the width, for a request's fit while background ones run (a
+                # process is started only when no idle one is there).
                 self._executor = ProcessPoolExecutor(
-                    self.workers, mp_context=multiprocessing.get_context("spawn")
+                    self.workers + 1, mp_context=multiprocessing.get_context("spawn")
                 )
         return self._executor
 
     def _dispatch(self) -> None:
-        """Start queued jobs while fewer than the pool's width run."""
+        """Start queued jobs while there is room: background ones while fewer than the pool's
+        width run, asked-for ones with one more (a request never waits behind a background
+        fit, at most one fit more than the width runs)."""
         width = max(1, self.workers)
         while True:
             with self._lock:
-                if self._closed or not self._queue or len(self._running) >= width:
+                if self._closed or not self._queue:
+                    return
+                if len(self._running) >= width + self._queue[0].wanted:
                     return
                 job = self._queue.pop(0)
                 if not job.future.running() and not job.future.set_running_or_notify_cancel():

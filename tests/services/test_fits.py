@@ -40,20 +40,23 @@ def test_a_request_goes_before_background_fits_and_a_newer_one_supersedes_a_queu
     cache: LruCache[Hashable, Any] = LruCache(16)
     pool = FitPool(0, cache)
     try:
-        busy = pool.model(("busy",), lambda: pooled_fit_of(6, 20), ("busy",))
+        busy = pool.schedule(("busy",), lambda: pooled_fit_of(8, 30), ("busy",))
         older = pool.schedule(("s", 1), lambda: pooled_fit_of(2, 3, seed=1), ("study", "pooled"))
-        assert pool.state().queued == 1
+        assert pool.state().queued == 1  # the pool's one background fit runs: ``busy``
         newer = pool.schedule(("s", 2), lambda: pooled_fit_of(2, 4, seed=2), ("study", "pooled"))
         assert older.cancelled() and pool.state().queued == 1
         other = pool.schedule(("t", 1), lambda: pooled_fit_of(2, 3, seed=3), ("other", "pooled"))
+        # A request's fit does not wait behind the background one: it starts beside it.
         asked = pool.model(("u", 1), lambda: pooled_fit_of(2, 2, seed=4), ("third", "pooled"))
+        assert (asked.running() or asked.done()) and not busy.done()
         # Asking for a queued background fit takes that fit (and moves it ahead), no second one.
         assert (
             pool.model(("t", 1), lambda: pooled_fit_of(2, 3, seed=3), ("other", "pooled")) is other
         )
         finished, all_done = _order({"busy": busy, "newer": newer, "other": other, "asked": asked})
         assert all_done.wait(300)
-        assert finished == ["busy", "asked", "other", "newer"]  # asked ones first, in turn
+        assert finished[-1] == "newer"  # background, and behind everything asked
+        assert finished.index("asked") < finished.index("other")  # asked ones in turn
         assert pool.state().done == 4
         # The same numbers as the fit run here, and kept: asking again fits nothing.
         direct = pooled_fit_of(2, 4, seed=2).run()
