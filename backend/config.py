@@ -60,8 +60,8 @@ class Settings(BaseSettings):
     belief_workers: int = 2
     """Worker processes for belief updates (0: in the request's thread); see services.beliefs."""
     study_fit_workers: int = 1
-    """Worker processes for studies' pooled fits (0: one background thread of this process);
-    see services.fits."""
+    """Worker processes for studies' background pooled fits, and one more for a fit a request
+    waits for (0: threads of this process); see services.fits."""
     live_viewer: bool = False
     """Start the live 3D viewer (loopback, ``viewer_port``) with the app; ``serve`` turns it on."""
     redis_url: str | None = Field(

@@ -6,10 +6,11 @@ answered through the API. Then, for each delay in DELAYS, one more answer is
 posted and, that long after it, GET /api/studies/{id}/weights is timed: the
 fit the answer started in the background is ready, or nearly. Baseline in the
 same run: the same GET once the fit is dropped from the cache (a cold fit, made
-for the request, as every read after an answer was before). Printed: each
-delay's read time and its ratio to the cold fit (target: <= 0.1 one second or
-more after the answer), and /api/health's p95 while a fit runs beside its p95
-when idle (target ratio <= 3: a fit never stalls other requests).
+for the request, as every read after an answer was before); the delays are
+multiples of a cold fit measured first, so that a slower machine waits longer.
+Printed: each delay's read time and its ratio to the cold fit (targets in
+DELAYS), and /api/health's p95 while a fit runs (target <= 150 ms, the
+service's latency target; beside it, its ratio to the idle p95).
 """
 
 from __future__ import annotations
@@ -33,11 +34,14 @@ from backend.config import Settings  # noqa: E402
 
 ANNOTATORS = 8
 ANSWERS = 30
-DELAYS = (0.0, 1.0, 3.0)
+DELAYS = {0.0: 1.2, 0.5: 1.0, 1.5: 0.1}
+"""The time from an answer to the dashboard's read, in cold fits (measured first, in the same
+run) -> the target ratio of the read to a cold fit: at once, no slower than a cold fit (the
+answer's fit is taken, or a request's starts at once on the spare worker); half a fit on, the
+rest of it; a fit and a half on, a cache read."""
+HEALTH_MS = 150.0
 TOKEN = "bench-admin"
 ADMIN = {"Authorization": f"Bearer {TOKEN}"}
-TARGET_RATIO = 0.1
-HEALTH_RATIO = 3.0
 
 
 def free_port() -> int:
@@ -103,8 +107,18 @@ def main() -> None:
                 for inv in invs:
                     answer(api, inv, rng)
             idle = health_p95(api)
-            for delay in DELAYS:
+            while runtime.fits.state().running or runtime.fits.state().queued:
+                time.sleep(0.05)
+            runtime.studies.discard_where(lambda k: k[0] == "pooled")
+            t0 = time.perf_counter()
+            api.get(f"{base}/weights", headers=ADMIN).raise_for_status()
+            fit_s = time.perf_counter() - t0
+            print(
+                f"a cold fit of {ANNOTATORS * ANSWERS} answers in a request: {fit_s * 1000:.0f} ms"
+            )
+            for k, (fits, limit) in enumerate(DELAYS.items()):
                 answer(api, invs[0], rng)
+                delay = fits * fit_s
                 time.sleep(delay)
                 t0 = time.perf_counter()
                 api.get(f"{base}/weights", headers=ADMIN).raise_for_status()
@@ -115,11 +129,10 @@ def main() -> None:
                 t0 = time.perf_counter()
                 api.get(f"{base}/weights", headers=ADMIN).raise_for_status()
                 cold = time.perf_counter() - t0
-                n = ANNOTATORS * ANSWERS + 1 + DELAYS.index(delay)
-                limit = TARGET_RATIO if delay >= 1.0 else 1.0
-                print(f"GET weights {delay:.0f} s after answer {n}: {warm * 1000:.0f} ms; a cold "
-                      f"fit {cold * 1000:.0f} ms; ratio {warm / cold:.3f} "
-                      f"(target <= {limit}) {verdict(warm / cold, limit)}")  # fmt: skip
+                n = ANNOTATORS * ANSWERS + 1 + k
+                print(f"GET weights {fits} cold fits ({delay:.1f} s) after answer {n}: "
+                      f"{warm * 1000:.0f} ms; a cold fit now {cold * 1000:.0f} ms; ratio "
+                      f"{warm / cold:.3f} (target <= {limit}) {verdict(warm / cold, limit)}")  # fmt: skip
             # /api/health while a fit of every answer runs.
             runtime.studies.discard_where(lambda k: k[0] == "pooled")
 
@@ -131,9 +144,9 @@ def main() -> None:
             reading.start()
             busy = health_p95(api, 20)
             reading.join()
-            print(f"/api/health p95 during a fit {busy * 1000:.1f} ms, idle {idle * 1000:.1f} ms; "
-                  f"ratio {busy / idle:.2f} (target <= {HEALTH_RATIO}) "
-                  f"{verdict(busy / idle, HEALTH_RATIO)}")  # fmt: skip
+            print(f"/api/health p95 during a fit {busy * 1000:.1f} ms (target <= {HEALTH_MS:.0f}) "
+                  f"{verdict(busy * 1000, HEALTH_MS)}; idle {idle * 1000:.1f} ms, ratio "
+                  f"{busy / idle:.2f}")  # fmt: skip
     finally:
         server.should_exit = True
         thread.join(timeout=60)

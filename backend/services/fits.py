@@ -105,6 +105,10 @@ class PooledFit:
         )
 
 
+def _warm() -> None:
+    """Nothing: a worker that ran it has started and imported this module (the learning code)."""
+
+
 def run_fit(fit: PooledFit) -> tuple[PooledModel, float]:
     """The fit's model and the CPU seconds it took (in the process that ran it)."""
     began = time.process_time()
@@ -310,6 +314,10 @@ class FitPool:
                 self._executor = ProcessPoolExecutor(
                     self.workers + 1, mp_context=multiprocessing.get_context("spawn")
                 )
+                for _ in range(self.workers + 1):
+                    # Every worker is started now, with the first fit, and loads the learning
+                    # code: the spare one is ready when a request needs it (spawning takes seconds).
+                    self._executor.submit(_warm)
         return self._executor
 
     def _dispatch(self) -> None:

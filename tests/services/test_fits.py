@@ -113,6 +113,7 @@ def test_a_model_stored_for_other_processes_reads_back_exactly(
         model_from_bytes(b"something else")
 
 
+@pytest.mark.slow  # two processes spawned and a fit of 120 answers made twice
 def test_a_fit_whose_worker_process_dies_is_made_again_on_a_new_one(
     pooled_fit_of: Callable[..., PooledFit],
 ) -> None:
@@ -120,10 +121,12 @@ def test_a_fit_whose_worker_process_dies_is_made_again_on_a_new_one(
     try:
         warm = pool.model(("warm",), lambda: pooled_fit_of(2, 2), ("warm",))
         warm.result(timeout=300)  # the worker process is up
-        (worker,) = multiprocessing.active_children()
+        workers = multiprocessing.active_children()  # the pool's: its width and the spare
+        assert len(workers) == 2
         fit = pool.model(("killed",), lambda: pooled_fit_of(6, 20, seed=7), ("killed",))
         time.sleep(0.2)
-        os.kill(worker.pid, signal.SIGKILL)  # type: ignore[arg-type]  # started: it has a pid
+        for worker in workers:  # the one fitting among them
+            os.kill(worker.pid, signal.SIGKILL)  # type: ignore[arg-type]  # started: has a pid
         model = fit.result(timeout=300)
         np.testing.assert_array_equal(model.mean, pooled_fit_of(6, 20, seed=7).run().mean)
     finally:
