@@ -118,11 +118,12 @@ def test_a_fit_whose_worker_process_dies_is_made_again_on_a_new_one(
     pooled_fit_of: Callable[..., PooledFit],
 ) -> None:
     pool = FitPool(1, LruCache(4))
+    others = {p.pid for p in multiprocessing.active_children()}  # other tests' workers
     try:
         warm = pool.model(("warm",), lambda: pooled_fit_of(2, 2), ("warm",))
         warm.result(timeout=300)  # the worker process is up
-        workers = multiprocessing.active_children()  # the pool's: its width and the spare
-        assert len(workers) == 2
+        workers = [p for p in multiprocessing.active_children() if p.pid not in others]
+        assert len(workers) == 2  # the pool's: its width and the spare
         fit = pool.model(("killed",), lambda: pooled_fit_of(6, 20, seed=7), ("killed",))
         time.sleep(0.2)
         for worker in workers:  # the one fitting among them
