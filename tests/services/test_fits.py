@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import multiprocessing
+import os
+import signal
 import threading
 import time
 from collections.abc import Callable, Hashable
@@ -9,10 +12,11 @@ from concurrent.futures import Future
 from typing import Any
 
 import numpy as np
+import pytest
 
 from backend.learning.pooled import PooledModel
 from backend.lru import LruCache
-from backend.services.fits import FitPool, PooledFit
+from backend.services.fits import FitPool, PooledFit, model_bytes, model_from_bytes
 
 
 def _order(futures: dict[str, Future[PooledModel]]) -> tuple[list[str], threading.Event]:
@@ -36,20 +40,23 @@ def test_a_request_goes_before_background_fits_and_a_newer_one_supersedes_a_queu
     cache: LruCache[Hashable, Any] = LruCache(16)
     pool = FitPool(0, cache)
     try:
-        busy = pool.model(("busy",), lambda: pooled_fit_of(6, 20), ("busy",))
+        busy = pool.schedule(("busy",), lambda: pooled_fit_of(8, 30), ("busy",))
         older = pool.schedule(("s", 1), lambda: pooled_fit_of(2, 3, seed=1), ("study", "pooled"))
-        assert pool.state().queued == 1
+        assert pool.state().queued == 1  # the pool's one background fit runs: ``busy``
         newer = pool.schedule(("s", 2), lambda: pooled_fit_of(2, 4, seed=2), ("study", "pooled"))
         assert older.cancelled() and pool.state().queued == 1
         other = pool.schedule(("t", 1), lambda: pooled_fit_of(2, 3, seed=3), ("other", "pooled"))
+        # A request's fit does not wait behind the background one: it starts beside it.
         asked = pool.model(("u", 1), lambda: pooled_fit_of(2, 2, seed=4), ("third", "pooled"))
+        assert (asked.running() or asked.done()) and not busy.done()
         # Asking for a queued background fit takes that fit (and moves it ahead), no second one.
         assert (
             pool.model(("t", 1), lambda: pooled_fit_of(2, 3, seed=3), ("other", "pooled")) is other
         )
         finished, all_done = _order({"busy": busy, "newer": newer, "other": other, "asked": asked})
         assert all_done.wait(300)
-        assert finished == ["busy", "asked", "other", "newer"]  # asked ones first, in turn
+        assert finished[-1] == "newer"  # background, and behind everything asked
+        assert finished.index("asked") < finished.index("other")  # asked ones in turn
         assert pool.state().done == 4
         # The same numbers as the fit run here, and kept: asking again fits nothing.
         direct = pooled_fit_of(2, 4, seed=2).run()
@@ -86,3 +93,42 @@ def test_a_refresh_waiting_already_is_not_queued_twice() -> None:
     finally:
         pool.shutdown()
     assert runs == [1, 2, 4]
+
+
+def test_a_model_stored_for_other_processes_reads_back_exactly(
+    pooled_fit_of: Callable[..., PooledFit],
+) -> None:
+    model = pooled_fit_of(3, 4, seed=5).run()
+    back = model_from_bytes(model_bytes(model))
+    for name in ("mean", "std", "weights", "samples"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(model, name))
+    assert set(back.individual) == set(model.individual)
+    for who, mean in model.individual.items():
+        np.testing.assert_array_equal(back.individual[who], mean)
+    assert (back.reliability, back.rationality, back.lapse) == (
+        model.reliability, model.rationality, model.lapse)  # fmt: skip
+    assert (back.n_answers, back.uninformed_groups, back.n_annotators) == (
+        model.n_answers, model.uninformed_groups, model.n_annotators)  # fmt: skip
+    with pytest.raises(ValueError, match="Not a stored pooled model"):
+        model_from_bytes(b"something else")
+
+
+@pytest.mark.slow  # two processes spawned and a fit of 120 answers made twice
+def test_a_fit_whose_worker_process_dies_is_made_again_on_a_new_one(
+    pooled_fit_of: Callable[..., PooledFit],
+) -> None:
+    pool = FitPool(1, LruCache(4))
+    others = {p.pid for p in multiprocessing.active_children()}  # other tests' workers
+    try:
+        warm = pool.model(("warm",), lambda: pooled_fit_of(2, 2), ("warm",))
+        warm.result(timeout=300)  # the worker process is up
+        workers = [p for p in multiprocessing.active_children() if p.pid not in others]
+        assert len(workers) == 2  # the pool's: its width and the spare
+        fit = pool.model(("killed",), lambda: pooled_fit_of(6, 20, seed=7), ("killed",))
+        time.sleep(0.2)
+        for worker in workers:  # the one fitting among them
+            os.kill(worker.pid, signal.SIGKILL)  # type: ignore[arg-type]  # started: has a pid
+        model = fit.result(timeout=300)
+        np.testing.assert_array_equal(model.mean, pooled_fit_of(6, 20, seed=7).run().mean)
+    finally:
+        pool.shutdown()
