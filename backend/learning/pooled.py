@@ -28,7 +28,12 @@ as the belief's sampler does), then every annotator's scalars move at once,
 accepted annotator by annotator (given ``w`` they are independent). The chains
 start from the prior and the likelihood comes in by powers (sequential Monte
 Carlo, :func:`_sample`), so the fit needs no earlier state: it is one run
-over all the answers, not one step per answer as a session's belief is. An
+over all the answers, not one step per answer as a session's belief is. The
+powers come in two legs: first every annotator's user-model likelihood, as if
+everyone were careful, then the mixture, bridged from that. Tempering the
+mixture from the prior instead leaves the chains on its plateau, where every
+annotator is "random" and no answer pulls ``w`` anywhere: with many close pairs
+(a mutual-information session's) whole fits stayed there. An
 annotator's *reliability* is the posterior probability that they are careful
 (Rao-Blackwellised: the mean over the samples of that probability given the
 sample); their *lapse* is the posterior share of their answers that are random
@@ -84,7 +89,7 @@ class SamplerSchedule:
     burn_in: int = 30
     draws: int = 4
     thin: int = 10
-    moves: int = 25
+    moves: int = 16
 
     @property
     def n_samples(self) -> int:
@@ -390,6 +395,7 @@ class _Chains:
         self, post: _Posterior, rng: np.random.Generator, chains: int, mixture: bool
     ) -> None:
         self.post, self.rng, self.mixture = post, rng, mixture
+        self.mix = 1.0
         c, j_n, g_n = chains, post.n_annotators, post.n_w
         self.v = post.prior_points(rng, c)
         log_beta = np.full((c, j_n), math.log(post.beta0))
@@ -415,10 +421,19 @@ class _Chains:
         self.moves = 0
 
     def combine(self, ll: NDArray[np.float64]) -> NDArray[np.float64]:
-        """(C, J) each annotator's likelihood with their class summed out."""
-        if not self.mixture:
+        """(C, J) each annotator's likelihood with their class summed out, bridged from
+        "everyone careful" by :attr:`mix` (0: the user model alone, 1: the mixture)."""
+        if not self.mixture or self.mix <= 0.0:
             return ll
-        return np.logaddexp(self.log_careful + ll, self.log_random)
+        mixed = np.logaddexp(self.log_careful + ll, self.log_random)
+        return mixed if self.mix >= 1.0 else (1.0 - self.mix) * ll + self.mix * mixed
+
+    def mixture_gain(self) -> NDArray[np.float64]:
+        """(C, G) per weight group, the full mixture's log-likelihood less "everyone careful"'s."""
+        if not self.mixture:
+            return np.zeros((self.ll.shape[0], self.post.n_w))
+        mixed = np.logaddexp(self.log_careful + self.ll, self.log_random)
+        return (mixed - self.ll) @ self.post.member
 
     def group_loglik(self) -> NDArray[np.float64]:
         """(C, G) each weight group's log-likelihood at each chain."""
@@ -498,8 +513,9 @@ class _Chains:
 
 
 def _next_power(loglik: NDArray[np.float64], tau: float) -> float:
-    """The next likelihood power after ``tau``: the largest whose reweighting keeps an effective
-    sample size of half the chains in every weight group (bisection), at most 1."""
+    """The next power after ``tau`` of the (C, G) log-likelihood increment ``loglik``: the
+    largest whose reweighting keeps an effective sample size of half the chains in every
+    weight group (bisection), at most 1."""
     c = loglik.shape[0]
 
     def ess(step: float) -> float:
@@ -530,10 +546,16 @@ def _sample(
     rising from 0 to 1, each step as large as keeps half the chains' worth of
     effective samples; at each step the chains are resampled by the increment's
     weight and moved ``schedule.moves`` times. So every chain finds the
-    posterior's mode however far from the prior it is. Then ``burn_in``
-    iterations at ``tau = 1`` and the recorded ones.
+    posterior's mode however far from the prior it is. With ``mixture`` the
+    first leg takes every annotator as careful and a second one bridges to the
+    mixture by powers ``mix`` of its gain over that (the target
+    ``prior * L_careful^(1 - mix) * L_mixture^mix``), so the chains enter the
+    mixture where the careful answers put ``w``. Then ``burn_in`` iterations at
+    the posterior and the recorded ones.
     """
     chains = _Chains(post, rng, schedule.chains, mixture)
+    # First leg: everyone careful (the user model alone), tau from 0 to 1.
+    chains.mix = 0.0
     tau = 0.0
     stages = 0
     while tau < 1.0:
@@ -545,6 +567,18 @@ def _sample(
         chains.adapt()
         for _m in range(schedule.moves):
             chains.step(tau)
+    # Second leg: the mixture comes in by powers too, from where the careful answers put w.
+    mix = 0.0 if mixture else 1.0
+    while mix < 1.0:
+        gain = chains.mixture_gain()
+        stages += 1
+        new_mix = _next_power(gain, mix) if stages < 2 * _MAX_STAGES else 1.0
+        chains.resample(_resample(rng, (new_mix - mix) * gain))
+        mix = chains.mix = new_mix
+        chains.adapt()
+        for _m in range(schedule.moves):
+            chains.step(1.0)
+    chains.mix = 1.0
     chains.adapt()
     for t in range(schedule.burn_in):
         chains.step(1.0)
@@ -589,11 +623,13 @@ def _check(features: Any, annotators: Sequence[AnnotatorAnswers]) -> NDArray[np.
 
 
 class _Samples:
-    """Samples and mean, as :meth:`LearnerConfig.weights` reads a belief."""
+    """Samples, mean and the candidates' features, as :meth:`LearnerConfig.weights` reads a
+    belief (so the pool plans by the same rule as a session: :func:`plan_costs`)."""
 
-    def __init__(self, samples: NDArray[np.float64]) -> None:
+    def __init__(self, samples: NDArray[np.float64], features: NDArray[np.float64]) -> None:
         self.samples = samples
         self.mean = _unit_mean(samples)
+        self.features = features
 
 
 def _individual(
@@ -650,7 +686,7 @@ def _model(
         individual=individual,
         n_answers=int(sum(a.n for a in annotators)),
         uninformed_groups=post.belief.uninformed_groups,
-        weights=np.asarray(config.weights(_Samples(samples)), np.float64),
+        weights=np.asarray(config.weights(_Samples(samples, phi)), np.float64),
         samples=samples,
         n_annotators=sum(a.n > 0 for a in annotators),
     )
@@ -753,7 +789,7 @@ def fit_naive(
         individual=ind,
         n_answers=merged.n,
         uninformed_groups=post.belief.uninformed_groups,
-        weights=np.asarray(config.weights(_Samples(samples)), np.float64),
+        weights=np.asarray(config.weights(_Samples(samples, phi)), np.float64),
         samples=samples,
         n_annotators=sum(a.n > 0 for a in annotators),
     )
