@@ -144,3 +144,14 @@ def test_annotators_without_answers_keep_the_prior() -> None:
     none = fit_pooled(phi, [], cfg)
     assert none.n_answers == 0 and none.reliability == {} and none.individual == {}
     assert pooled_curve(phi, [], cfg) == []
+
+
+def test_with_few_answers_random_clickers_are_trusted_less_than_careful_ones() -> None:
+    cfg, phi = LearnerConfig.default(), _phi()
+    for run, n in enumerate((12, 14, 16, 20)):
+        careful = [_annotator(f"careful{k}", 10 * run + k, n=n) for k in range(4)]
+        careless = [
+            _annotator(f"random{k}", 500 + 10 * run + k, careless=True, n=n) for k in range(2)
+        ]
+        rel = fit_pooled(phi, careful + careless, cfg, seed=run, individual=False).reliability
+        assert max(rel[a.name] for a in careless) < min(rel[a.name] for a in careful), (n, rel)

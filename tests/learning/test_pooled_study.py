@@ -43,3 +43,14 @@ def test_the_careful_annotators_of_close_calls_are_trusted(study: dict) -> None:
         pooled = alignment(m.weights[keep], truth, "concealment")
         assert pooled > alignment(naive.weights[keep], truth, "concealment") - 0.01
         assert pooled > 0.9
+
+
+@pytest.mark.parametrize("n", [12, 16, 20])
+def test_with_few_answers_the_random_clicker_is_trusted_least(study: dict, n: int) -> None:
+    phi, cfg = np.array(study["features"]), LearnerConfig.default()
+    anns = [AnnotatorAnswers(a.name, a.pairs[:n], a.choices[:n]) for a in _annotators(study)]
+    careless = {a["name"] for a in study["annotators"] if a["careless"]}
+    m = fit_pooled(phi, anns, cfg, seed=study["seed"], mode=study["mode"], individual=False)
+    careful = [r for name, r in m.reliability.items() if name not in careless]
+    assert max(m.reliability[name] for name in careless) < min(careful)
+    assert min(careful) > 0.9
