@@ -169,7 +169,9 @@ class PooledModel:
     uninformed_groups: tuple[int, ...]
     """Features no candidate varies: no answer informs them."""
     weights: NDArray[np.float64]
-    """(d,) the weights to plan with (:meth:`LearnerConfig.weights` of the posterior)."""
+    """(d,) the weights to plan with: :meth:`LearnerConfig.weights` of the posterior on the
+    study's candidates, the rule a session plans by (metres features:
+    :func:`~backend.learning.config.plan_costs`)."""
     samples: NDArray[np.float64]
     """(M, d) the posterior samples of the weights, unit norm."""
     n_annotators: int = 0
@@ -624,7 +626,7 @@ def _check(features: Any, annotators: Sequence[AnnotatorAnswers]) -> NDArray[np.
 
 class _Samples:
     """Samples, mean and the candidates' features, as :meth:`LearnerConfig.weights` reads a
-    belief (so the pool plans by the same rule as a session: :func:`plan_costs`)."""
+    belief (so the pool plans by the rule a session plans by)."""
 
     def __init__(self, samples: NDArray[np.float64], features: NDArray[np.float64]) -> None:
         self.samples = samples
