@@ -23,7 +23,10 @@ export afterwards); targets: p95 <= 150 ms on one process, two processes' p95 no
 more than 1.2x one process's. The machine's load average is printed beside them,
 and the CPU time the server processes (with their belief workers) spent per
 keypress: on a shared, loaded machine the latencies follow the load, while the
-CPU per keypress says what each configuration costs, whatever else runs.
+CPU per keypress says what each configuration costs, whatever else runs. Below
+each line, the share of answers whose step the process taking them had worked
+out ahead (speculation; the rest are computed when they come, or read from the
+other process's work).
 """
 
 from __future__ import annotations
@@ -211,17 +214,34 @@ def cpu_seconds(pids: list[int]) -> float:
         try:
             fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
             total += (int(fields[11]) + int(fields[12])) / tick
-            children = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
+            # Every thread's children: the belief workers are started from a worker thread.
+            children = [
+                c for task in Path(f"/proc/{pid}/task").iterdir()
+                for c in (task / "children").read_text().split()
+            ]  # fmt: skip
         except OSError:
             continue  # gone meanwhile
         todo.extend(int(c) for c in children)
     return total
 
 
+def counter(servers: list[LiveServer], name: str) -> float:
+    """The sum over the servers of one counter of ``GET /api/metrics``."""
+    total = 0.0
+    for server in servers:
+        with server.client() as api:
+            for line in api.get("/api/metrics").raise_for_status().text.splitlines():
+                if line.startswith(name):
+                    total += float(line.split()[-1])
+    return total
+
+
 def configuration(
     processes: int, sharing: str
-) -> tuple[Tally, int, float, tuple[float, float], float]:
-    """Run the load on ``processes`` servers sharing chain states by ``sharing``."""
+) -> tuple[Tally, int, float, tuple[float, float], float, float]:
+    """Run the load on ``processes`` servers sharing chain states by ``sharing``; return what
+    the annotators saw, the answers lost, the setup time, the load averages, the servers' CPU
+    seconds and the share of answers a result worked out ahead answered."""
     with ExitStack() as stack:
         tmp = Path(stack.enter_context(tempfile.TemporaryDirectory()))
         env = {
@@ -244,9 +264,12 @@ def configuration(
         setup_s = time.perf_counter() - t0
         pids = [s.process.pid for s in servers if s.process is not None]
         load_before, cpu_before = os.getloadavg()[0], cpu_seconds(pids)
+        hits_before = counter(servers, "stealthnav_speculation_hits_total")
         tally = asyncio.run(run_load([s.url for s in servers], sessions))
         load_after, cpu = os.getloadavg()[0], cpu_seconds(pids) - cpu_before
-        return tally, lost_answers(api, tally), setup_s, (load_before, load_after), cpu
+        hits = counter(servers, "stealthnav_speculation_hits_total") - hits_before
+        hit_share = hits / max(len(tally.keypress_ms), 1)
+        return tally, lost_answers(api, tally), setup_s, (load_before, load_after), cpu, hit_share
 
 
 def percentile(values: list[float], q: float) -> float:
@@ -281,7 +304,7 @@ def main() -> int:
     p95_one = None
     failed = False
     for name, processes, sharing in configs:
-        tally, lost, setup_s, (before, after), cpu = configuration(processes, sharing)
+        tally, lost, setup_s, (before, after), cpu, hit_share = configuration(processes, sharing)
         ms = tally.keypress_ms
         p50, p95 = statistics.median(ms) if ms else float("nan"), percentile(ms, 95)
         if processes == 1:
@@ -301,6 +324,7 @@ def main() -> int:
             f"(sessions made in {setup_s:.1f} s; load average {before:.1f} -> {after:.1f} on {os.cpu_count()} cores)",
             flush=True,
         )
+        print(f"  answers found worked out ahead in their process: {100.0 * hit_share:.0f}%")
         for e in tally.errors[:3]:
             print(f"  error: {e}")
         failed |= lost > 0 or bool(tally.errors)

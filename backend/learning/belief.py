@@ -114,6 +114,10 @@ _EQUAL_SHARPNESS = 4.0
 """Relative model: "equal" becomes unlikely over about a margin's width (slope 4 / margin)."""
 _LOG_DELTA_PRIOR_SD = 0.7
 """Spread (in log units) of the log-normal prior on the "about equal" margin when inferred."""
+SAMPLER_VERSION = 2
+"""Which arithmetic the sampler does (2: the relative prior's quadratic form as a product and
+a sum); in a chain state's digest, so that a state another version made, whose continuation
+would differ in the last bits from a replay here, is replayed over instead."""
 
 
 @dataclass(frozen=True)
@@ -616,7 +620,8 @@ class SamplingBelief:
             for k, v in sorted(vars(self).items())
             if not k.startswith("_") and (v is None or isinstance(v, bool | int | float | str))
         }
-        h.update(repr((type(self).__name__, settings, self.user.beta, self.user.delta)).encode())
+        h.update(repr((type(self).__name__, SAMPLER_VERSION, settings)).encode())
+        h.update(repr((self.user.beta, self.user.delta)).encode())
         h.update(self._prior_precision.tobytes())
         h.update(repr(phi.shape).encode())
         h.update(np.ascontiguousarray(phi, np.float64).tobytes())
@@ -987,7 +992,9 @@ class SamplingBelief:
         a wall of the orthant.
         """
         if self.relative:
-            prior = -0.5 * np.einsum("ij,jk,ik->i", v, self._prior_precision, v)
+            # The quadratic form as a product and a row sum: a three-operand einsum is
+            # several times slower at this size (the sampler's most frequent call).
+            prior = -0.5 * ((v @ self._prior_precision) * v).sum(axis=1)
             return prior, self._direction(v)
         norm = np.linalg.norm(v, axis=1)
         radial = -0.5 * ((norm - 1.0) / _RADIAL_SD) ** 2

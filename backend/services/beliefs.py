@@ -18,7 +18,12 @@ While the annotator looks at a pair, the slot works out, at low priority, the
 belief and the next pair after each possible answer ("speculation"): the answer
 then finds its result ready instead of waiting for the sampler. A request's own
 step always goes before speculative ones. Because the belief is deterministic,
-a speculative result is exactly what the step would have computed.
+a speculative result is exactly what the step would have computed. Speculation
+takes spare time only: a busy worker (:data:`BUSY_TASKS`) works out a new
+pair's skip alone, not its sides. Results are shared with the chain states, so
+that a process taking an answer another process worked out ahead reads its
+next pair too; and each session's number of stored answers, so that a worker
+drops speculation on a query another process has had answered meanwhile.
 
 With ``workers=0`` the same steps run in the calling thread and nothing is
 speculated (tests, small tools).
@@ -28,6 +33,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import json
 import multiprocessing
 import queue
 import threading
@@ -47,6 +53,12 @@ from backend.store.chains import ChainSharing, ChainStore
 SPECULATED = ("a", "b", "skip")
 """The answers worked out ahead: the two sides, and skip (no sampler run, only the next pair).
 "About equal" is rarer; it is computed when it comes."""
+
+BUSY_TASKS = len(SPECULATED)
+"""A worker with this many tasks queued or running (another pair's speculation, say) is busy:
+the sides of a new pair are not worked out ahead there (a sampler run each, one of which at
+most is used), only its skip. Speculation takes spare time, never the time of the steps
+asked for; under load the answer's own step runs when it comes."""
 
 Answer = tuple[int, int, str]
 """(A's candidate index, B's candidate index, choice), as the belief takes an answer."""
@@ -153,6 +165,13 @@ class BeliefStep:
         digest = hashlib.sha256(repr((self.seed, answers, times)).encode()).hexdigest()[:32]
         return f"{self.session_id}:{digest}"
 
+    def result_key(self) -> str:
+        """The shared result's key: the step's answers and its selection."""
+        digest = hashlib.sha256(
+            repr((self.seed, self.answers, self.times, self.select)).encode()
+        ).hexdigest()[:32]
+        return f"{self.session_id}:{digest}"
+
     def then(self, answer: Answer, select: Selection | None) -> BeliefStep:
         """The step after one more answer (of unknown response time)."""
         return dataclasses.replace(
@@ -172,6 +191,16 @@ class StepResult:
     pair: tuple[int, int] | None
     """The acquisition's pair (i, j), or None when every pair was asked (or none was asked for)."""
 
+    def to_bytes(self) -> bytes:
+        """JSON, as another process reads it back with :meth:`from_bytes` (floats exactly)."""
+        return json.dumps({"summary": self.summary, "pair": self.pair}).encode()
+
+    @classmethod
+    def from_bytes(cls, data: bytes) -> StepResult:
+        value = json.loads(data)
+        pair = value["pair"]
+        return cls(summary=value["summary"], pair=None if pair is None else (pair[0], pair[1]))
+
 
 def _times(step: BeliefStep, n: int) -> list[float | None] | None:
     """The response times of the step's first ``n`` answers, or None when none is known."""
@@ -181,6 +210,19 @@ def _times(step: BeliefStep, n: int) -> list[float | None] | None:
 def _prior(step: BeliefStep) -> SamplingBelief:
     """The session's belief before any answer (its learner's configuration and seed)."""
     return step.learner.belief(step.features.shape[1], seed=step.seed, mode=step.mode)
+
+
+_PRIOR_CONVERGENCE: LruCache[tuple[Any, ...], float] = LruCache(1024)
+"""The prior's convergence by what it follows from (the learner, seed, mode, candidates)."""
+
+
+def _prior_convergence(step: BeliefStep) -> float:
+    """The convergence of the session's prior draws on its candidates (made once per session:
+    a prior is a thousand draws)."""
+    key = (step.learner, step.seed, step.mode, step.features.shape, step.features.tobytes())
+    return _PRIOR_CONVERGENCE.get_or_make(
+        key, lambda: _prior(step).update(step.features, []).convergence
+    )
 
 
 def _summary(step: BeliefStep, belief: SamplingBelief) -> dict[str, Any]:
@@ -200,7 +242,7 @@ def _summary(step: BeliefStep, belief: SamplingBelief) -> dict[str, Any]:
     """
     out = dict(belief.summary(list(step.group_names)))
     if step.learner.relative:
-        r0 = _prior(step).update(step.features, []).convergence  # exact prior draws: cheap
+        r0 = _prior_convergence(step)
         out["convergence"] = float(
             min(1.0, max(0.0, (belief.convergence - r0) / max(1.0 - r0, 1e-12)))
         )
@@ -256,13 +298,28 @@ def _next_pair(
     return (int(i), int(j))
 
 
+def _shared_prefixes(answers: Sequence[Answer]) -> list[int]:
+    """How many of ``answers`` a shared state to continue from may follow, longest first: all,
+    all but the last, and then as many fewer as skips came just before the last one."""
+    n = len(answers)
+    out = [m for m in (n, n - 1) if m >= 1]
+    m = n - 1
+    while m >= 2 and answers[m - 1][2] == "skip":
+        m -= 1
+        out.append(m)
+    return out
+
+
 @dataclass
 class HeldBeliefs:
     """The beliefs one process holds: per session, a few branches keyed by their answers.
 
     With a ``shared`` store, every belief computed here is shared as its chain state
     keyed by (session, answers), and a belief not held here is looked for there
-    first: after exactly the step's answers, or after all but the last one.
+    first: after exactly the step's answers, or after all but the last one (or
+    before the skips that came last: a skip leaves the chains as they were, so
+    its state is not stored again). A step's result with its next pair is shared
+    too, and taken from there when another process computed it first.
     """
 
     sessions: int = 512
@@ -314,23 +371,23 @@ class HeldBeliefs:
         base, known = self._nearest(step.session_id, answers)
         if base is not None and known == n == base.n_answers:
             return base
-        if n > 0:
-            # Exactly these answers (another process, or its speculation, got there first),
-            # else all but the last (the previous answer was taken elsewhere): one step.
-            for m in (n, n - 1):
-                if m <= known or m < 1:
-                    break
-                fetched = self._fetch(step, m)
-                if fetched is not None:
-                    base, known = fetched, m
-                    break
+        # Exactly these answers (another process, or its speculation, got there first),
+        # else all but the last (the previous answer was taken elsewhere): one step; the
+        # skips before it left the chains as they were, and their states are not stored.
+        for m in _shared_prefixes(answers):
+            if m <= known:
+                break
+            fetched = self._fetch(step, m)
+            if fetched is not None:
+                base, known = fetched, m
+                break
         if base is None:
             base = _prior(step)
         if known == n == base.n_answers:
             belief = base
         else:
             belief = base.update(step.features, answers, _times(step, n))
-        if self.shared is not None and n > 0 and belief is not base:
+        if self.shared is not None and n > 0 and belief is not base and answers[-1][2] != "skip":
             self.shared.put(
                 step.chain_key(),
                 session_id=step.session_id,
@@ -339,8 +396,34 @@ class HeldBeliefs:
             )
         return belief
 
+    def stale(self, step: BeliefStep) -> bool:
+        """Whether ``step`` is speculation on a query that has been answered (or undone) since,
+        here or in another process, as the shared store says."""
+        if self.shared is None:
+            return False
+        stored = self.shared.answered(step.session_id)
+        return stored is not None and stored != len(step.answers) - 1
+
     def run(self, step: BeliefStep) -> StepResult:
         """The belief after the step's answers (see :meth:`belief`) and its next pair."""
+        if self.shared is not None and step.select is not None:
+            data = self.shared.get_result(step.result_key())
+            if data is not None:
+                # Another process computed this step (it speculated on this answer): its
+                # result is this one's, the belief is deterministic. The chains are fetched
+                # when a later step needs them.
+                return StepResult.from_bytes(data)
+        result = self._run(step)
+        if self.shared is not None and step.select is not None:
+            self.shared.put_result(
+                step.result_key(),
+                session_id=step.session_id,
+                n_answers=len(step.answers),
+                data=result.to_bytes(),
+            )
+        return result
+
+    def _run(self, step: BeliefStep) -> StepResult:
         belief = self.belief(step)
         self._held.get_or_make(step.session_id, lambda: LruCache(self.branches)).put(
             step.answers, belief
@@ -370,11 +453,13 @@ def _slot_main(high: Any, low: Any, results: Any, sharing: ChainSharing) -> None
     dropped: set[int] = set()
     results.put((0, True, "ready"))
     while True:
+        speculative = False
         try:
             task = high.get_nowait()
         except queue.Empty:
             try:
                 task = low.get(timeout=0.005)
+                speculative = True
             except queue.Empty:
                 continue
         if task is None:
@@ -383,7 +468,8 @@ def _slot_main(high: Any, low: Any, results: Any, sharing: ChainSharing) -> None
         if kind == "drop":  # speculation nobody will ask for any more: skip it when it comes
             dropped.update(args)
             continue
-        if task_id in dropped:
+        if task_id in dropped or (speculative and kind == "step" and beliefs.stale(*args)):
+            # Dropped here, or its query was answered in another process meanwhile.
             dropped.discard(task_id)
             results.put((task_id, True, None))
             continue
@@ -509,11 +595,15 @@ class BeliefPool:
                 self._speculative.pop(step.session_id, None)
                 slot.drop([f for f in branches.values() if f is not ready])
         if ready is not None and not ready.cancelled():
-            metrics.SPECULATION_HITS.inc()
-            return ready.result()
+            result: StepResult | None = ready.result()
+            if result is not None:
+                metrics.SPECULATION_HITS.inc()
+                return result
+            # Dropped as stale (another process had moved the session on, then back).
         if branches:
             metrics.SPECULATION_MISSES.inc()
-        return slot.submit("step", (step,), urgent=True).result()
+        computed: StepResult = slot.submit("step", (step,), urgent=True).result()
+        return computed
 
     def speculate(self, before: BeliefStep, pair: tuple[int, int], select: Selection) -> None:
         """Start working out, at low priority, the steps after each answer to ``pair``.
@@ -522,14 +612,19 @@ class BeliefPool:
         index) as shown; ``select`` chooses the query after it (its ``asked`` includes
         ``pair``).
         """
+        if self._local.shared is not None:
+            # The query after these answers is open: what any process speculated for an
+            # earlier (or later) one is stale now.
+            self._local.shared.mark_answered(before.session_id, len(before.answers))
         slot = self._slot(before.session_id)
         if slot is None or before.learner.user_model.response_time:
             # With response times as evidence, a step depends on how long the answer takes,
             # which cannot be known ahead.
             return
         futures = {}
-        metrics.SPECULATIONS.inc(len(SPECULATED))
-        for choice in SPECULATED:
+        choices = SPECULATED if slot.pending() < BUSY_TASKS else ("skip",)
+        metrics.SPECULATIONS.inc(len(choices))
+        for choice in choices:
             branch = before.then((int(pair[0]), int(pair[1]), choice), select)
             futures[branch.key] = slot.submit("step", (branch,), urgent=False)
         with self._spec_lock:

@@ -6,6 +6,12 @@ state (``SamplingBelief.chain_bytes``) only spares that replay. So a store here
 may lose entries, expire them, or be unreachable for a while: every failure is a
 miss (logged), never an error of the request.
 
+Beside the chain states a store keeps, as small values, a step's result (the
+belief's summary and the next pair, so that a process taking an answer another
+process worked out ahead reads the pair instead of selecting it again) and
+each session's number of stored answers (so that a process drops the work it
+queued ahead for an answer another process has taken meanwhile).
+
 - :class:`RedisChainStore`: ``SET`` with an expiry under ``<prefix>chain:<key>``;
   the choice when several hosts share a Redis (``REDIS_URL``);
 - :class:`DatabaseChainStore`: rows of ``belief_chains`` in the service's
@@ -47,6 +53,22 @@ class ChainStore(Protocol):
         """Store ``data`` (the state after ``n_answers`` answers of ``session_id``) under ``key``."""
         ...
 
+    def get_result(self, key: str) -> bytes | None:
+        """The step result stored under ``key``, or None."""
+        ...
+
+    def put_result(self, key: str, *, session_id: str, n_answers: int, data: bytes) -> None:
+        """Store a step's result (after ``n_answers`` answers of ``session_id``) under ``key``."""
+        ...
+
+    def answered(self, session_id: str) -> int | None:
+        """How many answers ``session_id`` had when last marked, or None (unknown)."""
+        ...
+
+    def mark_answered(self, session_id: str, n_answers: int) -> None:
+        """Note that ``session_id`` has ``n_answers`` answers stored now."""
+        ...
+
     def close(self) -> None:
         """Let go of the connections."""
         ...
@@ -77,22 +99,38 @@ class RedisChainStore:
         self.ttl_s = int(ttl_s)
         self._failures = _Failures("Redis")
 
-    def _key(self, key: str) -> str:
-        return f"{self.prefix}chain:{key}"
-
-    def get(self, key: str) -> bytes | None:
+    def _get(self, name: str) -> bytes | None:
         try:
-            value: Any = self._redis.get(self._key(key))
+            value: Any = self._redis.get(f"{self.prefix}{name}")
         except self._errors as exc:
             self._failures.note(exc)
             return None
         return None if value is None else bytes(value)
 
-    def put(self, key: str, *, session_id: str, n_answers: int, data: bytes) -> None:
+    def _set(self, name: str, data: bytes) -> None:
         try:
-            self._redis.set(self._key(key), data, ex=self.ttl_s)
+            self._redis.set(f"{self.prefix}{name}", data, ex=self.ttl_s)
         except self._errors as exc:
             self._failures.note(exc)
+
+    def get(self, key: str) -> bytes | None:
+        return self._get(f"chain:{key}")
+
+    def put(self, key: str, *, session_id: str, n_answers: int, data: bytes) -> None:
+        self._set(f"chain:{key}", data)
+
+    def get_result(self, key: str) -> bytes | None:
+        return self._get(f"step:{key}")
+
+    def put_result(self, key: str, *, session_id: str, n_answers: int, data: bytes) -> None:
+        self._set(f"step:{key}", data)
+
+    def answered(self, session_id: str) -> int | None:
+        value = self._get(f"answered:{session_id}")
+        return None if value is None else int(value)
+
+    def mark_answered(self, session_id: str, n_answers: int) -> None:
+        self._set(f"answered:{session_id}", str(int(n_answers)).encode())
 
     def close(self) -> None:
         self._redis.close()
@@ -115,17 +153,35 @@ class DatabaseChainStore:
             return None
         return None if data is None else bytes(data)
 
-    def put(self, key: str, *, session_id: str, n_answers: int, data: bytes) -> None:
+    def put(
+        self, key: str, *, session_id: str, n_answers: int, data: bytes, prune: bool = True
+    ) -> None:
         try:
             with self._sessions() as db:
                 BeliefChainRepository(db).put(
-                    key, session_id, n_answers, data, keep=KEEP_ANSWERS_BEHIND
+                    key, session_id, n_answers, data, keep=KEEP_ANSWERS_BEHIND if prune else None
                 )
                 db.commit()
         except SQLAlchemyError as exc:
             # Also a session deleted meanwhile (its foreign key), or two processes racing
             # to store one key: the state is derived, a lost write costs a replay at most.
             self._failures.note(exc)
+
+    # Results and marks are rows of the same table under keys of their own (a chain state's
+    # key is the session id, a colon and a hex digest), pruned with the session's states.
+    def get_result(self, key: str) -> bytes | None:
+        return self.get(f"{key}:step")
+
+    def put_result(self, key: str, *, session_id: str, n_answers: int, data: bytes) -> None:
+        self.put(f"{key}:step", session_id=session_id, n_answers=n_answers, data=data, prune=False)
+
+    def answered(self, session_id: str) -> int | None:
+        value = self.get(f"{session_id}:answered")
+        return None if value is None else int(value)
+
+    def mark_answered(self, session_id: str, n_answers: int) -> None:
+        self.put(f"{session_id}:answered", session_id=session_id, n_answers=n_answers,
+                 data=str(int(n_answers)).encode(), prune=False)  # fmt: skip
 
     def close(self) -> None:
         self._engine.dispose()

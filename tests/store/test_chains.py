@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import uuid
 from collections.abc import Callable, Iterator
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +12,8 @@ import pytest
 import redis
 
 from backend.learning import LearnerConfig
-from backend.services.beliefs import BeliefStep, HeldBeliefs, Selection
+from backend.services import metrics
+from backend.services.beliefs import BUSY_TASKS, BeliefPool, BeliefStep, HeldBeliefs, Selection
 from backend.store import make_engine, make_session_factory, upgrade_database
 from backend.store.chains import ChainSharing, ChainStore, RedisChainStore
 from backend.store.models import LabelSession, SceneRow
@@ -85,9 +87,11 @@ def test_a_process_continues_from_the_state_another_shared(sharing: ChainSharing
     alone = HeldBeliefs()  # nothing shared: the replay the shared states must equal
     for n in range(1, 4):
         here.run(_step(ANSWERS[:n]))
-    # The other process holds nothing: it takes the state after 3 answers and runs one step.
+    # The other process holds nothing: it takes the state after 2 answers (the third, a skip,
+    # left the chains as they were, so its state is not stored again) and runs one step.
+    assert second.get(_step(ANSWERS[:3]).chain_key()) is None
     got = there.belief(_step(ANSWERS[:4]))
-    assert got._history[2] is None and got._history[3] is not None  # not replayed from the prior
+    assert got._history[1] is None and got._history[2] is not None  # not replayed from the prior
     assert there.run(_step(ANSWERS[:4])) == alone.run(_step(ANSWERS[:4]))
     # ... and the first one, after that answer, takes exactly the state the other stored.
     exact = here.belief(_step(ANSWERS[:5]))
@@ -122,3 +126,84 @@ def test_an_unreachable_redis_is_a_miss_and_a_warning(caplog: pytest.LogCaptureF
     assert "Redis unavailable, replaying answers instead" in caplog.text
     assert caplog.text.count("Redis unavailable") == 1  # once a minute, not once per call
     store.close()
+
+
+def test_a_step_another_process_computed_is_read_not_computed_again(
+    sharing: ChainSharing,
+) -> None:
+    first, second = sharing.open(), sharing.open()
+    assert first is not None and second is not None
+    here, there = HeldBeliefs(shared=first), HeldBeliefs(shared=second)
+    step = _step(ANSWERS[:4])
+    computed = here.run(step)  # speculated, say, by the process that showed the pair
+    taken = there.run(step)  # the answer came to the other process
+    assert taken == computed == HeldBeliefs().run(step)
+    assert step.select is not None and taken.pair is not None
+    assert tuple(sorted(taken.pair)) not in step.select.asked
+    assert there._held.get(SESSION) is None  # it read the pair rather than sample and select
+    # The next step there continues from the state the first process stored.
+    assert there.run(_step(ANSWERS[:5])) == HeldBeliefs().run(_step(ANSWERS[:5]))
+    first.close()
+    second.close()
+
+
+def test_speculation_on_a_query_answered_or_undone_elsewhere_is_stale(
+    sharing: ChainSharing,
+) -> None:
+    store = sharing.open()
+    assert store is not None
+    beliefs = HeldBeliefs(shared=store)
+    after_third = _step(ANSWERS[:3])  # a branch of the third query (two answers before it)
+    assert not beliefs.stale(after_third)  # nothing known: worked out
+    store.mark_answered(SESSION, 2)  # the third query is open
+    assert store.answered(SESSION) == 2
+    assert not beliefs.stale(after_third)
+    store.mark_answered(SESSION, 3)  # answered by another process
+    assert beliefs.stale(after_third) and not beliefs.stale(_step(ANSWERS[:4]))
+    store.mark_answered(SESSION, 1)  # ... or undone twice
+    assert beliefs.stale(after_third)
+    store.close()
+
+
+@pytest.mark.slow
+def test_a_worker_drops_speculation_another_process_overtook_and_a_busy_one_speculates_less(
+    sharing: ChainSharing,
+) -> None:
+    other = sharing.open()
+    assert other is not None
+    pool = BeliefPool(1, sharing)
+    try:
+        pool.start()
+        slot = pool._slot(SESSION)
+        assert slot is not None
+        branch = _step(ANSWERS[:3])  # an answer to the third query, worked out ahead here ...
+        other.mark_answered(SESSION, 3)  # ... which another process has taken meanwhile
+        assert slot.submit("step", (branch,), urgent=False).result(timeout=120) is None
+        asked_for = slot.submit("step", (branch,), urgent=True).result(timeout=120)
+        assert asked_for == HeldBeliefs().run(branch)  # a step asked for is always computed
+
+        # Speculation on the fourth pair, here: worked out, and the answer finds it ready.
+        before, pair = _step(ANSWERS[:3]), (6, 7)
+        select = Selection.of("mutual_information", [a[:2] for a in ANSWERS[:4]], 4)
+        started = metrics.SPECULATIONS.value()
+        pool.speculate(before, pair, select)
+        assert other.answered(SESSION) == 3
+        hits = metrics.SPECULATION_HITS.value()
+        answered = before.then((6, 7, "b"), select)
+        assert pool.step(answered) == HeldBeliefs().run(answered)
+        assert metrics.SPECULATION_HITS.value() == hits + 1
+        assert metrics.SPECULATIONS.value() == started + 3
+
+        # A worker busy with other sessions' steps works out only the skip of a new pair.
+        busy = [
+            slot.submit("step", (replace(_step(ANSWERS[:n]), session_id="b" * 32),), urgent=True)
+            for n in range(2, BUSY_TASKS + 3)
+        ]
+        started = metrics.SPECULATIONS.value()
+        pool.speculate(answered, (1, 6), Selection.of("mutual_information", [(1, 6)], 5))
+        assert metrics.SPECULATIONS.value() == started + 1
+        for future in busy:
+            future.result(timeout=120)
+    finally:
+        pool.shutdown()
+        other.close()

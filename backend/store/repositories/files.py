@@ -49,16 +49,19 @@ class BeliefChainRepository:
         )
         return data
 
-    def put(self, key: str, session_id: str, n_answers: int, data: bytes, *, keep: int) -> None:
+    def put(
+        self, key: str, session_id: str, n_answers: int, data: bytes, *, keep: int | None
+    ) -> None:
         """Store a state, replacing one under ``key``, and forget the session's states more than
-        ``keep`` answers older (not committed)."""
+        ``keep`` answers older (None: forget none) (not committed)."""
         self.db.execute(delete(BeliefChainRow).where(BeliefChainRow.key == key))
-        self.db.execute(
-            delete(BeliefChainRow).where(
-                BeliefChainRow.session_id == session_id,
-                BeliefChainRow.n_answers < n_answers - keep,
+        if keep is not None:
+            self.db.execute(
+                delete(BeliefChainRow).where(
+                    BeliefChainRow.session_id == session_id,
+                    BeliefChainRow.n_answers < n_answers - keep,
+                )
             )
-        )
         self.db.add(
             BeliefChainRow(
                 key=key, session_id=session_id, n_answers=n_answers, data=data, created_at=utcnow()
