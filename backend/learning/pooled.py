@@ -578,7 +578,7 @@ def _sample(
         chains.resample(_resample(rng, (new_mix - mix) * gain))
         mix = chains.mix = new_mix
         chains.adapt()
-        for _m in range(max(1, schedule.moves // 2)):  # w hardly moves on this leg
+        for _m in range(schedule.moves):
             chains.step(1.0)
     chains.mix = 1.0
     chains.adapt()
