@@ -155,8 +155,12 @@ def test_two_processes_serve_each_others_scenes_sessions_costmaps_and_plans(
             assert _same_weights(weights[0], _replayed(export))
             if "STEALTHNAV_REDIS_PREFIX" in sharing_env:  # each answer's chain state is there
                 client = redis.Redis.from_url(REDIS_URL)
-                pattern = f"{sharing_env['STEALTHNAV_REDIS_PREFIX']}chain:{s['id']}:*"
-                assert len(list(client.scan_iter(pattern))) >= len(CHOICES)
+                prefix = sharing_env["STEALTHNAV_REDIS_PREFIX"]
+                pattern = f"{prefix}chain:{s['id']}:*"
+                assert len(list(client.scan_iter(pattern))) >= len(CHOICES) - CHOICES.count("skip")
+                # ... each step's result (its next pair), and the answers the session has.
+                assert len(list(client.scan_iter(f"{prefix}step:{s['id']}:*"))) >= len(CHOICES)
+                assert client.get(f"{prefix}answered:{s['id']}") == str(len(CHOICES)).encode()
                 client.close()
 
             costmap = a.post("/api/costmaps", json={
