@@ -11,6 +11,7 @@ through Redis (a key prefix of the test's own) or, without it, the database.
 from __future__ import annotations
 
 import threading
+import time
 import uuid
 from collections.abc import Callable, Iterator
 from contextlib import ExitStack, contextmanager
@@ -185,6 +186,23 @@ def test_two_processes_serve_each_others_scenes_sessions_costmaps_and_plans(
             assert scene_3d.status_code == 200 and len(scene_3d.content) > 1000
 
 
+def _children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (from /proc)."""
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue  # ended meanwhile
+        if int(fields[1]) == pid:
+            out.append(int(stat.parent.name))
+    return out
+
+
+def _alive(pids: list[int]) -> list[int]:
+    return [p for p in pids if Path(f"/proc/{p}").exists()]
+
+
 def test_a_killed_process_loses_no_acknowledged_answer_and_the_other_goes_on(
     tmp_path: Path, postgres_schema_factory: Callable[[], str], redis_env: dict[str, str]
 ) -> None:
@@ -217,6 +235,8 @@ def test_a_killed_process_loses_no_acknowledged_answer_and_the_other_goes_on(
             sender.start()
             threading.Event().wait(0.05)
             assert one.process is not None
+            workers = _children(one.process.pid)
+            assert workers, "the server has its belief workers"
             one.process.kill()  # SIGKILL: no shutdown, no flush
             one.process.wait(timeout=10)
             sender.join(timeout=30)
@@ -233,6 +253,11 @@ def test_a_killed_process_loses_no_acknowledged_answer_and_the_other_goes_on(
                 assert reply.status_code == 201, reply.text
             export = b.get(f"/api/sessions/{s['id']}/export").json()
             assert len(export["answers"]) == len(stored) + len(CHOICES) - 3
+            # The killed server's workers end with it, not left running for good.
+            deadline = time.monotonic() + 15.0
+            while _alive(workers) and time.monotonic() < deadline:
+                time.sleep(0.2)
+            assert not _alive(workers), f"workers {_alive(workers)} outlived their server"
             assert _same_weights(
                 b.get(f"/api/sessions/{s['id']}/weights").json(), _replayed(export)
             )

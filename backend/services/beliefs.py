@@ -50,6 +50,7 @@ from numpy.typing import NDArray
 from backend.learning import LearnerConfig, SamplingBelief, select_batch, select_query
 from backend.lru import LruCache
 from backend.services import metrics
+from backend.services.workers import exit_with_parent
 from backend.store.chains import ChainSharing, ChainStore
 
 SPECULATED = ("a", "b", "skip")
@@ -461,6 +462,7 @@ def _slot_main(high: Any, low: Any, results: Any, sharing: ChainSharing) -> None
     """A worker process: take the next task, the urgent queue first, and send back its result."""
     # The learning code is loaded with this module, before any task; the shared store's
     # client (Redis, or an engine) is this process's own.
+    exit_with_parent()
     beliefs = HeldBeliefs(shared=sharing.open())
     dropped: set[int] = set()
     results.put((0, True, "ready"))

@@ -60,6 +60,7 @@ from backend.learning.config import LearnerConfig
 from backend.learning.pooled import AnnotatorAnswers, PooledModel, fit_pooled, pooled_curve
 from backend.lru import LruCache
 from backend.services import metrics
+from backend.services.workers import exit_with_parent
 from backend.store.chains import ChainStore
 
 log = logging.getLogger(__name__)
@@ -312,7 +313,9 @@ class FitPool:
                 # One more than the width, for a request's fit while background ones run (a
                 # process is started only when no idle one is there).
                 self._executor = ProcessPoolExecutor(
-                    self.workers + 1, mp_context=multiprocessing.get_context("spawn")
+                    self.workers + 1,
+                    mp_context=multiprocessing.get_context("spawn"),
+                    initializer=exit_with_parent,
                 )
                 for _ in range(self.workers + 1):
                     # Every worker is started now, with the first fit, and loads the learning
