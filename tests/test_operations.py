@@ -27,7 +27,7 @@ from backend.api.logs import JsonLogFormatter
 from backend.app import create_app
 from backend.cli import main
 from backend.config import Settings
-from backend.services import beliefs, metrics
+from backend.services import metrics
 from backend.services.beliefs import BeliefPool, BeliefStep, Selection
 from backend.store import make_engine, upgrade_database
 from backend.store.archive import reflect, table_rows
@@ -371,11 +371,7 @@ def test_metrics_parse_and_count_requests_and_belief_steps(app_client: TestClien
 
 
 @pytest.mark.slow
-def test_speculation_hits_and_misses_are_counted_where_the_steps_are_asked(
-    monkeypatch: pytest.MonkeyPatch,
-) -> None:
-    # The host's load is not this test's: its cores count as free, so the sides are speculated.
-    monkeypatch.setattr(beliefs, "machine_busy", lambda: False)
+def test_speculation_hits_and_misses_are_counted_where_the_steps_are_asked() -> None:
     features = [[0.0, 1.0], [1.0, 0.0], [0.5, 0.5], [0.2, 0.8]]
     before = BeliefStep("ab" * 16, features, (), seed=3, group_names=("g", "h"))
     select = Selection.of("mutual_information", [(0, 1)], 1)

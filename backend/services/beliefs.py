@@ -19,9 +19,8 @@ belief and the next pair after each possible answer ("speculation"): the answer
 then finds its result ready instead of waiting for the sampler. A request's own
 step always goes before speculative ones. Because the belief is deterministic,
 a speculative result is exactly what the step would have computed. Speculation
-takes spare time only: a busy worker (:data:`BUSY_TASKS`), or any worker on a
-host whose cores are all taken (:func:`machine_busy`), works out a new pair's
-skip alone, not its sides. Results are shared with the chain states, so
+takes spare time only: a busy worker (:data:`BUSY_TASKS`) works out a new
+pair's skip alone, not its sides. Results are shared with the chain states, so
 that a process taking an answer another process worked out ahead reads its
 next pair too; and each session's number of stored answers, so that a worker
 drops speculation on a query another process has had answered meanwhile.
@@ -36,7 +35,6 @@ import dataclasses
 import hashlib
 import json
 import multiprocessing
-import os
 import queue
 import threading
 from collections.abc import Iterable, Sequence
@@ -62,16 +60,6 @@ BUSY_TASKS = len(SPECULATED)
 the sides of a new pair are not worked out ahead there (a sampler run each, one of which at
 most is used), only its skip. Speculation takes spare time, never the time of the steps
 asked for; under load the answer's own step runs when it comes."""
-
-
-def machine_busy() -> bool:
-    """Whether the host's cores are all taken (the last minute's load average, by every
-    process: other server processes' workers too): then no worker has spare time."""
-    try:
-        return os.getloadavg()[0] >= len(os.sched_getaffinity(0))
-    except (OSError, AttributeError):  # no load average on this platform
-        return False
-
 
 Answer = tuple[int, int, str]
 """(A's candidate index, B's candidate index, choice), as the belief takes an answer."""
@@ -636,8 +624,7 @@ class BeliefPool:
             # which cannot be known ahead.
             return
         futures = {}
-        spare = slot.pending() < BUSY_TASKS and not machine_busy()
-        choices = SPECULATED if spare else ("skip",)
+        choices = SPECULATED if slot.pending() < BUSY_TASKS else ("skip",)
         metrics.SPECULATIONS.inc(len(choices))
         for choice in choices:
             branch = before.then((int(pair[0]), int(pair[1]), choice), select)

@@ -12,7 +12,7 @@ import pytest
 import redis
 
 from backend.learning import LearnerConfig
-from backend.services import beliefs, metrics
+from backend.services import metrics
 from backend.services.beliefs import BUSY_TASKS, BeliefPool, BeliefStep, HeldBeliefs, Selection
 from backend.store import make_engine, make_session_factory, upgrade_database
 from backend.store.chains import ChainSharing, ChainStore, RedisChainStore
@@ -167,10 +167,8 @@ def test_speculation_on_a_query_answered_or_undone_elsewhere_is_stale(
 
 @pytest.mark.slow
 def test_a_worker_drops_speculation_another_process_overtook_and_a_busy_one_speculates_less(
-    sharing: ChainSharing, monkeypatch: pytest.MonkeyPatch
+    sharing: ChainSharing,
 ) -> None:
-    # The host's load is not this test's: its cores are free, only the worker gets busy.
-    monkeypatch.setattr(beliefs, "machine_busy", lambda: False)
     other = sharing.open()
     assert other is not None
     pool = BeliefPool(1, sharing)
