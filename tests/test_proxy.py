@@ -44,7 +44,7 @@ from backend.api.main import UPLOAD_OVERHEAD_BYTES, BodySizeGuard
 from backend.config import Settings
 from backend.world.demo import demo_world
 from backend.world.formats import npz_bytes
-from tests.e2e.live_server import LiveServer, free_port, passable_mission
+from tests.e2e.live_server import LiveServer, end_process, free_port, passable_mission
 from tests.test_scale import (
     CHOICES,
     REDIS_URL,
@@ -152,13 +152,7 @@ http {{
         raise RuntimeError(f"nginx did not listen within 30 s:\n{self.error_log.read_text()}")
 
     def stop(self) -> None:
-        if self.process is not None and self.process.poll() is None:
-            self.process.send_signal(signal.SIGQUIT)  # graceful: finish what is in flight
-            try:
-                self.process.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                self.process.kill()
-                self.process.wait(timeout=5)
+        end_process(self.process, signal.SIGQUIT)  # graceful: finish what is in flight
         self.process = None
         if getattr(self, "_log", None) is not None:
             self._log.close()

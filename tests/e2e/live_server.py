@@ -6,8 +6,10 @@ each starts its own server on free ports with its own data dir, so runs never sh
 
 from __future__ import annotations
 
+import json
 import os
 import secrets
+import signal
 import socket
 import subprocess
 import sys
@@ -99,6 +101,33 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
+def end_process(process: subprocess.Popen[bytes] | None, sig: int = signal.SIGTERM) -> None:
+    """Send ``sig`` to a running ``process`` and wait for it; kill it after 15 s."""
+    if process is not None and process.poll() is None:
+        process.send_signal(sig)
+        try:
+            process.wait(timeout=15)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait(timeout=5)
+
+
+def admin_context(browser: Any, server: LiveServer, width: int = 1280, height: int = 900) -> Any:
+    """A browser context on ``server`` whose pages hold its admin token, as an admin's tab does."""
+    context = browser.new_context(viewport={"width": width, "height": height}, base_url=server.url)
+    context.add_init_script(
+        f"sessionStorage.setItem('stealthnav.adminToken', {json.dumps(server.admin_token)})"
+    )
+    return context
+
+
+def page_errors(page: Any) -> list[str]:
+    """The uncaught errors of ``page`` from now on (a list that fills as they come)."""
+    errors: list[str] = []
+    page.on("pageerror", lambda exc: errors.append(str(exc)))
+    return errors
+
+
 class LiveServer:
     """``stealthnav serve`` on free ports over ``data_dir``, with a known admin token.
 
@@ -167,13 +196,7 @@ class LiveServer:
             return "(no log)"
 
     def stop(self) -> None:
-        if self.process is not None and self.process.poll() is None:
-            self.process.terminate()
-            try:
-                self.process.wait(timeout=15)
-            except subprocess.TimeoutExpired:
-                self.process.kill()
-                self.process.wait(timeout=5)
+        end_process(self.process)
         self.process = None
         if getattr(self, "_log", None) is not None:
             self._log.close()

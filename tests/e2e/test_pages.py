@@ -6,7 +6,6 @@ person relies on through the API: the answers stored are exactly the ones given.
 
 from __future__ import annotations
 
-import json
 import re
 from typing import Any
 from urllib.parse import parse_qs, urlparse
@@ -17,7 +16,7 @@ import pytest
 
 from backend.world.grid import Grid
 
-from .live_server import LiveServer, passable_mission, post_answer
+from .live_server import LiveServer, admin_context, page_errors, passable_mission, post_answer
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.xdist_group("browser")]
 
@@ -338,13 +337,9 @@ def test_pages_fit_a_phone_and_show_keyboard_focus(
     browser: Any, live_server: LiveServer, api_client: httpx.Client, demo_scene: dict[str, Any]
 ) -> None:
     made = make_session(api_client, demo_scene, "Phone", [])
-    context = browser.new_context(viewport={"width": 390, "height": 844}, base_url=live_server.url)
-    context.add_init_script(
-        f"sessionStorage.setItem('stealthnav.adminToken', {json.dumps(live_server.admin_token)})"
-    )
+    context = admin_context(browser, live_server, 390, 844)
     page = context.new_page()
-    errors: list[str] = []
-    page.on("pageerror", lambda exc: errors.append(str(exc)))
+    errors = page_errors(page)
     try:
         for path, ready in [
             ("/label", "#scene option"),

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import re
 import time
 from collections.abc import Callable
@@ -21,7 +20,7 @@ from urllib.parse import parse_qs, urlparse
 import httpx
 import pytest
 
-from .live_server import LiveServer, passable_mission, post_answer
+from .live_server import LiveServer, admin_context, page_errors, passable_mission, post_answer
 
 pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.xdist_group("browser")]
 
@@ -131,14 +130,10 @@ def test_a_study_made_labelled_and_read_on_the_pages(
     api_client: httpx.Client,
     demo_scene: dict[str, Any],
 ) -> None:
-    context = browser.new_context(viewport={"width": 1280, "height": 900}, base_url=live_server.url)
+    context = admin_context(browser, live_server)
     context.set_default_timeout(30_000)
-    context.add_init_script(
-        f"sessionStorage.setItem('stealthnav.adminToken', {json.dumps(live_server.admin_token)})"
-    )
     page = context.new_page()
-    errors: list[str] = []
-    page.on("pageerror", lambda exc: errors.append(str(exc)))
+    errors = page_errors(page)
     try:
         # ------------------------------------------------ the admin makes the study
         page.goto("/admin")
@@ -321,14 +316,10 @@ def test_the_study_page_says_while_the_pooled_weights_are_being_updated(
         answer(s, BUSY[1])
     answer(sessions[-1], BUSY[1] - 1)
     total = BUSY[0] * BUSY[1]
-    context = browser.new_context(viewport={"width": 1280, "height": 900}, base_url=live_server.url)
+    context = admin_context(browser, live_server)
     context.set_default_timeout(60_000)
-    context.add_init_script(
-        f"sessionStorage.setItem('stealthnav.adminToken', {json.dumps(live_server.admin_token)})"
-    )
     page = context.new_page()
-    errors: list[str] = []
-    page.on("pageerror", lambda exc: errors.append(str(exc)))
+    errors = page_errors(page)
     try:
         page.goto(f"/admin#/study/{study['id']}")
         page.wait_for_selector(f"body[data-study-drawn='{total - 1}']")
