@@ -53,7 +53,6 @@ from backend.learning.pooled import (
     CHOICE_NAMES,
     AnnotatorAnswers,
     PooledModel,
-    SamplerSchedule,
 )
 from backend.planning import Mode
 from backend.planning.features import FeatureKind, feature_names
@@ -940,10 +939,6 @@ def export_study(db: Session, study_id: str) -> StudyExportView:
 
 CURVE_POINTS = 10
 """Points of a condition's learning curve by default, over the answers its study plans for."""
-CURVE_SCHEDULE = SamplerSchedule(chains=120, burn_in=100, draws=2, thin=10)
-"""A curve point's sampler run: about a third of the pooled weights' (a dashboard draws ten
-points a condition at once after a restart), its mean within about half a per cent of theirs
-(cosine 0.995 on a simulated study of 8 annotators x 30 answers)."""
 
 
 CurvePoints = list[tuple[str, list[tuple[Hashable, Callable[[], PooledFit]]]]]
