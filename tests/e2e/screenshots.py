@@ -26,6 +26,7 @@ from .live_server import (
     CHROMIUM_ARGS,
     ROOT,
     LiveServer,
+    admin_context,
     passable_mission,
     post_answer,
 )
@@ -94,11 +95,13 @@ def photograph(
     admin: bool = False,
 ) -> None:
     """Open ``path`` in a fresh context, wait for ``ready``, and save ``out/page-<name>.png``."""
-    ctx = browser.new_context(viewport={"width": size[0], "height": size[1]}, base_url=server.url)
-    if admin:
-        ctx.add_init_script(
-            f"sessionStorage.setItem('stealthnav.adminToken', '{server.admin_token}')"
+    ctx = (
+        admin_context(browser, server, *size)
+        if admin
+        else browser.new_context(
+            viewport={"width": size[0], "height": size[1]}, base_url=server.url
         )
+    )
     page = ctx.new_page()
     page.goto(path)
     page.wait_for_selector(ready, state="attached", timeout=120_000)
@@ -236,10 +239,7 @@ def main(out: Path) -> None:
             )
             shot(f"/admin#/compare/{ids}", "admin-compare", "#agreement", admin=True)
 
-            ctx = browser.new_context(viewport={"width": 1280, "height": 800}, base_url=server.url)
-            ctx.add_init_script(
-                f"sessionStorage.setItem('stealthnav.adminToken', '{server.admin_token}')"
-            )
+            ctx = admin_context(browser, server, 1280, 800)
             page = ctx.new_page()
             plan_url = f"/plan?traversability={dana['id']}&concealment={sam['id']}"
             page.goto(plan_url)
