@@ -37,6 +37,7 @@ from numpy.typing import ArrayLike, NDArray
 from backend.planning.costs import FREE, LETHAL
 from backend.planning.layers import Layer
 from backend.world.geojson import geojson_features
+from backend.world.geometry import signed_area
 from backend.world.grid import Grid
 
 MAX_VERTICES = 10_000
@@ -98,7 +99,7 @@ class KeepoutZone:
             rings, ("outline", *(f"hole {i + 1}" for i in range(len(holes)))), strict=True
         ):
             # a simple ring has an area; this catches outlines too small for floating point
-            if _signed_area(ring) == 0.0:
+            if signed_area(ring) == 0.0:
                 raise KeepoutError(f"Keep-out zone '{name}': its {what} has no area.")
         for i, hole in enumerate(holes):
             # No edges cross, so one vertex tells on which side a whole ring lies.
@@ -125,7 +126,7 @@ class KeepoutZone:
     @property
     def area_m2(self) -> float:
         """Area in square metres (the outline's less its holes')."""
-        return abs(_signed_area(self.polygon)) - sum(abs(_signed_area(h)) for h in self.holes)
+        return abs(signed_area(self.polygon)) - sum(abs(signed_area(h)) for h in self.holes)
 
     @property
     def bounds(self) -> tuple[float, float, float, float]:
@@ -165,13 +166,6 @@ class KeepoutZone:
 
 
 # ---------------------------------------------------------------------- geometry
-def _signed_area(ring: NDArray[np.float64]) -> float:
-    """Shoelace area, positive when counter-clockwise."""
-    # about the first vertex: far from the origin, the products would lose the area
-    x, y = ring[:, 0] - ring[0, 0], ring[:, 1] - ring[0, 1]
-    return 0.5 * float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
-
-
 def _inside(ring: NDArray[np.float64], points: NDArray[np.float64]) -> NDArray[np.bool_]:
     """(N,) even-odd point-in-polygon (PNPOLY's rule, edges half-open in y)."""
     inside = np.zeros(len(points), np.bool_)

@@ -35,6 +35,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from backend.world.geometry import signed_area
+
 Box = tuple[float, float, float, float]  # min lon, min lat, max lon, max lat
 Ring = NDArray[np.float64]  # (N, 2) lon/lat, first point not repeated at the end
 
@@ -177,7 +179,7 @@ class EdgeWays:
         for chain in chains:
             ring = clip.whole_ring(chain)
             if ring is not None:
-                (islands if _signed_area(ring) > 0 else seas).append(ring)
+                (islands if signed_area(ring) > 0 else seas).append(ring)
                 continue
             cut = clip.pieces(chain)
             if cut is None:
@@ -192,14 +194,8 @@ class EdgeWays:
 
 
 # ---------------------------------------------------------------------- geometry
-def _signed_area(xy: NDArray[np.float64]) -> float:
-    """Twice the signed area of the closed polygon ``xy`` (positive: counter-clockwise)."""
-    x, y = xy[:, 0], xy[:, 1]
-    return float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
-
-
 def _area(rings: Iterable[NDArray[np.float64]]) -> float:
-    return sum(abs(_signed_area(r)) / 2 for r in rings)
+    return sum(abs(signed_area(r)) for r in rings)
 
 
 def _join(ways: Iterable[_Way], *, reverse: bool) -> list[_Way]:
@@ -253,7 +249,7 @@ def _oriented(chain: _Way) -> _Way:
     missing stretches replaced by straight lines).
     """
     known = chain.coords[~np.isnan(chain.coords[:, 0])]
-    if len(known) >= 3 and _signed_area(known) < 0:
+    if len(known) >= 3 and signed_area(known) < 0:
         return _Way(chain.refs[::-1].copy(), chain.coords[::-1].copy())
     return chain
 
@@ -304,7 +300,7 @@ class _BoxClip:
                 return []
             pieces.extend(cut)
             held = chain.coords[~np.isnan(chain.coords[:, 0])]
-            known += abs(_signed_area(held)) / 2 if len(held) >= 3 else 0.0
+            known += abs(signed_area(held)) if len(held) >= 3 else 0.0
         if not pieces:
             return rings
         left = self.walk(pieces)
