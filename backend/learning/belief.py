@@ -98,7 +98,7 @@ _RADIAL_SD = 0.1
 """Spread of the chains' radius around 1 (any radial density leaves directions uniform)."""
 _SHRINKAGE = 0.1
 """Weight of the isotropic part of the proposal covariance (robust with few chains)."""
-_LOG_BETA_PRIOR_SD = 1.0
+LOG_BETA_PRIOR_SD = 1.0
 """Spread (in log units) of the log-normal prior on beta when beta is inferred."""
 _MIN_COST = 1e-12
 """Floor of a path's cost under a sample (relative model): costs are positive on the orthant."""
@@ -112,7 +112,7 @@ _COST_PRIOR_SD = 1.5
 """Relative model: prior spread of each cost's log-odds: costs spread over the whole allowed range."""
 _EQUAL_SHARPNESS = 4.0
 """Relative model: "equal" becomes unlikely over about a margin's width (slope 4 / margin)."""
-_LOG_DELTA_PRIOR_SD = 0.7
+LOG_DELTA_PRIOR_SD = 0.7
 """Spread (in log units) of the log-normal prior on the "about equal" margin when inferred."""
 SAMPLER_VERSION = 2
 """Which arithmetic the sampler does (2: the relative prior's quadratic form as a product and
@@ -474,6 +474,11 @@ class SamplingBelief:
         return self._uninformed
 
     @property
+    def basis(self) -> NDArray[np.float64]:
+        """(G, r) orthonormal basis of the subspace the chains live in (weights = points @ basis.T)."""
+        return self._basis
+
+    @property
     def rank(self) -> int:
         """Dimension of the space the samples live in."""
         return int(self._basis.shape[1])
@@ -693,7 +698,7 @@ class SamplingBelief:
             out._state = out._full_state(rows, new, start)
         for n in range(start + 1, len(new) + 1):
             if new[n - 1].choice != "skip":
-                out._state = out._sample(out._state, out._evidence(rows, new[:n]), n)
+                out._state = out._sample(out._state, out.evidence(rows, new[:n], out._times), n)
             out._history.append(_light(out._state))
         out._answers = list(new)
         out._samples = None
@@ -713,7 +718,7 @@ class SamplingBelief:
             q -= 1
         prev = self._history[q - 1]
         assert prev is not None  # the states after the one from_chain gave are all known
-        return self._sample(prev, self._evidence(rows, answers[:q]), q)
+        return self._sample(prev, self.evidence(rows, answers[:q], self._times), q)
 
     def _copy(self) -> SamplingBelief:
         out = object.__new__(SamplingBelief)
@@ -751,7 +756,15 @@ class SamplingBelief:
             self._basis = np.eye(g)
         self._state = self._prior_state(self._basis.shape[1])
 
-    def _evidence(self, rows: NDArray[np.float64], answers: list[Answer]) -> _Evidence:
+    def evidence(
+        self,
+        rows: NDArray[np.float64],
+        answers: Sequence[Answer],
+        times: Sequence[float | None] | None = None,
+    ) -> _Evidence:
+        """The answers as the likelihood reads them: ``rows`` (K, r) are the candidates'
+        features in subspace coordinates (``features @ basis``), ``times[n]`` the response
+        time of ``answers[n]`` (None or missing: unknown)."""
         r = rows.shape[1]
         strict = [
             rows[a.i] - rows[a.j] if a.choice == "a" else rows[a.j] - rows[a.i]
@@ -773,7 +786,12 @@ class SamplingBelief:
         pairs = [
             (a.i, a.j) if a.choice == "a" else (a.j, a.i) for a in answers if a.choice in ("a", "b")
         ]
-        secs = [self._times[n] for n, a in enumerate(answers) if a.choice in ("a", "b")]
+        known = list(times or [])
+        secs = [
+            known[n] if n < len(known) else None
+            for n, a in enumerate(answers)
+            if a.choice in ("a", "b")
+        ]
         eq = [(a.i, a.j) for a in answers if a.choice == "equal"]
         idx = lambda ks: np.array([row_of[k] for k in ks], np.intp)  # noqa: E731
         return _Evidence(
@@ -791,26 +809,22 @@ class SamplingBelief:
     def _prior_state(self, r: int) -> _ChainState:
         rng = np.random.default_rng([self.seed, 0])
         c, s = self.n_chains, self.draws_per_chain
+        z = self.draw_prior(rng, (c,), r)
+        draws = self.draw_prior(rng, (s, c), r)
         if self.relative:
-            # The chains move the log-odds of each cost per metre (see _radial).
-            lt = self._prior_chol.T
-            z = rng.standard_normal((c, r)) @ lt
-            draws = self._direction(rng.standard_normal((s, c, r)) @ lt)
-        else:
-            z = uniform_on_sphere(rng, (c,), r)
-            draws = uniform_on_sphere(rng, (s, c), r)
+            draws = self.direction(draws)
         lb0 = math.log(self.user.beta)
         if self.infer_beta:
-            log_beta = lb0 + _LOG_BETA_PRIOR_SD * rng.standard_normal(c)
-            draws_lb = lb0 + _LOG_BETA_PRIOR_SD * rng.standard_normal((s, c))
+            log_beta = lb0 + LOG_BETA_PRIOR_SD * rng.standard_normal(c)
+            draws_lb = lb0 + LOG_BETA_PRIOR_SD * rng.standard_normal((s, c))
         else:
             log_beta = np.full(c, lb0)
             draws_lb = np.full((s, c), lb0)
         log_delta = draws_ld = None
         if self.infer_delta:
             ld0 = math.log(self.user.delta)
-            log_delta = ld0 + _LOG_DELTA_PRIOR_SD * rng.standard_normal(c)
-            draws_ld = ld0 + _LOG_DELTA_PRIOR_SD * rng.standard_normal((s, c))
+            log_delta = ld0 + LOG_DELTA_PRIOR_SD * rng.standard_normal(c)
+            draws_ld = ld0 + LOG_DELTA_PRIOR_SD * rng.standard_normal((s, c))
         return _ChainState(
             z=z,
             log_beta=log_beta,
@@ -824,7 +838,16 @@ class SamplingBelief:
             draws_log_delta=draws_ld,
         )
 
-    def _margins(
+    def draw_prior(
+        self, rng: np.random.Generator, shape: tuple[int, ...], r: int
+    ) -> NDArray[np.float64]:
+        """(*shape, r) chain points drawn from the prior: for the relative model the log-odds
+        of each cost per metre (see :meth:`radial`), otherwise unit vectors."""
+        if self.relative:
+            return rng.standard_normal((*shape, r)) @ self._prior_chol.T
+        return uniform_on_sphere(rng, shape, r)
+
+    def margins(
         self, z: NDArray[np.float64], ev: _Evidence
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Unscaled reward differences at each chain's direction ``z`` (C, r): winner minus
@@ -846,6 +869,20 @@ class SamplingBelief:
         log_delta: NDArray[np.float64] | None,
     ) -> NDArray[np.float64]:
         """(C,) log-likelihood of the answers from their margins, plus the priors of beta and delta."""
+        return self.answer_loglik(x, y, log_beta, log_delta) + self._scalar_prior(
+            log_beta, log_delta
+        )
+
+    def answer_loglik(
+        self,
+        x: NDArray[np.float64],
+        y: NDArray[np.float64],
+        log_beta: NDArray[np.float64],
+        log_delta: NDArray[np.float64] | None,
+    ) -> NDArray[np.float64]:
+        """(C,) log-likelihood of the answers from their :meth:`margins` at each chain's
+        rationality and margin, without their priors (a sum over the answers, so one
+        answer per column gives each answer's own)."""
         if self.relative:
             return self._loglik_relative(x, y, log_beta, log_delta)
         beta = np.exp(log_beta)[:, None]
@@ -873,7 +910,7 @@ class SamplingBelief:
                 ll += y.shape[1] * (two_d + np.log(-np.expm1(-two_d)))  # log(e^2d - 1), stably
             if eps > 0:
                 ll += y.shape[1] * math.log1p(-eps)
-        return ll + self._scalar_prior(log_beta, log_delta)
+        return ll
 
     def _scalar_prior(
         self, log_beta: NDArray[np.float64], log_delta: NDArray[np.float64] | None
@@ -881,9 +918,9 @@ class SamplingBelief:
         """Log-normal prior densities of the inferred rationality and margin (up to constants)."""
         out: NDArray[np.float64] | float = 0.0
         if self.infer_beta:
-            out = out - 0.5 * ((log_beta - math.log(self.user.beta)) / _LOG_BETA_PRIOR_SD) ** 2
+            out = out - 0.5 * ((log_beta - math.log(self.user.beta)) / LOG_BETA_PRIOR_SD) ** 2
         if log_delta is not None:
-            out = out - 0.5 * ((log_delta - math.log(self.user.delta)) / _LOG_DELTA_PRIOR_SD) ** 2
+            out = out - 0.5 * ((log_delta - math.log(self.user.delta)) / LOG_DELTA_PRIOR_SD) ** 2
         return out
 
     def _loglik_relative(
@@ -939,7 +976,7 @@ class SamplingBelief:
                 ll += y.shape[0] * math.log1p(-eps)
         if self.response_time and self._log_decision is not None and x.shape[0]:
             ll += self._time_loglik(beta * np.abs(x))
-        return ll + self._scalar_prior(log_beta, log_delta)
+        return ll
 
     def _time_loglik(self, u: NDArray[np.float64]) -> NDArray[np.float64]:
         """(C,) log-likelihood of the strict answers' decision times given (n, C) ``|u| = beta |x|``.
@@ -967,10 +1004,10 @@ class SamplingBelief:
         log_delta: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
         """(C,) log-likelihood of the evidence at each chain's (w, beta[, delta]), plus the priors."""
-        x, y = self._margins(z, ev)
+        x, y = self.margins(z, ev)
         return self._loglik_margins(x, y, log_beta, log_delta)
 
-    def _direction(self, v: NDArray[np.float64]) -> NDArray[np.float64]:
+    def direction(self, v: NDArray[np.float64]) -> NDArray[np.float64]:
         """Unit weights of chain points: ``v / |v|``, or for the relative model ``-c / |c|``
         with the costs per metre ``c = 1 + (max_ratio - 1) sigmoid(v)`` (``exp(v)`` unbounded)."""
         if not self.relative:
@@ -981,7 +1018,7 @@ class SamplingBelief:
             cost = 1.0 + (self.max_ratio - 1.0) / (1.0 + np.exp(-np.clip(v, -50.0, 50.0)))
         return -cost / np.linalg.norm(cost, axis=-1, keepdims=True)
 
-    def _radial(self, v: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    def radial(self, v: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(C,) prior log density of the chains' points ``v`` and (C, r) their unit weights.
 
         Thesis model: a radial density around ``|v| = 1`` (directions uniform on
@@ -995,7 +1032,7 @@ class SamplingBelief:
             # The quadratic form as a product and a row sum: a three-operand einsum is
             # several times slower at this size (the sampler's most frequent call).
             prior = -0.5 * ((v @ self._prior_precision) * v).sum(axis=1)
-            return prior, self._direction(v)
+            return prior, self.direction(v)
         norm = np.linalg.norm(v, axis=1)
         radial = -0.5 * ((norm - 1.0) / _RADIAL_SD) ** 2
         return radial, v / norm[:, None]
@@ -1008,7 +1045,7 @@ class SamplingBelief:
         log_delta: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
         """(C,) log density of the chains' points ``v`` in R^r: radial part + likelihood of v/|v|."""
-        radial, direction = self._radial(v)
+        radial, direction = self.radial(v)
         return radial + self._loglik(direction, log_beta, ev, log_delta)
 
     def _sample_joint(self, prev: _ChainState, ev: _Evidence, n: int) -> _ChainState:
@@ -1042,8 +1079,8 @@ class SamplingBelief:
 
         def target(pts: NDArray[np.float64]) -> NDArray[np.float64]:
             z, lb, ld = split(pts)
-            prior, direction = self._radial(z)
-            x, y = self._margins(direction, ev)
+            prior, direction = self.radial(z)
+            x, y = self.margins(direction, ev)
             return prior + self._loglik_margins(x, y, lb, ld)
 
         sigma = prev.sigma
@@ -1075,7 +1112,7 @@ class SamplingBelief:
             k = t - self.burn_in + 1
             if k % self.thin == 0:
                 z, lb, ld = split(v)
-                draws[k // self.thin - 1] = self._direction(z)
+                draws[k // self.thin - 1] = self.direction(z)
                 draws_lb[k // self.thin - 1] = lb
                 if draws_ld is not None and ld is not None:
                     draws_ld[k // self.thin - 1] = ld
@@ -1103,8 +1140,8 @@ class SamplingBelief:
         c, r = z.shape
         sigma, sigma_b = prev.sigma, prev.sigma_beta
         shape = _proposal_shape(z)
-        radial, direction = self._radial(z)
-        x, y = self._margins(direction, ev)
+        radial, direction = self.radial(z)
+        x, y = self.margins(direction, ev)
         ll_w = self._loglik_margins(x, y, log_beta, log_delta)
         ll = radial + ll_w
         s = self.draws_per_chain
@@ -1117,8 +1154,8 @@ class SamplingBelief:
         scalars = self.infer_beta or log_delta is not None
         for t in range(n_iter):
             prop = z + sigma * (rng.standard_normal((c, r)) @ shape.T)
-            radial_p, dir_p = self._radial(prop)
-            x_p, y_p = self._margins(dir_p, ev)
+            radial_p, dir_p = self.radial(prop)
+            x_p, y_p = self.margins(dir_p, ev)
             ll_prop = radial_p + self._loglik_margins(x_p, y_p, log_beta, log_delta)
             accept = np.log(rng.random(c)) < ll_prop - ll
             z[accept] = prop[accept]
@@ -1162,7 +1199,7 @@ class SamplingBelief:
                 rec_total += c
                 k = t - self.burn_in + 1
                 if k % self.thin == 0:
-                    draws[k // self.thin - 1] = self._direction(z)
+                    draws[k // self.thin - 1] = self.direction(z)
                     draws_lb[k // self.thin - 1] = log_beta
                     if draws_ld is not None and log_delta is not None:
                         draws_ld[k // self.thin - 1] = log_delta

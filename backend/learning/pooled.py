@@ -56,10 +56,9 @@ from numpy.typing import NDArray
 from scipy.special import gammaln
 
 from backend.learning.belief import (
-    _LOG_BETA_PRIOR_SD,
-    _LOG_DELTA_PRIOR_SD,
+    LOG_BETA_PRIOR_SD,
+    LOG_DELTA_PRIOR_SD,
     TARGET_ACCEPTANCE,
-    uniform_on_sphere,
 )
 from backend.learning.config import LearnerConfig
 from backend.learning.query import Answer
@@ -237,10 +236,10 @@ class _Posterior:
             features, []
         )
         b = self.belief
-        self.basis: NDArray[np.float64] = b._basis
+        self.basis: NDArray[np.float64] = b.basis
         self.relative = b.relative
         self.infer_beta = infer_beta
-        self.beta_sd = CAREFUL_LOG_BETA_SD if careful_prior else _LOG_BETA_PRIOR_SD
+        self.beta_sd = CAREFUL_LOG_BETA_SD if careful_prior else LOG_BETA_PRIOR_SD
         self.infer_delta = b.infer_delta
         self.beta0 = b.user.beta
         self.delta0 = b.user.delta
@@ -261,8 +260,7 @@ class _Posterior:
                 answers += got
                 strict_owner += [j for a in got if a.choice != "equal"]
                 equal_owner += [j for a in got if a.choice == "equal"]
-            b._times = [None] * len(answers)  # the relative evidence reads a time per answer
-            self.evidence.append(b._evidence(rows, answers))
+            self.evidence.append(b.evidence(rows, answers))
         self.strict_owner = np.array(strict_owner, np.intp)
         self.equal_owner = np.array(equal_owner, np.intp)
         self.strict_group = self.group_of[self.strict_owner]
@@ -284,22 +282,19 @@ class _Posterior:
 
     def prior_points(self, rng: np.random.Generator, c: int) -> NDArray[np.float64]:
         """(c, G, r) chain points drawn from the prior, for each of the G weight groups."""
-        r = self.basis.shape[1]
-        if self.relative:
-            return rng.standard_normal((c, self.n_w, r)) @ self.belief._prior_chol.T
-        return uniform_on_sphere(rng, (c, self.n_w), r)
+        return self.belief.draw_prior(rng, (c, self.n_w), self.basis.shape[1])
 
     def radial(self, v: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(C, G) prior log density of chain points (C, G, r) and their (C, G, r) directions."""
         c, g, r = v.shape
-        prior, direction = self.belief._radial(v.reshape(c * g, r))
+        prior, direction = self.belief.radial(v.reshape(c * g, r))
         return prior.reshape(c, g), direction.reshape(c, g, r)
 
     def margins(self, direction: NDArray[np.float64]) -> tuple[Any, Any]:
         """(n_strict, C) and (n_equal, C) margins of every answer at each chain's direction."""
         xs, ys = [], []
         for g, ev in enumerate(self.evidence):
-            x, y = self.belief._margins(np.ascontiguousarray(direction[:, g]), ev)
+            x, y = self.belief.margins(np.ascontiguousarray(direction[:, g]), ev)
             xs.append(x if self.relative else x.T)
             ys.append(y if self.relative else y.T)
         return np.concatenate(xs), np.concatenate(ys)
@@ -316,8 +311,6 @@ class _Posterior:
         c = log_beta.shape[0]
         lb_t = log_beta.T
         ld_t = None if log_delta is None else log_delta.T
-        # The belief adds its scalar priors once per column, i.e. per answer: taken off below.
-        prior = np.asarray(b._scalar_prior(lb_t, ld_t)) * np.ones((1, c))
         out = np.zeros((self.n_annotators, c))
         for margins, owner, summer, strict in (
             (x, self.strict_owner, self.strict_sum, True),
@@ -334,8 +327,8 @@ class _Posterior:
             lb = lb_t[owner].reshape(-1)
             ld = None if ld_t is None else ld_t[owner].reshape(-1)
             sx, sy = (flat, empty) if strict else (empty, flat)
-            ll = np.asarray(b._loglik_margins(sx, sy, lb, ld)).reshape(n, c)
-            out += summer.T @ ll - summer.sum(axis=0)[:, None] * prior
+            ll = np.asarray(b.answer_loglik(sx, sy, lb, ld)).reshape(n, c)
+            out += summer.T @ ll
         return out.T
 
     def scalar_prior(
@@ -346,12 +339,12 @@ class _Posterior:
         if self.infer_beta:
             out -= 0.5 * ((log_beta - math.log(self.beta0)) / self.beta_sd) ** 2
         if log_delta is not None:
-            out -= 0.5 * ((log_delta - math.log(self.delta0)) / _LOG_DELTA_PRIOR_SD) ** 2
+            out -= 0.5 * ((log_delta - math.log(self.delta0)) / LOG_DELTA_PRIOR_SD) ** 2
         return out
 
     def weights(self, v: NDArray[np.float64]) -> NDArray[np.float64]:
         """(..., d) unit weights of chain points ``v`` (..., r)."""
-        return self.belief._direction(v) @ self.basis.T
+        return self.belief.direction(v) @ self.basis.T
 
 
 def _shapes(v: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -406,7 +399,7 @@ class _Chains:
         self.log_beta = log_beta
         self.log_delta: NDArray[np.float64] | None = None
         if post.infer_delta:
-            self.log_delta = math.log(post.delta0) + _LOG_DELTA_PRIOR_SD * rng.standard_normal(
+            self.log_delta = math.log(post.delta0) + LOG_DELTA_PRIOR_SD * rng.standard_normal(
                 (c, j_n)
             )
         self.log_careful = math.log(PRIOR_CAREFUL)
