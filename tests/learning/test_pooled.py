@@ -155,3 +155,27 @@ def test_with_few_answers_random_clickers_are_trusted_less_than_careful_ones() -
         ]
         rel = fit_pooled(phi, careful + careless, cfg, seed=run, individual=False).reliability
         assert max(rel[a.name] for a in careless) < min(rel[a.name] for a in careful), (n, rel)
+
+
+@pytest.mark.parametrize("config", [LearnerConfig.default(), LearnerConfig.thesis()])
+def test_a_careful_annotators_likelihood_is_the_session_learners(config: LearnerConfig) -> None:
+    """What the pool makes of a careful annotator's answers is what their own session's
+    learner makes of them: answer by answer, the belief's likelihood, with no prior added."""
+    from backend.learning.pooled import _Posterior  # the pool's likelihood, not public
+
+    phi = _phi() if config.relative else _phi() / _phi().sum(axis=1, keepdims=True)
+    anns = [_annotator("a", 1, n=9), _annotator("b", 2, n=7)]
+    post = _Posterior(phi, anns, config, seed=0, mode=None, infer_beta=True)
+    points = post.prior_points(np.random.default_rng(1), 5)
+    _, direction = post.radial(points)
+    x, y = post.margins(direction)
+    log_beta = np.log([[15.0, 30.0]] * 5)
+    log_delta = np.log([[0.02, 0.03]] * 5) if post.infer_delta else None
+    got = post.per_annotator(x, y, log_beta, log_delta)
+    b = post.belief
+    for k, ann in enumerate(anns):
+        ev = b.evidence(phi @ b.basis, ann.answers())
+        xs, ys = b.margins(np.ascontiguousarray(direction[:, 0]), ev)
+        ld = None if log_delta is None else log_delta[:, k]
+        want = b.answer_loglik(xs, ys, log_beta[:, k], ld)
+        np.testing.assert_allclose(got[:, k], want, rtol=1e-9, atol=1e-9)
