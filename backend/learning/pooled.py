@@ -40,6 +40,14 @@ sample); their *lapse* is the posterior share of their answers that are random
 clicks. A random annotator's answers thus hardly move ``w``, and a careful one
 counts fully.
 
+What pooling cannot give: a feature the candidates barely cross (say one
+candidate, a few metres of it, on a path that loses every comparison) is left
+to the prior however many answers are pooled, as it is in each annotator's
+own session. The weights to plan with take such a feature at an upper
+credible bound (:func:`~backend.learning.config.plan_costs`, the session's
+rule), so its weight is the prior's, not the study's, and moves with the seed
+more than the weights the answers pin.
+
 Everything is deterministic from (features, answers, configuration, seed).
 Response times are not used here.
 """
