@@ -148,7 +148,7 @@ def _light(state: _ChainState) -> _ChainState:
 
 
 @dataclass(frozen=True)
-class _Evidence:
+class Evidence:
     """The answers as difference vectors, in subspace coordinates."""
 
     strict: NDArray[np.float64]
@@ -761,7 +761,7 @@ class SamplingBelief:
         rows: NDArray[np.float64],
         answers: Sequence[Answer],
         times: Sequence[float | None] | None = None,
-    ) -> _Evidence:
+    ) -> Evidence:
         """The answers as the likelihood reads them: ``rows`` (K, r) are the candidates'
         features in subspace coordinates (``features @ basis``), ``times[n]`` the response
         time of ``answers[n]`` (None or missing: unknown)."""
@@ -777,7 +777,7 @@ class SamplingBelief:
                 "An 'equal' answer needs a weak-comparison user model; create the belief with delta > 0."
             )
         if not self.relative:
-            return _Evidence(
+            return Evidence(
                 strict=np.array(strict).reshape(-1, r),
                 equal=np.array(equal).reshape(-1, r),
             )
@@ -794,7 +794,7 @@ class SamplingBelief:
         ]
         eq = [(a.i, a.j) for a in answers if a.choice == "equal"]
         idx = lambda ks: np.array([row_of[k] for k in ks], np.intp)  # noqa: E731
-        return _Evidence(
+        return Evidence(
             strict=np.zeros((0, r)),
             equal=np.zeros((0, r)),
             rows=np.ascontiguousarray(rows[named]).reshape(-1, r),
@@ -848,7 +848,7 @@ class SamplingBelief:
         return uniform_on_sphere(rng, shape, r)
 
     def margins(
-        self, z: NDArray[np.float64], ev: _Evidence
+        self, z: NDArray[np.float64], ev: Evidence
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Unscaled reward differences at each chain's direction ``z`` (C, r): winner minus
         loser and i minus j, (C, n) each; for the relative model transposed, (n, C)."""
@@ -1000,7 +1000,7 @@ class SamplingBelief:
         self,
         z: NDArray[np.float64],
         log_beta: NDArray[np.float64],
-        ev: _Evidence,
+        ev: Evidence,
         log_delta: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
         """(C,) log-likelihood of the evidence at each chain's (w, beta[, delta]), plus the priors."""
@@ -1041,14 +1041,14 @@ class SamplingBelief:
         self,
         v: NDArray[np.float64],
         log_beta: NDArray[np.float64],
-        ev: _Evidence,
+        ev: Evidence,
         log_delta: NDArray[np.float64] | None = None,
     ) -> NDArray[np.float64]:
         """(C,) log density of the chains' points ``v`` in R^r: radial part + likelihood of v/|v|."""
         radial, direction = self.radial(v)
         return radial + self._loglik(direction, log_beta, ev, log_delta)
 
-    def _sample_joint(self, prev: _ChainState, ev: _Evidence, n: int) -> _ChainState:
+    def _sample_joint(self, prev: _ChainState, ev: Evidence, n: int) -> _ChainState:
         """The relative model's sampler: costs, rationality and margin move together.
 
         One proposal per iteration in the joint space (the ensemble's covariance
@@ -1130,7 +1130,7 @@ class SamplingBelief:
             draws_log_delta=draws_ld,
         )
 
-    def _sample(self, prev: _ChainState, ev: _Evidence, n: int) -> _ChainState:
+    def _sample(self, prev: _ChainState, ev: Evidence, n: int) -> _ChainState:
         if self.relative:
             return self._sample_joint(prev, ev, n)
         rng = np.random.default_rng([self.seed, n])
