@@ -167,6 +167,13 @@ DEFAULT_RULES: tuple[TagRule, ...] = (
     _rule("place=square", "sidewalk", "area", 50),
     _rule(f"railway=platform,{UNDERGROUND}", "sidewalk", "area", 50),
     _rule(f"highway=platform,{UNDERGROUND}", "sidewalk", "area", 50),
+    # A single tree's crown (6 m across) under the ways: a street tree stands beside
+    # the carriageway or path and is pruned clear of it (some 4.5 m over a street,
+    # 2.5 m over a path), so a robot on the way, and a line of sight at eye height
+    # (1.5 m) along or across it, pass under the crown. Drawn over the way, the crown
+    # was an 8 m column of tree standing in the street. It stays over the lawn, yard
+    # or plaza the tree stands in.
+    _rule("natural=tree", "tree", "point", 54, 6.0),
     _rule(f"highway=motorway|trunk,{UNDERGROUND}", "road", "line", 55, 14.0),
     _rule(f"highway=primary,{UNDERGROUND}", "road", "line", 55, 10.0),
     _rule(f"highway=secondary,{UNDERGROUND}", "road", "line", 55, 8.0),
@@ -190,7 +197,6 @@ DEFAULT_RULES: tuple[TagRule, ...] = (
     # A railway bridge is tracks: rail over whatever it crosses.
     _rule(f"{RAILWAYS},bridge=yes|viaduct", "rail", "line", 66, 4.0),
     _rule("railway=tram,bridge=yes|viaduct", "rail", "line", 66, 2.5),
-    _rule("natural=tree", "tree", "point", 70, 6.0),
     _rule("natural=stone", "stones", "point", 70, 2.0),
     _rule("barrier=hedge", "bush", "line", 80, 1.5),
     _rule("barrier=fence", "fence", "line", 80, 0.5),

@@ -138,9 +138,21 @@ def test_water_and_single_trees_are_placed(helsinki, helsinki_pbf, bounds):
         & (cells[:, 1] >= 0)
         & (cells[:, 1] < helsinki.width)
     )
-    names = np.array(helsinki.classes)[helsinki.labels[cells[on_map, 0], cells[on_map, 1]]]
-    # A tree is painted unless a building or a wall stands over it.
-    assert np.mean(names == "tree") >= 0.9
+    cells = cells[on_map]
+    names = np.array(helsinki.classes)[helsinki.labels[cells[:, 0], cells[:, 1]]]
+    # A tree is painted where it stands unless a way (a street or a path it overhangs,
+    # see test_osm_ground.py), a building or a fence is drawn over it: 572 of 649 here;
+    # 74 lie in a way (street trees mapped at the kerb), 3 under a building or a fence.
+    over_trees = ["tree", "road", "sidewalk", "rail", "bridge", "building", "fence", "wall"]
+    assert np.mean(np.isin(names, over_trees)) == 1.0
+    assert np.mean(names == "tree") >= 0.85
+    # Its crown, 6 m across, still shows beside the way: within 3 m of nearly every tree.
+    tree = helsinki.class_index("tree")
+    crown = [
+        (helsinki.labels[max(r - 3, 0) : r + 4, max(c - 3, 0) : c + 4] == tree).any()
+        for r, c in cells
+    ]
+    assert np.mean(crown) >= 0.97
     biggest = max(water, key=lambda r: len(r))
     labels, _ = _cells_inside(helsinki, biggest, bounds)
     assert np.mean(labels == helsinki.class_index("water")) >= 0.8

@@ -1,4 +1,4 @@
-"""The ground under an OpenStreetMap import: land use, the background, railways and trams.
+"""The ground under an OpenStreetMap import: land use, the background, railways and trams, street trees.
 
 Small extracts are written here with osmium's writer, in metres east and north
 of a corner, so that every case has an exact answer; the real Helsinki extract
@@ -31,15 +31,18 @@ class _Extract:
     """An .osm.pbf built way by way, in metres from its south-west corner."""
 
     def __init__(self, width: float, height: float) -> None:
-        self.nodes: list[tuple[int, tuple[float, float]]] = []
+        self.nodes: list[tuple[int, tuple[float, float], dict[str, str]]] = []
         self.ways: list[tuple[list[int], dict[str, str]]] = []
         # The corners fix the extract's bounds, so the grid starts at (0, 0) m.
         for corner in ((0, 0), (width, 0), (width, height), (0, height)):
             self._node(*corner)
 
-    def _node(self, x: float, y: float) -> int:
-        self.nodes.append((len(self.nodes) + 1, _lonlat(x, y)))
+    def _node(self, x: float, y: float, tags: dict[str, str] | None = None) -> int:
+        self.nodes.append((len(self.nodes) + 1, _lonlat(x, y), tags or {}))
         return len(self.nodes)
+
+    def point(self, x: float, y: float, **tags: str) -> None:
+        self._node(x, y, dict(tags))
 
     def line(self, points: Sequence[tuple[float, float]], **tags: str) -> None:
         self.ways.append(([self._node(x, y) for x, y in points], dict(tags)))
@@ -53,8 +56,8 @@ class _Extract:
 
         writer = osmium.SimpleWriter(str(path))
         try:
-            for nid, loc in self.nodes:
-                writer.add_node(osmium.osm.mutable.Node(id=nid, location=loc, version=1))
+            for nid, loc, tags in self.nodes:
+                writer.add_node(osmium.osm.mutable.Node(id=nid, location=loc, tags=tags, version=1))
             for wid, (refs, tags) in enumerate(self.ways, start=1):
                 writer.add_way(osmium.osm.mutable.Way(id=wid, nodes=refs, tags=tags, version=1))
         finally:
@@ -202,6 +205,30 @@ def test_rules_can_rule_tags_out_and_make_tracks_lethal(railways, tmp_path):
     rules.write_text('- {tags: "!tunnel", class: wall, geometry: line}\n')
     with pytest.raises(ValueError, match="Tag rule 1 .*accept nothing"):
         load_rules(rules)
+
+
+# ---------------------------------------------------------------------- street trees
+def test_a_street_tree_stands_beside_its_way_not_in_it(tmp_path):
+    """A tree's crown spreads over the verge it stands in; the street and the path it
+    overhangs stay street and path (a robot, and sight at eye height, pass under it)."""
+    e = _Extract(60, 100)
+    e.line([(0, 50), (60, 50)], highway="residential")  # 6 m: kerbs at 47 and 53 m
+    e.point(30, 54, natural="tree")  # 1 m off the kerb: its 6 m crown reaches 51..57 m
+    e.line([(0, 80), (60, 80)], highway="footway")  # 2.5 m: 78.75..81.25 m
+    e.point(30, 82, natural="tree")
+    e.box(40, 10, 50, 20, building="yes")
+    e.point(45, 15, natural="tree")  # in a courtyard mapped inside the building's outline
+    world = import_osm(e.write(tmp_path / "trees.osm.pbf"), resolution=1.0)
+    across = {y: _at(world, 30, y) for y in np.arange(45.5, 60, 1.0)}
+    assert all(across[y] == "road" for y in (47.5, 49.5, 51.5, 52.5)), across
+    assert all(across[y] == "tree" for y in (53.5, 54.5, 55.5, 56.5)), across
+    assert across[58.5] == "paved", across
+    assert _at(world, 30, 80) == "sidewalk" and _at(world, 30, 79) == "sidewalk"
+    assert _at(world, 30, 82.5) == "tree" and _at(world, 30, 84.5) == "tree"
+    # Under the crown the carriageway is whole, kerb to kerb.
+    under = [_at(world, x, y) for x in np.arange(26.5, 34, 1.0) for y in np.arange(47.5, 53, 1.0)]
+    assert set(under) == {"road"}, under
+    assert _at(world, 45, 15) == "building"
 
 
 # ---------------------------------------------------------------------- Helsinki
