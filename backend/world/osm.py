@@ -167,13 +167,14 @@ DEFAULT_RULES: tuple[TagRule, ...] = (
     _rule("place=square", "sidewalk", "area", 50),
     _rule(f"railway=platform,{UNDERGROUND}", "sidewalk", "area", 50),
     _rule(f"highway=platform,{UNDERGROUND}", "sidewalk", "area", 50),
-    # A single tree's crown (6 m across) under the ways: a street tree stands beside
-    # the carriageway or path and is pruned clear of it (some 4.5 m over a street,
-    # 2.5 m over a path), so a robot on the way, and a line of sight at eye height
-    # (1.5 m) along or across it, pass under the crown. Drawn over the way, the crown
-    # was an 8 m column of tree standing in the street. It stays over the lawn, yard
-    # or plaza the tree stands in.
+    # Crowns (6 m across) under the ways: a street tree, alone or in a row, stands
+    # beside the carriageway or path and is pruned clear of it (some 4.5 m over a
+    # street, 2.5 m over a path), so a robot on the way, and a line of sight at eye
+    # height (1.5 m) along or across it, pass under the crown. Drawn over the way, a
+    # crown was an 8 m column of tree standing in the street. It stays over the lawn,
+    # yard or plaza the tree stands in.
     _rule("natural=tree", "tree", "point", 54, 6.0),
+    _rule("natural=tree_row", "tree", "line", 54, 6.0),
     _rule(f"highway=motorway|trunk,{UNDERGROUND}", "road", "line", 55, 14.0),
     _rule(f"highway=primary,{UNDERGROUND}", "road", "line", 55, 10.0),
     _rule(f"highway=secondary,{UNDERGROUND}", "road", "line", 55, 8.0),
@@ -188,7 +189,6 @@ DEFAULT_RULES: tuple[TagRule, ...] = (
         2.5,
     ),
     _rule(f"footway=sidewalk,{UNDERGROUND}", "sidewalk", "line", 57, 2.5),
-    _rule("natural=tree_row", "tree", "line", 58, 6.0),
     # Tracks lie in the street they run along: over its road, under its bridges.
     _rule(f"{RAILWAYS},{UNDERGROUND}", "rail", "line", 60, 4.0),
     _rule(f"railway=tram,{UNDERGROUND}", "rail", "line", 60, 2.5),

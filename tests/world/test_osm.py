@@ -141,8 +141,8 @@ def test_water_and_single_trees_are_placed(helsinki, helsinki_pbf, bounds):
     cells = cells[on_map]
     names = np.array(helsinki.classes)[helsinki.labels[cells[:, 0], cells[:, 1]]]
     # A tree is painted where it stands unless a way (a street or a path it overhangs,
-    # see test_osm_ground.py), a building or a fence is drawn over it: 572 of 649 here;
-    # 74 lie in a way (street trees mapped at the kerb), 3 under a building or a fence.
+    # see test_osm_ground.py), a building or a fence is drawn over it: 570 of 649 here;
+    # 76 lie in a way (street trees mapped at the kerb), 3 under a building or a fence.
     over_trees = ["tree", "road", "sidewalk", "rail", "bridge", "building", "fence", "wall"]
     assert np.mean(np.isin(names, over_trees)) == 1.0
     assert np.mean(names == "tree") >= 0.85

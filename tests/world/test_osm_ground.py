@@ -208,10 +208,12 @@ def test_rules_can_rule_tags_out_and_make_tracks_lethal(railways, tmp_path):
 
 
 # ---------------------------------------------------------------------- street trees
-def test_a_street_tree_stands_beside_its_way_not_in_it(tmp_path):
+def test_street_trees_stand_beside_their_ways_not_in_them(tmp_path):
     """A tree's crown spreads over the verge it stands in; the street and the path it
     overhangs stay street and path (a robot, and sight at eye height, pass under it)."""
     e = _Extract(60, 100)
+    e.line([(0, 30), (35, 30)], highway="residential")  # kerbs at 27 and 33 m
+    e.line([(0, 34), (35, 34)], natural="tree_row")  # crowns over 31..37 m
     e.line([(0, 50), (60, 50)], highway="residential")  # 6 m: kerbs at 47 and 53 m
     e.point(30, 54, natural="tree")  # 1 m off the kerb: its 6 m crown reaches 51..57 m
     e.line([(0, 80), (60, 80)], highway="footway")  # 2.5 m: 78.75..81.25 m
@@ -229,6 +231,9 @@ def test_a_street_tree_stands_beside_its_way_not_in_it(tmp_path):
     under = [_at(world, x, y) for x in np.arange(26.5, 34, 1.0) for y in np.arange(47.5, 53, 1.0)]
     assert set(under) == {"road"}, under
     assert _at(world, 45, 15) == "building"
+    # A row of trees along a street: the carriageway whole, the crowns beside it.
+    assert [_at(world, 20, y) for y in (28.5, 31.5, 32.5)] == ["road"] * 3
+    assert [_at(world, 20, y) for y in (33.5, 35.5, 36.5)] == ["tree"] * 3
 
 
 # ---------------------------------------------------------------------- Helsinki
