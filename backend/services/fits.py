@@ -11,10 +11,15 @@ next load finds them ready, or running and nearly done.
 
 - A fit is keyed by exactly what it is computed from (a study's answers), so the
   same answers are fitted once; its result goes into the runtime's study cache.
-- A request asking for a fit gets the running one's future, or its own fit
-  ahead of every background one (a study's weights before curve points), on a
-  worker of its own when the background fits take them all (at most one fit
-  more than ``workers`` runs); it awaits it without holding the event loop.
+- A request asking for a fit gets the running one's future, or the queued one
+  (moved ahead and started at once), or its own fit ahead of every background
+  one, on a worker of its own when the background fits take them all (at most
+  one fit more than ``workers`` runs); it awaits it without holding the event
+  loop.
+- A study's weights go before its curve points: a background curve point
+  starts only when no fit of its study's weights is queued or running, so the
+  fit an answer started for the dashboard never shares the cores with the
+  curve point of the same answers.
 - A background fit of a newer answer set supersedes a queued (not yet started)
   background fit of the same study and kind, which nobody asked for: a burst of
   answers costs the fit running now and one more, never one per answer.
@@ -226,12 +231,16 @@ class FitPool:
     ) -> Future[PooledModel]:
         with self._lock:
             job = self._find(key)
-            if job is not None:
-                if wanted and not job.wanted:
-                    job.wanted = True
-                    self._queue.sort(key=_priority)
-                return job.future
-            cached = self.cache.get(key)  # a fit is cached before it leaves ``_running``
+            promoted = job is not None and wanted and not job.wanted
+            if job is not None and promoted:
+                job.wanted = True
+                self._queue.sort(key=_priority)
+            cached = None if job is not None else self.cache.get(key)
+            # (a fit is cached before it leaves ``_running``)
+        if job is not None:
+            if promoted:
+                self._dispatch()  # a queued background fit asked for now starts on the spare
+            return job.future
         if cached is not None:
             return _done(cached)
         stored = self._from_shared(key)
@@ -324,17 +333,16 @@ class FitPool:
         return self._executor
 
     def _dispatch(self) -> None:
-        """Start queued jobs while there is room: background ones while fewer than the pool's
-        width run, asked-for ones with one more (a request never waits behind a background
-        fit, at most one fit more than the width runs)."""
-        width = max(1, self.workers)
+        """Start queued jobs while there is room (:meth:`_startable`): a request never waits
+        behind a background fit, at most one fit more than the width runs."""
         while True:
             with self._lock:
-                if self._closed or not self._queue:
+                if self._closed:
                     return
-                if len(self._running) >= width + self._queue[0].wanted:
+                job = self._startable()
+                if job is None:
                     return
-                job = self._queue.pop(0)
+                self._queue.remove(job)
                 if not job.future.running() and not job.future.set_running_or_notify_cancel():
                     continue  # cancelled while queued (a retried job is running already)
                 self._running[job.key] = job
@@ -348,6 +356,25 @@ class FitPool:
                 self._finish(job, None, exc)
                 return
             inner.add_done_callback(partial(self._collect, job, executor))
+
+    def _startable(self) -> _Job | None:
+        """The first queued job that may start now (under the lock): an asked-for one while
+        fewer than the width and one run, a background one while fewer than the width run and,
+        for a curve point, while no fit of its study's weights is queued or running (the
+        weights first, then the curve, never both of a study competing for the cores)."""
+        width = max(1, self.workers)
+        weighing = {
+            _study(j.group)
+            for j in (*self._running.values(), *self._queue)
+            if j.fit.kind == "pooled"
+        }
+        for job in self._queue:  # asked-for first, weights before curve points
+            if len(self._running) >= width + job.wanted:
+                continue
+            if not job.wanted and job.fit.kind == "curve" and _study(job.group) in weighing:
+                continue
+            return job
+        return None
 
     def _restarted(self, job: _Job, executor: Executor, exc: BaseException) -> bool:
         """After a worker process died (killed, out of memory), a new pool takes the job again,
@@ -432,6 +459,11 @@ class FitPool:
 def _priority(job: _Job) -> tuple[bool, bool]:
     """Asked-for fits first, a study's weights before curve points; else in turn (a stable sort)."""
     return (not job.wanted, job.fit.kind == "curve")
+
+
+def _study(group: Hashable) -> Hashable:
+    """The study of a job's group, ``(study id, kind[, condition])``."""
+    return group[0] if isinstance(group, tuple) and group else group
 
 
 def _done(model: PooledModel) -> Future[PooledModel]:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing
 import os
 import signal
@@ -130,5 +131,79 @@ def test_a_fit_whose_worker_process_dies_is_made_again_on_a_new_one(
             os.kill(worker.pid, signal.SIGKILL)  # type: ignore[arg-type]  # started: has a pid
         model = fit.result(timeout=300)
         np.testing.assert_array_equal(model.mean, pooled_fit_of(6, 20, seed=7).run().mean)
+    finally:
+        pool.shutdown()
+
+
+def _curve_point(fit: PooledFit) -> PooledFit:
+    """The curve point over ``fit``'s answers (annotator by annotator, as if in that order)."""
+    upto = tuple(
+        (a.name, int(pair[0]), int(pair[1]), int(choice))
+        for a in fit.annotators
+        for pair, choice in zip(a.pairs, a.choices, strict=True)
+    )
+    return dataclasses.replace(fit, kind="curve", annotators=(), upto=upto)
+
+
+def _workers_up(pool: FitPool, pooled_fit_of: Callable[..., PooledFit]) -> None:
+    """Wait until the pool's worker processes are started (spawning takes seconds)."""
+    pool.model(("warm",), lambda: pooled_fit_of(2, 2), ("warm", "pooled")).result(timeout=300)
+
+
+@pytest.mark.slow  # two worker processes spawned; a fit of 400 answers
+def test_a_queued_background_fit_asked_for_starts_at_once_on_the_spare_worker(
+    pooled_fit_of: Callable[..., PooledFit],
+) -> None:
+    pool = FitPool(1, LruCache(8))
+    try:
+        _workers_up(pool, pooled_fit_of)
+        # The one background worker is taken (say, the curve point of the answer before).
+        busy = pool.schedule(("busy",), lambda: pooled_fit_of(10, 40), ("busy", "pooled"))
+        queued = pool.schedule(("s", 1), lambda: pooled_fit_of(3, 4, seed=1), ("s", "pooled"))
+        assert busy.running() and not queued.running()
+        assert (pool.state().running, pool.state().queued) == (1, 1)
+        # The dashboard asks for it: that very fit starts now, on the spare, not behind ``busy``.
+        asked = pool.model(("s", 1), lambda: pooled_fit_of(3, 4, seed=1), ("s", "pooled"))
+        assert asked is queued and asked.running()
+        assert (pool.state().running, pool.state().queued) == (2, 0)
+        model = asked.result(timeout=300)
+        assert not busy.done()  # a fit of 12 answers beside one of 400
+        np.testing.assert_array_equal(model.mean, pooled_fit_of(3, 4, seed=1).run().mean)
+        busy.result(timeout=300)
+        assert pool.state().done == 3
+    finally:
+        pool.shutdown()
+
+
+@pytest.mark.slow  # three worker processes spawned; a fit of 240 answers
+def test_a_studys_curve_point_starts_only_after_its_weights_fit(
+    pooled_fit_of: Callable[..., PooledFit],
+) -> None:
+    pool = FitPool(2, LruCache(8))
+    try:
+        _workers_up(pool, pooled_fit_of)
+        weights = pool.schedule(("pooled", "s"), lambda: pooled_fit_of(8, 30), ("s", "pooled"))
+        curve_fit = _curve_point(pooled_fit_of(2, 4, seed=2))
+        curve = pool.schedule(("curve", "s"), lambda: curve_fit, ("s", "curve", "default"))
+        other_fit = _curve_point(pooled_fit_of(2, 4, seed=3))
+        other = pool.schedule(("curve", "t"), lambda: other_fit, ("t", "curve", "default"))
+        # Two background workers: the second goes to another study's curve point, not to the
+        # curve point of the study whose weights are being fitted.
+        assert weights.running() and other.running() and not curve.running()
+        other.result(timeout=300)
+        assert not weights.done() and not curve.running()  # a worker idles rather than compete
+        assert (pool.state().running, pool.state().queued) == (1, 1)
+        finished, all_done = _order({"weights": weights, "curve": curve})
+        assert all_done.wait(300)
+        assert finished == ["weights", "curve"]
+        np.testing.assert_array_equal(curve.result().mean, curve_fit.run().mean)
+        # Asked for by a request, a curve point does not wait: it starts beside the weights.
+        again = pool.schedule(
+            ("pooled", "s", 2), lambda: pooled_fit_of(8, 30, seed=4), ("s", "pooled")
+        )
+        asked = pool.model(("curve", "s", 2), lambda: other_fit, ("s", "curve", "default"))
+        assert again.running() and asked.running()
+        again.result(timeout=300)
+        asked.result(timeout=300)
     finally:
         pool.shutdown()
