@@ -187,6 +187,8 @@ class FitState:
     queued: int
     done: int
     """Fits finished since the process started."""
+    refreshing: int = 0
+    """Refreshes (reading a study's answers to schedule its fits) waiting or running."""
 
 
 class FitPool:
@@ -208,25 +210,62 @@ class FitPool:
         self._done = 0
         self._closed = False
         self._refreshing: set[Hashable] = set()
+        self._refreshes = 0
         self._refresher: ThreadPoolExecutor | None = None
 
     # ------------------------------------------------------------------ asking
     def model(
-        self, key: Hashable, fit: Callable[[], PooledFit], group: Hashable
+        self,
+        key: Hashable,
+        fit: Callable[[], PooledFit],
+        group: Hashable,
+        also: Hashable | None = None,
     ) -> Future[PooledModel]:
         """The fit of ``key``: done when cached, else the running or queued one, else a new one
-        ahead of the background fits (``fit()`` makes its inputs only then)."""
-        return self._ask(key, fit, group, wanted=True)
+        ahead of the background fits (``fit()`` makes its inputs only then).
+
+        ``also``: another key whose model this fit is (a curve point over exactly the
+        answers of a study's weights): cached under it, that one is taken; else the fit of
+        ``key`` is, and kept under ``also`` too when it ends.
+        """
+        return self._ask(key, fit, group, wanted=True, also=also)
 
     def schedule(
-        self, key: Hashable, fit: Callable[[], PooledFit], group: Hashable
+        self,
+        key: Hashable,
+        fit: Callable[[], PooledFit],
+        group: Hashable,
+        also: Hashable | None = None,
     ) -> Future[PooledModel]:
         """Fit ``key`` in the background unless it is cached, running or queued; a queued
         background fit of the same ``group`` (older answers nobody asked for) is dropped
-        (its future cancelled)."""
-        return self._ask(key, fit, group, wanted=False)
+        (its future cancelled). ``also`` as in :meth:`model`."""
+        return self._ask(key, fit, group, wanted=False, also=also)
 
     def _ask(
+        self,
+        key: Hashable,
+        fit: Callable[[], PooledFit],
+        group: Hashable,
+        *,
+        wanted: bool,
+        also: Hashable | None,
+    ) -> Future[PooledModel]:
+        if also is None:
+            return self._ask_one(key, fit, group, wanted=wanted)
+        kept = self.cache.get(also)
+        if kept is not None:
+            return _done(kept)
+        future = self._ask_one(key, fit, group, wanted=wanted)
+        future.add_done_callback(partial(self._keep, also))
+        return future
+
+    def _keep(self, key: Hashable, future: Future[PooledModel]) -> None:
+        """Cache the model of ``future`` under ``key`` too, when it has one."""
+        if not future.cancelled() and future.exception() is None:
+            self.cache.put(key, future.result())
+
+    def _ask_one(
         self, key: Hashable, fit: Callable[[], PooledFit], group: Hashable, *, wanted: bool
     ) -> Future[PooledModel]:
         with self._lock:
@@ -275,6 +314,7 @@ class FitPool:
             if self._closed or group in self._refreshing:
                 return
             self._refreshing.add(group)
+            self._refreshes += 1
             if self._refresher is None:
                 self._refresher = ThreadPoolExecutor(1, thread_name_prefix="study-refresh")
             refresher = self._refresher
@@ -287,6 +327,9 @@ class FitPool:
             work()
         except Exception:  # a background refresh has no request to fail: the next ask refits
             log.exception("Scheduling the fits of %r failed", group)
+        finally:
+            with self._lock:
+                self._refreshes -= 1
 
     def ready(self, key: Hashable) -> bool:
         """Whether the fit of ``key`` is made: cached here, or shared by another process."""
@@ -425,7 +468,10 @@ class FitPool:
     # ------------------------------------------------------------------ state
     def state(self) -> FitState:
         with self._lock:
-            return FitState(running=len(self._running), queued=len(self._queue), done=self._done)
+            return FitState(
+                running=len(self._running), queued=len(self._queue), done=self._done,
+                refreshing=self._refreshes,
+            )  # fmt: skip
 
     def busy(self, keys: Sequence[Hashable]) -> bool:
         """Whether any of ``keys`` is running or queued."""

@@ -647,12 +647,17 @@ def _repeat_sources(answers: Sequence[StudyAnswer]) -> dict[tuple[str, int], int
 
 
 def _annotator_answers(answers: Sequence[StudyAnswer]) -> list[AnnotatorAnswers]:
-    """Every annotator's informative answers, in the order they were invited."""
+    """Every annotator's informative answers, the annotators in the order of their first
+    informative answer (the order :func:`~backend.learning.pooled.pooled_curve` takes them
+    in, so that a curve point over every answer is the weights' own fit, see
+    :func:`_curve_plan`), then those with none yet in the order they were invited."""
     by: dict[str, tuple[int, list[list[int]], list[int]]] = {}
+    first: dict[str, int] = {}
     for a in answers:
         code = CHOICE_CODES.get(a.answer.choice)
         entry = by.setdefault(a.invitation.annotator, (a.invitation.number, [], []))
         if code is not None:
+            first.setdefault(a.invitation.annotator, len(first))
             entry[1].append([a.query.a_index, a.query.b_index])
             entry[2].append(code)
     return [
@@ -661,7 +666,9 @@ def _annotator_answers(answers: Sequence[StudyAnswer]) -> list[AnnotatorAnswers]
             pairs=np.array(pairs, np.int64).reshape(-1, 2),
             choices=np.array(choices, np.int64),
         )
-        for name, (_, pairs, choices) in sorted(by.items(), key=lambda kv: kv[1][0])
+        for name, (_, pairs, choices) in sorted(
+            by.items(), key=lambda kv: (first.get(kv[0], len(first)), kv[1][0])
+        )
     ]
 
 
@@ -775,8 +782,10 @@ def refresh_fits(runtime: Runtime, study_id: str) -> None:
         runtime.fits.schedule(key, inputs, (study.id, "pooled"))
         for condition, points in _curve_plan(db, study, answers, None):
             if points:
-                key, inputs = points[-1]
-                runtime.fits.schedule(key, inputs, (study.id, "curve", condition))
+                point = points[-1]
+                runtime.fits.schedule(
+                    point.fit_key, point.inputs, (study.id, "curve", condition), also=point.also
+                )
 
 
 def study_weights(db: Session, study_id: str) -> PooledWeightsView:
@@ -941,8 +950,29 @@ CURVE_POINTS = 10
 """Points of a condition's learning curve by default, over the answers its study plans for."""
 
 
-CurvePoints = list[tuple[str, list[tuple[Hashable, Callable[[], PooledFit]]]]]
-"""Per condition (its name, in order), each curve point's key and its fit's inputs."""
+@dataclass(frozen=True)
+class CurvePoint:
+    """One point of a condition's curve: the key of its model and its fit's inputs."""
+
+    key: Hashable
+    inputs: Callable[[], PooledFit]
+    weights: Hashable | None = None
+    """The key of the study's weights when the point is their fit (every answer of the study),
+    whose ``inputs`` are then the weights'."""
+
+    @property
+    def fit_key(self) -> Hashable:
+        """The key of the fit that makes the point's model."""
+        return self.key if self.weights is None else self.weights
+
+    @property
+    def also(self) -> Hashable | None:
+        """The point's own key when another fit's model is kept under it too."""
+        return None if self.weights is None else self.key
+
+
+CurvePoints = list[tuple[str, list[CurvePoint]]]
+"""Per condition (its name, in order), each curve point."""
 
 
 def _curve_plan(
@@ -955,11 +985,22 @@ def _curve_plan(
     condition's annotators are to give (their number times the target), so the
     points stay where they are as answers come in: each point is a fit of the
     answers up to it, keyed by exactly them, and a new answer costs one fit.
+
+    A point over every informative answer of the study (a study of one condition,
+    its newest point) is the study's weights: :func:`~backend.learning.pooled.pooled_curve`'s
+    point is :func:`~backend.learning.pooled.fit_pooled` of the same annotators in the
+    same order, so the weights' fit makes it (kept under the point's key too, where it
+    is found once later answers come), and an answer costs that one fit, not two of the
+    same answers.
     """
     repo = StudyRepository(db)
     conditions = repo.conditions(study.id)
     config = pooling_config(conditions)
     invited = Counter(inv.condition_id for inv in repo.invitations(study.id))
+    everyone = _annotator_answers(answers)
+    total = sum(a.n for a in everyone)
+    # Every annotator with an answer has an informative one: the curve leaves none out.
+    weights = _pooled_fit(db, study, answers) if all(a.n for a in everyone) else None
     out: CurvePoints = []
     for c in conditions:
         seq = [
@@ -977,9 +1018,13 @@ def _curve_plan(
         ends = list(range(step, len(seq) + 1, step))
         if seq and (not ends or ends[-1] != len(seq)):
             ends.append(len(seq))
-        points: list[tuple[Hashable, Callable[[], PooledFit]]] = []
+        points: list[CurvePoint] = []
         for end in ends:
             upto = tuple(seq[:end])
+            key = ("curve", study.id, upto)
+            if weights is not None and end == total:  # every answer of the study
+                points.append(CurvePoint(key, weights[1], weights=weights[0]))
+                continue
 
             def inputs(upto: tuple[tuple[str, int, int, int], ...] = upto) -> PooledFit:
                 return PooledFit(
@@ -987,7 +1032,7 @@ def _curve_plan(
                     seed=study.seed, mode=study.mode, upto=upto,
                 )  # fmt: skip
 
-            points.append((("curve", study.id, upto), inputs))
+            points.append(CurvePoint(key, inputs))
         out.append((c.name, points))
     return out
 
@@ -1007,7 +1052,10 @@ def pending_curve(db: Session, study_id: str, *, every: int | None = None) -> Pe
     return PendingCurve(
         study,
         {
-            name: [fits.model(key, inputs, (study.id, "curve", name)) for key, inputs in points]
+            name: [
+                fits.model(p.fit_key, p.inputs, (study.id, "curve", name), also=p.also)
+                for p in points
+            ]
             for name, points in _curve_plan(db, study, _answers(db, study), every)
         },
     )

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import httpx
+import numpy as np
 import pytest
 import redis
 import uvicorn
@@ -26,8 +27,12 @@ from fastapi.testclient import TestClient
 
 from backend.app import create_app
 from backend.config import Settings
+from backend.learning.pooled import pooled_curve
+from backend.services import metrics
 from backend.services.fits import PooledFit
 from backend.services.runtime import Runtime
+from backend.services.studies import CHOICE_CODES, pooling_config
+from backend.store.repositories import StudyRepository
 
 TARGET = 6
 
@@ -75,11 +80,12 @@ class Server:
             assert r.status_code == 201, r.text
 
     def idle(self, timeout_s: float = 180.0) -> None:
-        """Wait until the fit pool has nothing queued or running (bounded)."""
+        """Wait until the fit pool has nothing queued or running, no answer's refresh either
+        (bounded)."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
             state = self.runtime.fits.state()
-            if state.running == 0 and state.queued == 0:
+            if state.running == state.queued == state.refreshing == 0:
                 return
             time.sleep(0.05)
         raise AssertionError(f"The fit pool is still busy after {timeout_s} s: {state}")
@@ -125,23 +131,62 @@ def server(
 # ---------------------------------------------------------------------- fits
 def test_an_answer_makes_its_studys_fits_ready_without_a_request(server: Server) -> None:
     with server.client() as api:
-        study = server.study(api, "unasked")
-        (ann,) = server.invite(api, study, "ann")
+        # Two conditions: each one's curve points are fits of some of the answers.
+        study = server.study(api, "unasked", conditions=[{"name": "one"}, {"name": "two"}])
+        ann, bob = server.invite(api, study, "ann", "bob")
         done = server.runtime.fits.state().done
         server.label(api, ann, 3)
+        server.label(api, bob, 2)
         server.idle()  # nothing here asks for the weights or the curve
         assert server.runtime.fits.state().done > done
         cached = server.runtime.studies.keys()
-        assert any(k[:2] == ("curve", study["id"]) and len(k[2]) == 3 for k in cached), cached
+        assert any(k[:2] == ("curve", study["id"]) and len(k[2]) == 2 for k in cached), cached
         status = api.get(f"/api/studies/{study['id']}/weights/status", headers=server.admin)
-        assert status.json() == {"ready": True, "n_answers": 3, "message": None}
+        assert status.json() == {"ready": True, "n_answers": 5, "message": None}
         began = time.monotonic()
         w = api.get(f"/api/studies/{study['id']}/weights", headers=server.admin).json()
-        assert w["n_answers"] == 3 and time.monotonic() - began < 5.0  # read, not fitted
+        assert w["n_answers"] == 5 and time.monotonic() - began < 5.0  # read, not fitted
         metrics = api.get("/api/metrics").text
         assert 'stealthnav_study_fits_total{kind="pooled"}' in metrics
         assert 'stealthnav_study_fits_total{kind="curve"}' in metrics
         assert "stealthnav_study_fit_queue_depth 0.0" in metrics
+
+
+def test_the_newest_curve_point_of_every_answer_is_the_weights_own_fit(server: Server) -> None:
+    with server.client() as api:
+        study = server.study(api, "one fit", seed=5)
+        ann, bob = server.invite(api, study, "ann", "bob")
+        server.idle()
+        curve_fits = metrics.STUDY_FITS.value(kind="curve")
+        # Bob, invited second, answers first: the fit takes the annotators as the curve does.
+        for inv in (bob, bob, ann, ann, bob):
+            server.label(api, inv, 1)
+            server.idle()  # each answer's fits made, none superseded
+        # Every answer's newest curve point was its weights' fit: no fit of its own.
+        assert metrics.STUDY_FITS.value(kind="curve") == curve_fits
+        done = server.runtime.fits.state().done
+        base = f"/api/studies/{study['id']}"
+        weights = api.get(f"{base}/weights", headers=server.admin).json()
+        curve = api.get(f"{base}/curve", headers=server.admin).json()
+        # Both are read, the earlier points too (each the weights of its time): nothing fitted.
+        assert server.runtime.fits.state().done == done
+        assert [p["n_answers"] for p in curve["conditions"]["default"]] == [2, 4, 5]
+        last = curve["conditions"]["default"][-1]
+        assert last["n_answers"] == weights["n_answers"] == 5
+        assert (last["mean"], last["std"]) == (weights["mean"], weights["std"])
+        # ... and it is the curve point a fit of its own gives: the pooled curve over the
+        # exported answers in the order given, with the study's candidates and learner.
+        export = api.get(f"{base}/export", headers=server.admin).json()
+        names = export["weights"]["features"]
+        features = np.array([[c["features"][n] for n in names] for c in export["candidates"]])
+        timeline = [(a["annotator"], a["a_index"], a["b_index"], CHOICE_CODES[a["choice"]])
+                    for a in export["answers"] if a["choice"] in CHOICE_CODES]  # fmt: skip
+        with server.runtime.session_factory() as db:
+            config = pooling_config(StudyRepository(db).conditions(study["id"]))
+        own = pooled_curve(features, timeline, config, seed=5, every=len(timeline),
+                           mode="traversability")[-1]  # fmt: skip
+        assert last["mean"] == dict(zip(names, own.mean.tolist(), strict=True))
+        assert last["std"] == dict(zip(names, own.std.tolist(), strict=True))
 
 
 def test_requests_are_served_while_a_long_fit_runs_and_weights_await_theirs(
