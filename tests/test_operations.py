@@ -366,6 +366,10 @@ def test_metrics_parse_and_count_requests_and_belief_steps(app_client: TestClien
     steps = "stealthnav_belief_steps_total"
     assert after[steps] - before[steps] >= 2  # the session's first pair, and the answer
     assert after["stealthnav_belief_queue_depth"] == 0  # no workers here
+    # Speculation is counted where steps are asked (a test of its own); it is served here.
+    for name in ("stealthnav_speculation_hits_total", "stealthnav_speculation_misses_total",
+                 "stealthnav_speculative_steps_total", "stealthnav_study_fit_queue_depth"):  # fmt: skip
+        assert name in after, name
     inf = 'stealthnav_http_request_duration_seconds_bucket{method="GET",route="/api/health",le="+Inf"}'
     assert after[inf] == after[latency]
 

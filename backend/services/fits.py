@@ -10,7 +10,9 @@ once (:func:`backend.services.studies.answer_stored`), so that the dashboard's
 next load finds them ready, or running and nearly done.
 
 - A fit is keyed by exactly what it is computed from (a study's answers), so the
-  same answers are fitted once; its result goes into the runtime's study cache.
+  same answers are fitted once; its result goes into the runtime's study cache,
+  under a second key too when asked so (``also``: a curve point that is the
+  study's weights' own fit, :func:`backend.services.studies._curve_plan`).
 - A request asking for a fit gets the running one's future, or the queued one
   (moved ahead and started at once), or its own fit ahead of every background
   one, on a worker of its own when the background fits take them all (at most

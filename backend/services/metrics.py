@@ -77,7 +77,9 @@ class Counter(Metric):
 
     def __init__(self, name: str, help: str, labels: Sequence[str] = ()) -> None:
         super().__init__(name, help, labels)
-        self._values: dict[LabelValues, float] = {}
+        # One without labels is served from the start, at 0 (as Prometheus's clients do):
+        # a scrape before the first event reads 0, not a missing family.
+        self._values: dict[LabelValues, float] = {} if self.label_names else {(): 0.0}
 
     def inc(self, amount: float = 1.0, **labels: str) -> None:
         key = self._key(labels)
@@ -101,7 +103,7 @@ class Gauge(Metric):
 
     def __init__(self, name: str, help: str, labels: Sequence[str] = ()) -> None:
         super().__init__(name, help, labels)
-        self._values: dict[LabelValues, float] = {}
+        self._values: dict[LabelValues, float] = {} if self.label_names else {(): 0.0}
 
     def set(self, value: float, **labels: str) -> None:
         key = self._key(labels)

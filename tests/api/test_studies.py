@@ -115,6 +115,10 @@ def test_making_a_study_needs_the_admin_token_and_gives_its_summary(
     assert study["conditions"][0]["acquisition"] == "easy_information"
     assert study["conditions"][0]["feature_kind"] == "metres"
     assert study["n_annotators"] == 0 and study["n_answers"] == 0 and study["progress"] == []
+    # Left out, a study repeats 2 earlier pairs per session (and plans 30 answers of 15).
+    r = client.post("/api/studies", json={**body, "n_candidates": 4}, headers=admin)
+    assert r.status_code == 201, r.text
+    assert (r.json()["repeats"], r.json()["target_answers"]) == (2, 30)
     listed = client.get("/api/studies", headers=admin).json()
     assert study["id"] in [s["id"] for s in listed]
     assert client.get(f"/api/studies/{study['id']}", headers=admin).json()["id"] == study["id"]
@@ -385,12 +389,14 @@ def test_every_study_endpoint_needs_the_admin_token_and_names_unknown_ids(
     client: TestClient, admin: dict[str, str], make_study: Callable[..., dict[str, Any]]
 ) -> None:
     study = make_study(name="guarded")
-    calls = [("get", ""), ("get", "/weights"), ("get", "/agreement"), ("get", "/answers.csv"),
-             ("get", "/export"), ("get", "/curve"), ("delete", "")]  # fmt: skip
+    calls = [("get", ""), ("get", "/weights"), ("get", "/weights/status"), ("get", "/agreement"),
+             ("get", "/answers.csv"), ("get", "/export"), ("get", "/curve"),
+             ("post", "/invitations"), ("delete", "")]  # fmt: skip
     for method, tail in calls:
-        r = client.request(method, f"/api/studies/{study['id']}{tail}")
+        body = {"annotators": ["x"]} if method == "post" else None
+        r = client.request(method, f"/api/studies/{study['id']}{tail}", json=body)
         assert r.status_code == 401, (method, tail)
-        r = client.request(method, f"/api/studies/nope{tail}", headers=admin)
+        r = client.request(method, f"/api/studies/nope{tail}", json=body, headers=admin)
         assert r.status_code == 404 and "no study 'nope'" in r.json()["detail"], (method, tail)
     assert client.get("/api/studies").status_code == 401
 
@@ -436,8 +442,8 @@ def closed_client(client: TestClient) -> Iterator[TestClient]:
 
 
 def test_with_open_enrolment_off_only_invitations_make_sessions(
-    closed_client: TestClient, scene_id: str, mission: dict[str, list[float]],
-    admin: dict[str, str],
+    closed_client: TestClient, client: TestClient, scene_id: str,
+    mission: dict[str, list[float]], admin: dict[str, str],
 ) -> None:  # fmt: skip
     body = {"scene_id": scene_id, "annotator": "walk-in", "mode": "traversability",
             "start": mission["start"], "goal": mission["goal"], "n_candidates": 3}  # fmt: skip
@@ -461,6 +467,12 @@ def test_with_open_enrolment_off_only_invitations_make_sessions(
     assert r.status_code != 401
     r = closed_client.post("/api/scenes/upload", files={"file": ("x.npz", b"nothing")})
     assert r.status_code == 401
+    # With the switch off (the ordinary server), anyone's upload is read, and this one refused.
+    r = client.post("/api/scenes/upload", files={"file": ("x.npz", b"nothing")})
+    assert r.status_code == 400, r.text
+    walk_in = client.post("/api/sessions", json=body)
+    assert walk_in.status_code == 201, walk_in.text  # open enrolment on: a link of one's own
+    assert client.delete(f"/api/sessions/{walk_in.json()['id']}", headers=admin).status_code == 204
 
 
 # ---------------------------------------------------------------------- costmaps
