@@ -98,9 +98,18 @@ class _PairSums:
     ``a = e^delta``: ``P(a) = t / (t + a)``, ``P(b) = 1 / (1 + a t)`` and, for weak
     comparisons, ``P(equal) = (a^2 - 1) P(a) P(b)``. ``exp`` is taken once per
     (sample, candidate), not per (sample, pair): ``t = e^{U_i} e^{-U_j}``.
+
+    ``pairs`` (positions in :func:`pair_indices` order) restricts the sums to those pairs.
     """
 
-    def __init__(self, utilities: NDArray[np.float64], delta: float, entropies: bool) -> None:
+    def __init__(
+        self,
+        utilities: NDArray[np.float64],
+        delta: float,
+        entropies: bool,
+        *,
+        pairs: NDArray[np.intp] | None = None,
+    ) -> None:
         u = np.asarray(utilities, dtype=np.float64)
         m, k = u.shape
         self.m, self.k, self.delta = m, k, float(delta)
@@ -108,63 +117,86 @@ class _PairSums:
         # and keeps exp() in range.
         centred = u - u.mean(axis=1, keepdims=True)
         np.clip(centred, -_MAX_SPREAD, _MAX_SPREAD, out=centred)
-        ut = np.ascontiguousarray(centred.T)
-        e = np.exp(ut)
-        einv = 1.0 / e
-        n_pairs = k * (k - 1) // 2
+        self._ut = np.ascontiguousarray(centred.T)
+        self._e = np.exp(self._ut)
+        self._einv = 1.0 / self._e
+        n_pairs = k * (k - 1) // 2 if pairs is None else len(pairs)
         names = ["a", "b", "ab"] + (["h"] if entropies else [])
         self.sums = {name: np.empty(n_pairs) for name in names}
-        if k < 2:
+        if k < 2 or n_pairs == 0:
             return
-        a = math.exp(self.delta)
+        self._a = math.exp(self.delta)
+        self._c_equal = (
+            math.log(math.expm1(2 * self.delta)) * math.expm1(2 * self.delta)
+            if self.delta > 0
+            else 0.0
+        )
+        # Blocks of about _BLOCK_ELEMENTS (pair, sample) values keep the work buffers
+        # in cache; over all pairs, a block is part of one row i of the pair triangle.
+        rows = max(1, _BLOCK_ELEMENTS // m)
+        self._buf = [
+            np.empty((min(rows, n_pairs), m)) for _ in range(7 if pairs is not None else 5)
+        ]
+        if pairs is None:
+            pos = 0
+            for i in range(k - 1):
+                for j0 in range(i + 1, k, rows):
+                    j1 = min(k, j0 + rows)
+                    self._block(slice(pos, pos + j1 - j0), i, slice(j0, j1))
+                    pos += j1 - j0
+        else:
+            first, second = pair_indices(k)
+            for p0 in range(0, n_pairs, rows):
+                sl = slice(p0, min(n_pairs, p0 + rows))
+                self._block(sl, first[pairs[sl]], second[pairs[sl]])
+
+    def _block(self, sl: slice, i: int | NDArray[np.intp], j: slice | NDArray[np.intp]) -> None:
+        """The sums of the pairs ``sl``: first members ``i`` (one or one per pair), second ``j``."""
+        n = sl.stop - sl.start
+        t, s1, s2, pa, pb = (b[:n] for b in self._buf[:5])
+        if isinstance(i, np.ndarray):
+            # Pairs picked from all over the triangle: gather their candidates' rows.
+            ei, uti = np.take(self._e, i, axis=0, out=self._buf[5][:n]), self._buf[6][:n]
+            np.take(self._ut, i, axis=0, out=uti)
+        else:
+            ei, uti = self._e[i], self._ut[i]
+        np.multiply(self._einv[j], ei, out=t)
+        a = self._a
         weak = self.delta > 0
-        # Blocks of about _BLOCK_ELEMENTS (pair, sample) values keep the five work
-        # buffers in cache; a block is part of one row i of the pair triangle.
-        rows_per_block = max(1, _BLOCK_ELEMENTS // m)
-        buf = [np.empty((min(rows_per_block, k - 1), m)) for _ in range(5)]
-        c_equal = math.log(math.expm1(2 * self.delta)) * math.expm1(2 * self.delta) if weak else 0.0
-        pos = 0
-        for i in range(k - 1):
-            for j0 in range(i + 1, k, rows_per_block):
-                j1 = min(k, j0 + rows_per_block)
-                n = j1 - j0
-                sl = slice(pos, pos + n)
-                t, s1, s2, pa, pb = (b[:n] for b in buf)
-                np.multiply(einv[j0:j1], e[i], out=t)
-                if weak:
-                    np.add(t, a, out=s1)
-                    np.divide(t, s1, out=pa)
-                    np.multiply(t, a, out=s2)
-                    s2 += 1.0
-                    np.divide(1.0, s2, out=pb)
-                else:
-                    np.add(t, 1.0, out=s1)
-                    np.divide(t, s1, out=pa)
-                    np.subtract(1.0, pa, out=pb)
-                self.sums["a"][sl] = pa.sum(axis=1)
-                self.sums["b"][sl] = pb.sum(axis=1)
-                self.sums["ab"][sl] = np.einsum("ij,ij->i", pa, pb)
-                if entropies:
-                    du = t if weak else s2  # a free buffer for u = U_i - U_j
-                    np.subtract(ut[i], ut[j0:j1], out=du)
-                    np.log(s1, out=s1)
-                    if weak:
-                        # log P(a) = u - log(t + a); log P(b) = -log(1 + a t);
-                        # -H = lA (1 - pB) + lB (1 - pA) + log(a^2 - 1) P(equal).
-                        np.subtract(du, s1, out=s1)  # s1 = log P(a)
-                        np.log(s2, out=s2)  # s2 = -log P(b)
-                        neg_h = (
-                            s1.sum(axis=1)
-                            - np.einsum("ij,ij->i", s1, pb)
-                            - s2.sum(axis=1)
-                            + np.einsum("ij,ij->i", s2, pa)
-                            + c_equal * self.sums["ab"][sl]
-                        )
-                        self.sums["h"][sl] = -neg_h
-                    else:
-                        # H = log(1 + t) - P(a) u for the two-outcome (Bradley-Terry) query.
-                        self.sums["h"][sl] = s1.sum(axis=1) - np.einsum("ij,ij->i", pa, du)
-                pos += n
+        if weak:
+            np.add(t, a, out=s1)
+            np.divide(t, s1, out=pa)
+            np.multiply(t, a, out=s2)
+            s2 += 1.0
+            np.divide(1.0, s2, out=pb)
+        else:
+            np.add(t, 1.0, out=s1)
+            np.divide(t, s1, out=pa)
+            np.subtract(1.0, pa, out=pb)
+        sums = self.sums
+        sums["a"][sl] = pa.sum(axis=1)
+        sums["b"][sl] = pb.sum(axis=1)
+        sums["ab"][sl] = np.einsum("ij,ij->i", pa, pb)
+        if "h" in sums:
+            du = t if weak else s2  # a free buffer for u = U_i - U_j
+            np.subtract(uti, self._ut[j], out=du)
+            np.log(s1, out=s1)
+            if weak:
+                # log P(a) = u - log(t + a); log P(b) = -log(1 + a t);
+                # -H = lA (1 - pB) + lB (1 - pA) + log(a^2 - 1) P(equal).
+                np.subtract(du, s1, out=s1)  # s1 = log P(a)
+                np.log(s2, out=s2)  # s2 = -log P(b)
+                neg_h = (
+                    s1.sum(axis=1)
+                    - np.einsum("ij,ij->i", s1, pb)
+                    - s2.sum(axis=1)
+                    + np.einsum("ij,ij->i", s2, pa)
+                    + self._c_equal * sums["ab"][sl]
+                )
+                sums["h"][sl] = -neg_h
+            else:
+                # H = log(1 + t) - P(a) u for the two-outcome (Bradley-Terry) query.
+                sums["h"][sl] = s1.sum(axis=1) - np.einsum("ij,ij->i", pa, du)
 
     def mean_probabilities(self) -> NDArray[np.float64]:
         """(P, n_outcomes) the outcome probabilities averaged over samples."""
@@ -192,8 +224,32 @@ def mutual_information(utilities: NDArray[np.float64], delta: float) -> NDArray[
     >>> bool(mutual_information(u, 0.0)[0] > 0.6)
     True
     """
-    sums = _PairSums(utilities, delta, entropies=True)
+    return _information(_PairSums(utilities, delta, entropies=True))
+
+
+def _information(sums: _PairSums) -> NDArray[np.float64]:
+    """(P,) mutual information of the pairs of ``sums`` (computed with entropies)."""
     return _entropy(sums.mean_probabilities()) - sums.sums["h"] / sums.m
+
+
+_BOUND_SLACK = 1e-9
+"""Nats added to :func:`_information_bound` so that rounding cannot put a pair's
+computed information above its bound (both are sums of a thousand terms near 1)."""
+
+
+def _information_bound(sums: _PairSums) -> NDArray[np.float64]:
+    """(P,) an upper bound on each pair's mutual information, without a logarithm per sample.
+
+    ``I = H(pbar) - mean_m H(p_m)``, and each sample's entropy is at least
+    ``4 a ln 2 P(a) P(b)`` (``a = e^delta``): it is at least the binary entropy of
+    ``P(a)`` and of ``P(b)`` (grouping the other outcomes), so at least their mean,
+    at least ``2 ln 2 (P(a) (1 - P(a)) + P(b) (1 - P(b)))`` (binary entropy
+    ``>= 4 ln 2 p (1 - p)``), which is ``2 ln 2 (2 P(a) P(b) + P(equal) (P(a) + P(b)))``,
+    and ``P(a) + P(b) = 1 - P(equal) >= 2 / (a + 1)`` as ``P(equal) <= (a - 1) / (a + 1)``.
+    """
+    a = math.exp(sums.delta)
+    floor = 4 * a * math.log(2) * sums.sums["ab"] / sums.m
+    return _entropy(sums.mean_probabilities()) - floor
 
 
 def volume_removal(utilities: NDArray[np.float64], delta: float) -> NDArray[np.float64]:
@@ -281,19 +337,59 @@ def ambiguity(utilities: NDArray[np.float64], deltas: NDArray[np.float64]) -> ND
 
 
 def easy_information(
-    utilities: NDArray[np.float64], delta: float, deltas: NDArray[np.float64]
+    utilities: NDArray[np.float64],
+    delta: float,
+    deltas: NDArray[np.float64],
+    *,
+    best_of: tuple[NDArray[np.bool_], int] | None = None,
 ) -> NDArray[np.float64]:
     """(P,) mutual information times the share of samples that find the pair clear.
 
     Pairs that most samples find about equal (ambiguity above one half) score
     below every other pair, however informative: they are asked last.
+
+    ``best_of = (excluded, n)`` asks only for what choosing the ``n`` best pairs
+    not ``excluded`` needs: those pairs' scores are exact, and so is every score
+    an upper bound (:func:`_information_bound`) cannot rule out, but a pair the
+    bound proves is neither among them nor the best of all is left at -inf. The
+    bound takes no logarithm per (sample, pair), which is most of the cost, and
+    usually leaves a few dozen pairs of thousands to compute.
     """
-    mi = mutual_information(utilities, delta)
+    u = np.asarray(utilities, dtype=np.float64)
     # A share of samples: the first few hundred tell it to a few percent, four times faster.
-    amb = ambiguity(utilities[:_AMBIGUITY_SAMPLES], np.asarray(deltas)[:_AMBIGUITY_SAMPLES])
-    score = mi * (1.0 - amb) ** EASY_POWER
+    amb = ambiguity(u[:_AMBIGUITY_SAMPLES], np.asarray(deltas)[:_AMBIGUITY_SAMPLES])
+    clear = (1.0 - amb) ** EASY_POWER
+    easy = amb <= EASY_MAX_AMBIGUITY
+    wanted = easy if best_of is None else easy & ~np.asarray(best_of[0], bool)
+    n = 0 if best_of is None else int(best_of[1])
+    if best_of is None or int(wanted.sum()) < n:
+        # Every score, or too few clear pairs left: the n best include ambiguous ones.
+        score = mutual_information(u, delta) * clear
+    else:
+        bound = (_information_bound(_PairSums(u, delta, entropies=False)) + _BOUND_SLACK) * clear
+        score = np.full(amb.size, -np.inf)
+        done = np.zeros(amb.size, bool)
+        order = np.argsort(-bound, kind="stable")
+        best, nth = -np.inf, -np.inf
+        while True:
+            # A pair whose bound is below the best score so far cannot be the best of all,
+            # nor, if clear and not excluded, one of the n best below the n-th so far.
+            need = ~done & ((bound >= best) | (wanted & (bound >= nth)))
+            chunk = order[need[order]][: 4 * n + 256]
+            if chunk.size == 0:
+                break
+            chunk.sort()
+            score[chunk] = _information(_PairSums(u, delta, True, pairs=chunk)) * clear[chunk]
+            done[chunk] = True
+            best = float(score[done].max())
+            found = score[done & wanted]
+            nth = (
+                float(np.partition(found, found.size - n)[found.size - n])
+                if found.size >= n
+                else -np.inf
+            )
     top = float(score.max()) if score.size else 0.0
-    return np.where(amb > EASY_MAX_AMBIGUITY, score - (abs(top) + 1.0), score)
+    return np.where(easy, score, score - (abs(top) + 1.0))
 
 
 def acquisition_scores(
@@ -306,6 +402,7 @@ def acquisition_scores(
     *,
     relative: bool = False,
     deltas: NDArray[np.float64] | None = None,
+    best_of: tuple[NDArray[np.bool_], int] | None = None,
 ) -> NDArray[np.float64]:
     """(P,) scores of every pair under ``acquisition``, higher = ask first.
 
@@ -321,6 +418,10 @@ def acquisition_scores(
         Rewards are minus log path costs (the relative model).
     deltas
         (M,) each sample's "about equal" margin (default ``delta`` for all).
+    best_of
+        ``(excluded, n)``: only the ``n`` best pairs not excluded are wanted; an
+        acquisition that can prove other pairs are not among them may leave
+        those at -inf (see :func:`easy_information`).
     """
     rewards = np.asarray(samples) @ np.asarray(features, dtype=np.float64).T
     if relative:
@@ -334,7 +435,7 @@ def acquisition_scores(
         "thompson": lambda: thompson(rewards, rng),
         "random": lambda: random_scores(rewards.shape[1], rng),
         "easy_information": lambda: easy_information(
-            rewards * beta[:, None], delta, margins * np.ones(rewards.shape[0])
+            rewards * beta[:, None], delta, margins * np.ones(rewards.shape[0]), best_of=best_of
         ),
     }
     if acquisition not in table:

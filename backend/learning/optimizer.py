@@ -55,8 +55,13 @@ def _masked_scores(
     acquisition: str,
     asked: Iterable[Iterable[int]],
     rng: np.random.Generator,
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """(K, G) features and (P,) scores with asked pairs at -inf."""
+    wanted: int,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_]]:
+    """(K, G) features, (P,) scores with asked pairs at -inf, and the (P,) mask of asked pairs.
+
+    Only the ``wanted`` best unasked pairs are used: a pair the acquisition proves
+    is not among them may score -inf too (see ``best_of`` of ``acquisition_scores``).
+    """
     phi = np.asarray(features, dtype=np.float64)
     if phi.ndim != 2 or phi.shape[1] != belief.n_features:
         raise ValueError(
@@ -65,6 +70,16 @@ def _masked_scores(
     k = phi.shape[0]
     if k < 2:
         raise ValueError(f"A query needs at least two candidates; there are {k}.")
+    mask = np.zeros(k * (k - 1) // 2, bool)
+    for pair in asked:
+        members = sorted(set(int(x) for x in pair))
+        if len(members) == 2 and 0 <= members[0] and members[1] < k:
+            mask[pair_position(members[0], members[1], k)] = True
+    if mask.all():
+        raise ValueError(
+            f"Every one of the {mask.size} pairs of the {k} candidates has been asked; "
+            "make more candidates to ask more."
+        )
     deltas = belief.delta_samples
     beta = belief.beta_samples
     # The margin the scores use: the posterior's (it is fixed unless inferred).
@@ -77,17 +92,9 @@ def _masked_scores(
         cautious = _EASE_FACTOR * float(np.quantile(belief.delta_samples, _CAUTIOUS_QUANTILE))
         deltas = beta * cautious
     args = (belief.samples, beta, phi, delta, rng)
-    scores = acquisition_scores(acquisition, *args, relative=belief.relative, deltas=deltas)
-    mask = np.zeros(scores.size, bool)
-    for pair in asked:
-        members = sorted(set(int(x) for x in pair))
-        if len(members) == 2 and 0 <= members[0] and members[1] < k:
-            mask[pair_position(members[0], members[1], k)] = True
-    if mask.all():
-        raise ValueError(
-            f"Every one of the {scores.size} pairs of the {k} candidates has been asked; "
-            "make more candidates to ask more."
-        )
+    scores = acquisition_scores(
+        acquisition, *args, relative=belief.relative, deltas=deltas, best_of=(mask, wanted)
+    )
     free = scores[~mask]
     if (
         acquisition not in ("mutual_information", "random", "easy_information")
@@ -97,7 +104,7 @@ def _masked_scores(
             "mutual_information", *args, relative=belief.relative, deltas=deltas
         )
     scores = np.where(mask, -np.inf, scores)
-    return phi, scores
+    return phi, scores, mask
 
 
 def select_query(
@@ -130,7 +137,9 @@ def select_query(
     ValueError
         If fewer than two candidates, every pair was asked, or an unknown acquisition.
     """
-    _, scores = _masked_scores(features, belief, acquisition, asked, _rng(belief, rng, seed))
+    _, scores, _ = _masked_scores(
+        features, belief, acquisition, asked, _rng(belief, rng, seed), wanted=1
+    )
     i, j = pair_indices(int(np.asarray(features).shape[0]))
     best = int(np.argmax(scores))
     return int(i[best]), int(j[best])
@@ -226,8 +235,12 @@ def select_batch(
     b = int(b)
     if b < 1:
         raise ValueError(f"The batch size must be at least 1; got {b}.")
-    phi, scores = _masked_scores(features, belief, acquisition, asked, _rng(belief, rng, seed))
-    free = int(np.isfinite(scores).sum())
+    # The pairs the batch is chosen among: the b best, or the reduced_size best.
+    wanted = b if method == "greedy" else max(b, int(reduced_size))
+    phi, scores, mask = _masked_scores(
+        features, belief, acquisition, asked, _rng(belief, rng, seed), wanted=wanted
+    )
+    free = int((~mask).sum())
     if free < b:
         raise ValueError(f"Only {free} pairs are left unasked, fewer than the batch of {b}.")
     i, j = pair_indices(phi.shape[0])
