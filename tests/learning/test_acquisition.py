@@ -10,7 +10,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from backend.learning import SoftmaxUser, disagreement, mutual_information, regret, volume_removal
-from backend.learning.acquisition import pair_indices, pair_position, thompson
+from backend.learning.acquisition import (
+    _BOUND_SLACK,
+    _information_bound,
+    _PairSums,
+    easy_information,
+    pair_indices,
+    pair_position,
+    thompson,
+)
 
 
 def entropy(p: np.ndarray) -> float:
@@ -88,3 +96,61 @@ def test_thompson_compares_the_two_samples_favourites() -> None:
     r = np.array([[3.0, 0.0, 1.0], [0.0, 3.0, 1.0]])
     scores = thompson(r, np.random.default_rng(0))
     assert np.argmax(scores) == pair_position(0, 1, 3)
+
+
+def plain_easy_information(u: np.ndarray, delta: float, deltas: np.ndarray) -> np.ndarray:
+    """easy_information written out over whole (samples, pairs) arrays, with no shortcut."""
+    i, j = pair_indices(u.shape[1])
+    d = u[:, i] - u[:, j]
+    with np.errstate(over="ignore"):
+        pa = 1.0 / (1.0 + np.exp(delta - d))
+        pb = 1.0 / (1.0 + np.exp(delta + d))
+    p = np.stack([pa, pb, np.maximum(1.0 - pa - pb, 0.0)])
+    h = -np.where(p > 0, p * np.log(np.where(p > 0, p, 1.0)), 0.0).sum(axis=0)
+    pbar = p.mean(axis=1)
+    mi = -np.where(pbar > 0, pbar * np.log(np.where(pbar > 0, pbar, 1.0)), 0.0).sum(0) - h.mean(0)
+    amb = (np.abs(d[:250]) < deltas[:250, None]).mean(axis=0)
+    score = mi * (1.0 - amb)
+    return np.where(amb > 0.3, score - (abs(score.max()) + 1.0), score)
+
+
+@pytest.mark.parametrize("delta", [0.0, 0.3, 1.5])
+@pytest.mark.parametrize("seed", range(4))
+def test_information_bound_is_above_mutual_information(delta: float, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    u = rng.normal(0.0, rng.choice([0.5, 4.0, 30.0]), (300, 14))
+    u[:, 2] += 300.0  # saturated pairs too
+    bound = _information_bound(_PairSums(u, delta, entropies=False))
+    # Above to rounding (a thousand times less than the slack the pruning adds).
+    assert (bound + _BOUND_SLACK / 1000 >= mutual_information(u, delta)).all()
+
+
+@pytest.mark.parametrize("n", [1, 3, 40])
+@pytest.mark.parametrize("seed", range(6))
+def test_easy_information_of_the_best_pairs_equals_the_plain_scores(n: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    m, k = int(rng.choice([260, 600])), int(rng.choice([12, 40]))
+    u = rng.normal(0.0, 1.0, (m, 3)) @ rng.uniform(0.0, 6.0, (3, k))  # few directions, many ties
+    delta = float(rng.choice([0.0, 0.4, 1.0]))
+    deltas = rng.uniform(0.2, 1.0, m)
+    excluded = rng.random(k * (k - 1) // 2) < 0.3
+    plain = plain_easy_information(u, delta, deltas)
+    assert np.allclose(easy_information(u, delta, deltas), plain, rtol=1e-9, atol=1e-12)
+    fast = easy_information(u, delta, deltas, best_of=(excluded, n))
+    known = np.isfinite(fast)
+    assert np.allclose(fast[known], plain[known], rtol=1e-9, atol=1e-12)
+    # The n best pairs not excluded, in order, and the best of all are the same.
+    free = np.flatnonzero(~excluded)
+    best = free[np.argsort(-plain[free], kind="stable")[:n]]
+    assert known[best].all()
+    assert (free[np.argsort(-fast[free], kind="stable")[:n]] == best).all()
+    assert int(np.argmax(np.where(excluded, -np.inf, fast))) == best[0]
+    assert fast.max() == pytest.approx(plain.max(), rel=1e-9)
+
+
+def test_the_bound_leaves_most_pairs_uncomputed_when_one_pair_is_clearly_best() -> None:
+    rng = np.random.default_rng(3)
+    # Samples that agree on most pairs, as a belief after a few answers does.
+    u = rng.normal(0.0, 20.0, 60) + rng.normal(0.0, 2.0, (500, 60))
+    fast = easy_information(u, 0.5, np.full(500, 0.5), best_of=(np.zeros(1770, bool), 1))
+    assert np.isfinite(fast).sum() < 1770 // 2
