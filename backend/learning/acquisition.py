@@ -100,7 +100,15 @@ class _PairSums:
     (sample, candidate), not per (sample, pair): ``t = e^{U_i} e^{-U_j}``.
 
     ``pairs`` (positions in :func:`pair_indices` order) restricts the sums to those pairs.
+    ``bound`` computes only what :func:`_information_bound` needs, in fewer passes
+    (``P(a) P(b) = P(a) / (a t + 1)`` and the sum of ``P(b)`` from the others), so
+    the sums may differ from the exact ones in the last bits.
     """
+
+    _ut: NDArray[np.float64]
+    """(K, M) the centred utilities, one row per candidate."""
+    _e: NDArray[np.float64]
+    _einv: NDArray[np.float64]
 
     def __init__(
         self,
@@ -109,17 +117,23 @@ class _PairSums:
         entropies: bool,
         *,
         pairs: NDArray[np.intp] | None = None,
+        bound: bool = False,
+        like: _PairSums | None = None,
     ) -> None:
         u = np.asarray(utilities, dtype=np.float64)
         m, k = u.shape
         self.m, self.k, self.delta = m, k, float(delta)
-        # Utilities enter only through differences, so a per-sample shift changes nothing
-        # and keeps exp() in range.
-        centred = u - u.mean(axis=1, keepdims=True)
-        np.clip(centred, -_MAX_SPREAD, _MAX_SPREAD, out=centred)
-        self._ut = np.ascontiguousarray(centred.T)
-        self._e = np.exp(self._ut)
-        self._einv = 1.0 / self._e
+        self._bound = bound and not entropies
+        if like is not None:  # the same utilities: reuse their per-candidate exponentials
+            self._ut, self._e, self._einv = like._ut, like._e, like._einv
+        else:
+            # Utilities enter only through differences, so a per-sample shift changes
+            # nothing and keeps exp() in range.
+            centred = u - u.mean(axis=1, keepdims=True)
+            np.clip(centred, -_MAX_SPREAD, _MAX_SPREAD, out=centred)
+            self._ut = np.ascontiguousarray(centred.T)
+            self._e = np.exp(self._ut)
+            self._einv = 1.0 / self._e
         n_pairs = k * (k - 1) // 2 if pairs is None else len(pairs)
         names = ["a", "b", "ab"] + (["h"] if entropies else [])
         self.sums = {name: np.empty(n_pairs) for name in names}
@@ -149,6 +163,9 @@ class _PairSums:
             for p0 in range(0, n_pairs, rows):
                 sl = slice(p0, min(n_pairs, p0 + rows))
                 self._block(sl, first[pairs[sl]], second[pairs[sl]])
+        if self._bound:
+            # P(b) = 1 - P(a) - P(equal), P(equal) = (a^2 - 1) P(a) P(b).
+            self.sums["b"][:] = m - self.sums["a"] - math.expm1(2 * self.delta) * self.sums["ab"]
 
     def _block(self, sl: slice, i: int | NDArray[np.intp], j: slice | NDArray[np.intp]) -> None:
         """The sums of the pairs ``sl``: first members ``i`` (one or one per pair), second ``j``."""
@@ -163,6 +180,18 @@ class _PairSums:
         np.multiply(self._einv[j], ei, out=t)
         a = self._a
         weak = self.delta > 0
+        sums = self.sums
+        if self._bound:
+            np.add(t, a if weak else 1.0, out=s1)
+            np.divide(t, s1, out=pa)
+            sums["a"][sl] = pa.sum(axis=1)
+            if weak:
+                np.add(t, 1.0 / a, out=s2)
+                np.divide(pa, s2, out=pb)  # a P(a) P(b)
+                sums["ab"][sl] = pb.sum(axis=1) / a
+            else:
+                sums["ab"][sl] = sums["a"][sl] - np.einsum("ij,ij->i", pa, pa)
+            return
         if weak:
             np.add(t, a, out=s1)
             np.divide(t, s1, out=pa)
@@ -173,7 +202,6 @@ class _PairSums:
             np.add(t, 1.0, out=s1)
             np.divide(t, s1, out=pa)
             np.subtract(1.0, pa, out=pb)
-        sums = self.sums
         sums["a"][sl] = pa.sum(axis=1)
         sums["b"][sl] = pb.sum(axis=1)
         sums["ab"][sl] = np.einsum("ij,ij->i", pa, pb)
@@ -328,10 +356,14 @@ def ambiguity(utilities: NDArray[np.float64], deltas: NDArray[np.float64]) -> ND
     d = np.asarray(deltas, dtype=np.float64).reshape(m)
     ut = np.ascontiguousarray(u.T)
     out = np.empty(k * (k - 1) // 2)
+    gap, close = np.empty((max(k - 1, 0), m)), np.empty((max(k - 1, 0), m), bool)
     pos = 0
     for a in range(k - 1):
         n = k - 1 - a
-        out[pos : pos + n] = (np.abs(ut[a] - ut[a + 1 :]) < d).mean(axis=1)
+        np.subtract(ut[a], ut[a + 1 :], out=gap[:n])
+        np.abs(gap[:n], out=gap[:n])
+        np.less(gap[:n], d, out=close[:n])
+        out[pos : pos + n] = np.count_nonzero(close[:n], axis=1) / m
         pos += n
     return out
 
@@ -366,20 +398,22 @@ def easy_information(
         # Every score, or too few clear pairs left: the n best include ambiguous ones.
         score = mutual_information(u, delta) * clear
     else:
-        bound = (_information_bound(_PairSums(u, delta, entropies=False)) + _BOUND_SLACK) * clear
+        base = _PairSums(u, delta, entropies=False, bound=True)
+        bound = (_information_bound(base) + _BOUND_SLACK) * clear
         score = np.full(amb.size, -np.inf)
         done = np.zeros(amb.size, bool)
-        order = np.argsort(-bound, kind="stable")
         best, nth = -np.inf, -np.inf
         while True:
             # A pair whose bound is below the best score so far cannot be the best of all,
             # nor, if clear and not excluded, one of the n best below the n-th so far.
-            need = ~done & ((bound >= best) | (wanted & (bound >= nth)))
-            chunk = order[need[order]][: 4 * n + 256]
+            chunk = np.flatnonzero(~done & ((bound >= best) | (wanted & (bound >= nth))))
             if chunk.size == 0:
                 break
-            chunk.sort()
-            score[chunk] = _information(_PairSums(u, delta, True, pairs=chunk)) * clear[chunk]
+            size = 4 * n + 256  # the highest bounds first: they settle best and nth soonest
+            if chunk.size > size:
+                chunk = np.sort(chunk[np.argpartition(-bound[chunk], size - 1)[:size]])
+            exact = _PairSums(u, delta, True, pairs=chunk, like=base)
+            score[chunk] = _information(exact) * clear[chunk]
             done[chunk] = True
             best = float(score[done].max())
             found = score[done & wanted]

@@ -120,7 +120,7 @@ def test_information_bound_is_above_mutual_information(delta: float, seed: int) 
     rng = np.random.default_rng(seed)
     u = rng.normal(0.0, rng.choice([0.5, 4.0, 30.0]), (300, 14))
     u[:, 2] += 300.0  # saturated pairs too
-    bound = _information_bound(_PairSums(u, delta, entropies=False))
+    bound = _information_bound(_PairSums(u, delta, entropies=False, bound=True))
     # Above to rounding (a thousand times less than the slack the pruning adds).
     assert (bound + _BOUND_SLACK / 1000 >= mutual_information(u, delta)).all()
 
