@@ -42,7 +42,9 @@ lowers every pair's information by about the same factor; the scores leave it ou
 The pair loop runs over blocks of the pair triangle (part of a row ``i``,
 about 131,072 (pair, sample) values) with five preallocated buffers, so memory
 stays at a few K x M arrays whatever the number of pairs, the buffers stay in
-cache, and no block allocates.
+cache, and no block allocates. When only the best few pairs are wanted,
+``easy_information`` first bounds every pair without a logarithm and computes
+exactly only the pairs the bound cannot rule out (``best_of``).
 """
 
 from __future__ import annotations
