@@ -84,6 +84,7 @@ import io
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -939,44 +940,91 @@ class SamplingBelief:
         answers, the rationality the strict ones, so neither drags the other.
         """
         # x, y are (n, C): one row per answer, one column per chain.
-        beta = np.exp(log_beta)
-        weak = self.user.weak
-        if log_delta is None:
-            m: float | NDArray[np.float64] = self.user.delta
-        else:
-            m = np.exp(log_delta)
-        sharp = _EQUAL_SHARPNESS / m if weak else 0.0
+        beta, m, sharp = self.relative_scales(log_beta, log_delta)
         ll = np.zeros(x.shape[1])
-        eps = self.lapse
         if x.shape[0]:
-            if eps > 0:
-                # p = sigmoid(beta x) sigmoid(s (|x| - m)): two exponentials and one log.
-                t = -beta * x
-                np.minimum(t, 700.0, out=t)
-                p = np.exp(t, out=t)
-                p += 1.0
-                np.reciprocal(p, out=p)
-                if weak:
-                    e = sharp * (m - np.abs(x))
-                    np.minimum(e, 700.0, out=e)
-                    np.exp(e, out=e)
-                    e += 1.0
-                    p /= e
-                p *= 1.0 - eps
-                p += 0.5 * eps
-                ll += np.log(p, out=p).sum(axis=0)
-            else:
-                log_p = log_sigmoid(beta * x)
-                if weak:
-                    log_p = log_p + log_sigmoid(sharp * (np.abs(x) - m))
-                ll += log_p.sum(axis=0)
+            ll += self.strict_log_p(x, beta, m, sharp).sum(axis=0)
         if y.shape[0]:
-            ll += log_sigmoid(sharp * (m - np.abs(y))).sum(axis=0)
-            if eps > 0:
-                ll += y.shape[0] * math.log1p(-eps)
+            ll += self.equal_log_p(y, m, sharp).sum(axis=0)
+            if self.lapse > 0:
+                ll += y.shape[0] * self.equal_lapse_log
         if self.response_time and self._log_decision is not None and x.shape[0]:
             ll += self._time_loglik(beta * np.abs(x))
         return ll
+
+    def relative_scales(
+        self, log_beta: NDArray[np.float64], log_delta: NDArray[np.float64] | None
+    ) -> tuple[NDArray[np.float64], Any, Any]:
+        """The relative model's rationality ``beta``, margin ``m`` and "equal" sharpness of
+        log rationalities and margins (the configured margin when ``log_delta`` is None):
+        the arguments of :meth:`strict_log_p` and :meth:`equal_log_p`."""
+        beta = np.exp(log_beta)
+        m: float | NDArray[np.float64] = self.user.delta if log_delta is None else np.exp(log_delta)
+        sharp = _EQUAL_SHARPNESS / m if self.user.weak else 0.0
+        return beta, m, sharp
+
+    def strict_log_p(
+        self,
+        x: NDArray[np.float64],
+        beta: Any,
+        m: Any,
+        sharp: Any,
+        *,
+        abs_x: NDArray[np.float64] | None = None,
+        out: NDArray[np.float64] | None = None,
+        scratch: NDArray[np.float64] | None = None,
+    ) -> NDArray[np.float64]:
+        """The relative model's log-probability of each strict answer (elementwise) from its
+        margin ``x``, the log cost ratio loser over winner, at :meth:`relative_scales`
+        ``beta, m, sharp`` (each broadcasting to ``x``; see :meth:`_loglik_relative`).
+
+        ``abs_x`` is ``|x|`` when known; ``out`` and ``scratch`` (shaped as ``x``) receive
+        the result and a temporary instead of new arrays. The same numbers either way."""
+        eps = self.lapse
+        if eps <= 0:
+            log_p = log_sigmoid(beta * x)
+            if self.user.weak:
+                log_p = log_p + log_sigmoid(sharp * ((np.abs(x) if abs_x is None else abs_x) - m))
+            return log_p
+        # p = sigmoid(beta x) sigmoid(s (|x| - m)): two exponentials and one log.
+        t = np.multiply(beta, x, out=out)
+        np.negative(t, out=t)  # -(beta x) is (-beta) x to the last bit
+        np.minimum(t, 700.0, out=t)
+        p = np.exp(t, out=t)
+        p += 1.0
+        np.reciprocal(p, out=p)
+        if self.user.weak:
+            if abs_x is None:
+                e = np.abs(x, out=scratch)
+                np.subtract(m, e, out=e)
+            else:
+                e = np.subtract(m, abs_x, out=scratch)
+            np.multiply(sharp, e, out=e)
+            np.minimum(e, 700.0, out=e)
+            np.exp(e, out=e)
+            e += 1.0
+            p /= e
+        p *= 1.0 - eps
+        p += 0.5 * eps
+        return np.log(p, out=p)
+
+    def equal_log_p(
+        self,
+        y: NDArray[np.float64],
+        m: Any,
+        sharp: Any,
+        *,
+        abs_y: NDArray[np.float64] | None = None,
+    ) -> NDArray[np.float64]:
+        """The relative model's log-probability of each "equal" answer (elementwise) from its
+        margin ``y`` (``abs_y``: ``|y|`` when known), before the lapse's factor
+        (:attr:`equal_lapse_log`, when the lapse is positive)."""
+        return log_sigmoid(sharp * (m - (np.abs(y) if abs_y is None else abs_y)))
+
+    @property
+    def equal_lapse_log(self) -> float:
+        """``log(1 - lapse)``: an "equal" answer is no random click (the relative model)."""
+        return math.log1p(-self.lapse)
 
     def _time_loglik(self, u: NDArray[np.float64]) -> NDArray[np.float64]:
         """(C,) log-likelihood of the strict answers' decision times given (n, C) ``|u| = beta |x|``.

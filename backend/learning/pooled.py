@@ -246,6 +246,7 @@ class _Posterior:
         b = self.belief
         self.basis: NDArray[np.float64] = b.basis
         self.relative = b.relative
+        self._scratch: dict[tuple[int, int, bool], NDArray[np.float64]] = {}
         self.infer_beta = infer_beta
         self.beta_sd = CAREFUL_LOG_BETA_SD if careful_prior else LOG_BETA_PRIOR_SD
         self.infer_delta = b.infer_delta
@@ -315,6 +316,8 @@ class _Posterior:
         log_delta: NDArray[np.float64] | None,
     ) -> NDArray[np.float64]:
         """(C, J) each annotator's log-likelihood at each chain's (w, beta_j, delta_j)."""
+        if self.relative:
+            return self._per_annotator_relative(x, y, log_beta, log_delta)
         b = self.belief
         c = log_beta.shape[0]
         lb_t = log_beta.T
@@ -336,6 +339,49 @@ class _Posterior:
             ld = None if ld_t is None else ld_t[owner].reshape(-1)
             sx, sy = (flat, empty) if strict else (empty, flat)
             ll = np.asarray(b.answer_loglik(sx, sy, lb, ld)).reshape(n, c)
+            out += summer.T @ ll
+        return out.T
+
+    def _per_annotator_relative(
+        self,
+        x: NDArray[np.float64],
+        y: NDArray[np.float64],
+        log_beta: NDArray[np.float64],
+        log_delta: NDArray[np.float64] | None,
+    ) -> NDArray[np.float64]:
+        """:meth:`per_annotator` of the relative model, answer by answer as the belief's
+        :meth:`~SamplingBelief.strict_log_p` and :meth:`~SamplingBelief.equal_log_p` have it.
+
+        Each annotator's rationality and margin are exponentiated once per chain, not once
+        per answer, and taken to their answers' rows; the (answers, chains) temporaries are
+        kept from call to call (the sampler's most frequent call: a new array of that size
+        is mostly page faults)."""
+        b = self.belief
+        c = log_beta.shape[0]
+        beta, m, sharp = b.relative_scales(
+            np.ascontiguousarray(log_beta.T),
+            None if log_delta is None else np.ascontiguousarray(log_delta.T),
+        )
+        out = np.zeros((self.n_annotators, c))
+        for margins, owner, summer, strict in (
+            (x, self.strict_owner, self.strict_sum, True),
+            (y, self.equal_owner, self.equal_sum, False),
+        ):
+            n = owner.size
+            if n == 0:
+                continue
+            buf = self._scratch.get((n, c, strict))
+            if buf is None:
+                buf = self._scratch[(n, c, strict)] = np.empty((5, n, c))
+            rows_m = m if np.ndim(m) == 0 else np.take(m, owner, axis=0, out=buf[1])
+            rows_s = sharp if np.ndim(sharp) == 0 else np.take(sharp, owner, axis=0, out=buf[2])
+            if strict:
+                rows_b = np.take(beta, owner, axis=0, out=buf[0])
+                ll = b.strict_log_p(margins, rows_b, rows_m, rows_s, out=buf[3], scratch=buf[4])
+            else:
+                ll = b.equal_log_p(margins, rows_m, rows_s)
+                if b.lapse > 0:
+                    ll += b.equal_lapse_log
             out += summer.T @ ll
         return out.T
 
