@@ -35,8 +35,8 @@ import dataclasses
 import hashlib
 import json
 import multiprocessing
-import queue
 import threading
+from collections import deque
 from collections.abc import Iterable, Sequence
 from concurrent.futures import Future
 from dataclasses import dataclass, field
@@ -60,6 +60,10 @@ BUSY_TASKS = len(SPECULATED)
 the sides of a new pair are not worked out ahead there (a sampler run each, one of which at
 most is used), only its skip. Speculation takes spare time, never the time of the steps
 asked for; under load the answer's own step runs when it comes."""
+
+WAIT_S = 1.5
+"""Longest a step asked for waits for another process computing it (then it is computed here
+too): a sampler run takes tens of milliseconds, a few hundred on a loaded machine."""
 
 Answer = tuple[int, int, str]
 """(A's candidate index, B's candidate index, choice), as the belief takes an answer."""
@@ -406,17 +410,40 @@ class HeldBeliefs:
         return stored is not None and stored != len(step.answers) - 1
 
     def run(self, step: BeliefStep) -> StepResult:
-        """The belief after the step's answers (see :meth:`belief`) and its next pair."""
-        if self.shared is not None and step.select is not None:
-            data = self.shared.get_result(step.result_key())
+        """The belief after the step's answers (see :meth:`belief`) and its next pair.
+
+        With a shared store a step is computed once among the processes: one that finds
+        another computing it (its claim, :meth:`ChainStore.claim`) waits for that result,
+        at most :data:`WAIT_S` (then it computes the step itself).
+        """
+        result = self._shared_run(step, speculative=False)
+        assert result is not None  # only speculation is left to another process
+        return result
+
+    def run_ahead(self, step: BeliefStep) -> StepResult | None:
+        """:meth:`run` for speculation: None when another process is computing the step (its
+        result will be shared; computing it here too would only take the machine's time)."""
+        return self._shared_run(step, speculative=True)
+
+    def _shared_run(self, step: BeliefStep, *, speculative: bool) -> StepResult | None:
+        shared = self.shared if step.select is not None else None
+        if shared is not None:
+            key = step.result_key()
+            data = shared.get_result(key)
+            if data is None and not shared.claim(
+                key, session_id=step.session_id, n_answers=len(step.answers)
+            ):
+                if speculative:
+                    return None
+                data = shared.wait_result(key, WAIT_S)
             if data is not None:
                 # Another process computed this step (it speculated on this answer): its
                 # result is this one's, the belief is deterministic. The chains are fetched
                 # when a later step needs them.
                 return StepResult.from_bytes(data)
         result = self._run(step)
-        if self.shared is not None and step.select is not None:
-            self.shared.put_result(
+        if shared is not None:
+            shared.put_result(
                 step.result_key(),
                 session_id=step.session_id,
                 n_answers=len(step.answers),
@@ -446,38 +473,75 @@ class HeldBeliefs:
 
 
 # ---------------------------------------------------------------------- worker processes
-def _slot_main(high: Any, low: Any, results: Any, sharing: ChainSharing) -> None:
-    """A worker process: take the next task, the urgent queue first, and send back its result."""
+class _Tasks:
+    """A worker's tasks in the order they run: the urgent ones first, then speculation, each
+    oldest first. Filled by a thread reading the slot's one queue, so the worker blocks until a
+    task comes instead of polling, and a drop takes queued speculation out at once."""
+
+    def __init__(self, results: Any) -> None:
+        self._results = results
+        self._urgent: deque[tuple[int, str, tuple[Any, ...]]] = deque()
+        self._speculative: dict[int, tuple[int, str, tuple[Any, ...]]] = {}
+        """By task id, in the order they came (dicts keep it)."""
+        self._ready = threading.Condition()
+        self._stopped = False
+
+    def feed(self, incoming: Any) -> None:
+        """Move the tasks sent on ``incoming`` here until the stop (None) comes."""
+        while True:
+            item = incoming.get()
+            with self._ready:
+                if item is None:
+                    self._stopped = True
+                    self._ready.notify()
+                    return
+                task_id, kind, args, urgent = item
+                if kind == "drop":  # speculation nobody will ask for any more
+                    for dropped in args:
+                        if self._speculative.pop(dropped, None) is not None:
+                            self._results.put((dropped, True, None))
+                    continue
+                if urgent:
+                    self._urgent.append((task_id, kind, args))
+                else:
+                    self._speculative[task_id] = (task_id, kind, args)
+                self._ready.notify()
+
+    def next(self) -> tuple[tuple[int, str, tuple[Any, ...]], bool] | None:
+        """The next task to run and whether it is speculative, waiting for one; None: stop."""
+        with self._ready:
+            while not (self._stopped or self._urgent or self._speculative):
+                self._ready.wait()
+            if self._stopped:
+                return None
+            if self._urgent:
+                return self._urgent.popleft(), False
+            task_id = next(iter(self._speculative))
+            return self._speculative.pop(task_id), True
+
+
+def _slot_main(incoming: Any, results: Any, sharing: ChainSharing) -> None:
+    """A worker process: take the next task, the urgent ones first, and send back its result."""
     # The learning code is loaded with this module, before any task; the shared store's
     # client (Redis, or an engine) is this process's own.
     exit_with_parent()
     beliefs = HeldBeliefs(shared=sharing.open())
-    dropped: set[int] = set()
+    tasks = _Tasks(results)
+    threading.Thread(target=tasks.feed, args=(incoming,), name="tasks", daemon=True).start()
     results.put((0, True, "ready"))
     while True:
-        speculative = False
-        try:
-            task = high.get_nowait()
-        except queue.Empty:
-            try:
-                task = low.get(timeout=0.005)
-                speculative = True
-            except queue.Empty:
-                continue
-        if task is None:
+        got = tasks.next()
+        if got is None:
             return
-        task_id, kind, args = task
-        if kind == "drop":  # speculation nobody will ask for any more: skip it when it comes
-            dropped.update(args)
-            continue
-        if task_id in dropped or (speculative and kind == "step" and beliefs.stale(*args)):
-            # Dropped here, or its query was answered in another process meanwhile.
-            dropped.discard(task_id)
+        (task_id, kind, args), speculative = got
+        if speculative and kind == "step" and beliefs.stale(*args):
+            # Its query was answered in another process meanwhile.
             results.put((task_id, True, None))
             continue
         try:
             if kind == "step":
-                results.put((task_id, True, beliefs.run(*args)))
+                run = beliefs.run_ahead if speculative else beliefs.run
+                results.put((task_id, True, run(*args)))
             else:
                 beliefs.forget(*args)
                 results.put((task_id, True, None))
@@ -486,16 +550,16 @@ def _slot_main(high: Any, low: Any, results: Any, sharing: ChainSharing) -> None
 
 
 class _Slot:
-    """One worker process with an urgent and a speculative task queue."""
+    """One worker process, its tasks (urgent or speculative) sent on one queue."""
 
     def __init__(self, ctx: Any, sharing: ChainSharing) -> None:
-        self._high, self._low, self._results = ctx.Queue(), ctx.Queue(), ctx.Queue()
+        self._tasks, self._results = ctx.Queue(), ctx.Queue()
         self._futures: dict[int, Future[Any]] = {}
         self._lock = threading.Lock()
         self._next = 1
         self.process = ctx.Process(
             target=_slot_main,
-            args=(self._high, self._low, self._results, sharing),
+            args=(self._tasks, self._results, sharing),
             daemon=True,
         )
         self.process.start()
@@ -512,7 +576,7 @@ class _Slot:
             self._next += 1
             self._futures[task_id] = future
         future.task_id = task_id  # type: ignore[attr-defined]  # for drop()
-        (self._high if urgent else self._low).put((task_id, kind, args))
+        self._tasks.put((task_id, kind, args, urgent))
         return future
 
     def pending(self) -> int:
@@ -524,7 +588,7 @@ class _Slot:
         """Tell the worker to skip these queued speculative tasks (their results go unused)."""
         ids = [f.task_id for f in futures if not f.done()]  # type: ignore[attr-defined]
         if ids:
-            self._high.put((0, "drop", ids))
+            self._tasks.put((0, "drop", ids, True))
 
     def _read(self) -> None:
         while True:
@@ -540,7 +604,7 @@ class _Slot:
                     future.set_exception(value)
 
     def stop(self) -> None:
-        self._high.put(None)
+        self._tasks.put(None)
         self.process.join(timeout=10)
         if self.process.is_alive():
             self.process.kill()
@@ -638,9 +702,19 @@ class BeliefPool:
         """Belief tasks (asked for or speculative) queued or running in the workers."""
         return sum(slot.pending() for slot in list(self._slots))
 
-    def is_speculating(self, session_id: str) -> bool:
+    def is_speculating(self, session_id: str, n_answers: int | None = None) -> bool:
+        """Whether this process, or (given ``n_answers``, the answers before the open query)
+        another one sharing chain states, works out the answers to the session's open query
+        ahead: the process that took the last answer marked it (:meth:`speculate`)."""
         with self._spec_lock:
-            return session_id in self._speculative
+            if session_id in self._speculative:
+                return True
+        shared = self._local.shared
+        return (
+            n_answers is not None
+            and shared is not None
+            and shared.answered(session_id) == n_answers
+        )
 
     def forget(self, session_id: str | None = None) -> None:
         """Drop the beliefs of one session (or all) from memory, as a restart would."""

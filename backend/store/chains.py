@@ -43,6 +43,13 @@ SharingKind = Literal["redis", "database", "off"]
 KEEP_ANSWERS_BEHIND = 2
 """The database keeps a session's states of the last few answers only (undo, speculation)."""
 
+CLAIM_S = 10
+"""How long a claim to compute a step holds: a process that claimed it and then failed (or
+was killed) keeps no other from computing it for longer."""
+
+POLL_S = 0.01
+"""How often the database is asked for a result being waited for (Redis is waited on)."""
+
 
 class ChainStore(Protocol):
     """Chain states by key: a miss is None, whatever the reason."""
@@ -61,6 +68,16 @@ class ChainStore(Protocol):
 
     def put_result(self, key: str, *, session_id: str, n_answers: int, data: bytes) -> None:
         """Store a step's result (after ``n_answers`` answers of ``session_id``) under ``key``."""
+        ...
+
+    def claim(self, key: str, *, session_id: str, n_answers: int) -> bool:
+        """Whether this process may compute the step whose result goes under ``key``: False
+        when another process has claimed it (and is computing it) in the last
+        :data:`CLAIM_S` seconds. An unreachable store says True: compute it."""
+        ...
+
+    def wait_result(self, key: str, timeout_s: float) -> bytes | None:
+        """The step result under ``key``, waiting up to ``timeout_s`` for it to be stored."""
         ...
 
     def answered(self, session_id: str) -> int | None:
@@ -97,7 +114,10 @@ class RedisChainStore:
         self, url: str, *, prefix: str = "stealthnav:", ttl_s: int = 86_400, kind: str = "chain"
     ) -> None:
         # The client is made here, in the process that uses it (a worker process makes its own).
-        self._redis = redis.Redis.from_url(url, socket_timeout=2.0, socket_connect_timeout=2.0)
+        self._socket_timeout_s = 2.0
+        self._redis = redis.Redis.from_url(
+            url, socket_timeout=self._socket_timeout_s, socket_connect_timeout=2.0
+        )
         self._errors: tuple[type[BaseException], ...] = (redis.RedisError, OSError)
         self.prefix = prefix
         self.kind = kind
@@ -128,7 +148,33 @@ class RedisChainStore:
         return self._get(f"step:{key}")
 
     def put_result(self, key: str, *, session_id: str, n_answers: int, data: bytes) -> None:
-        self._set(f"step:{key}", data)
+        # The result, and a token in a list a process waiting for it pops (BLPOP), at once.
+        done = f"{self.prefix}done:{key}"
+        try:
+            pipe = self._redis.pipeline(transaction=False)
+            pipe.set(f"{self.prefix}step:{key}", data, ex=self.ttl_s)
+            pipe.rpush(done, b"1")
+            pipe.expire(done, CLAIM_S)
+            pipe.execute()
+        except self._errors as exc:
+            self._failures.note(exc)
+
+    def claim(self, key: str, *, session_id: str, n_answers: int) -> bool:
+        try:
+            return bool(self._redis.set(f"{self.prefix}running:{key}", b"1", nx=True, ex=CLAIM_S))
+        except self._errors as exc:
+            self._failures.note(exc)
+            return True
+
+    def wait_result(self, key: str, timeout_s: float) -> bytes | None:
+        # Below the socket's timeout: a wait that ends is not a failure of the connection.
+        wait = min(float(timeout_s), 0.9 * self._socket_timeout_s)
+        try:
+            self._redis.blpop([f"{self.prefix}done:{key}"], timeout=wait)
+        except self._errors as exc:
+            self._failures.note(exc)
+            return None
+        return self.get_result(key)
 
     def answered(self, session_id: str) -> int | None:
         value = self._get(f"answered:{session_id}")
@@ -179,6 +225,26 @@ class DatabaseChainStore:
 
     def put_result(self, key: str, *, session_id: str, n_answers: int, data: bytes) -> None:
         self.put(f"{key}:step", session_id=session_id, n_answers=n_answers, data=data, prune=False)
+
+    def claim(self, key: str, *, session_id: str, n_answers: int) -> bool:
+        try:
+            with self._sessions() as db:
+                claimed = BeliefChainRepository(db).claim(
+                    f"{key}:running", session_id, n_answers, hold_s=CLAIM_S
+                )
+                db.commit()
+        except SQLAlchemyError as exc:
+            self._failures.note(exc)
+            return True
+        return claimed
+
+    def wait_result(self, key: str, timeout_s: float) -> bytes | None:
+        deadline = time.monotonic() + float(timeout_s)
+        while True:
+            data = self.get_result(key)
+            if data is not None or time.monotonic() >= deadline:
+                return data
+            time.sleep(POLL_S)
 
     def answered(self, session_id: str) -> int | None:
         value = self.get(f"{session_id}:answered")

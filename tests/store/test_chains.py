@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import threading
+import time
 import uuid
 from collections.abc import Callable, Iterator
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -207,3 +210,82 @@ def test_a_worker_drops_speculation_another_process_overtook_and_a_busy_one_spec
     finally:
         pool.shutdown()
         other.close()
+
+
+def _at_once(calls: list[Callable[[], object]]) -> list[object]:
+    """Run ``calls`` in threads of their own released together; their results in order."""
+    gate = threading.Barrier(len(calls))
+    out: list[object] = [None] * len(calls)
+
+    def run(k: int) -> None:
+        gate.wait()
+        out[k] = calls[k]()
+
+    threads = [threading.Thread(target=run, args=(k,)) for k in range(len(calls))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=60)
+    return out
+
+
+def test_two_simultaneous_writes_of_a_mark_or_state_both_succeed(
+    sharing: ChainSharing, caplog: pytest.LogCaptureFixture
+) -> None:
+    # Two processes writing one key at the same moment (the answered mark of a session whose
+    # answer one takes while the other shows its next pair; one step's state computed by
+    # both): each write is one statement, so neither fails on the other's row.
+    first, second = sharing.open(), sharing.open()
+    assert first is not None and second is not None
+    state = HeldBeliefs().belief(_step(ANSWERS[:2])).chain_bytes()
+    key = _step(ANSWERS[:2]).chain_key()
+    for n in range(2, 12, 2):
+        _at_once([partial(first.mark_answered, SESSION, n),
+                  partial(second.mark_answered, SESSION, n + 1)])  # fmt: skip
+        assert first.answered(SESSION) in (n, n + 1) and second.answered(SESSION) in (n, n + 1)
+        _at_once([partial(store.put, key, session_id=SESSION, n_answers=2, data=state)
+                  for store in (first, second)])  # fmt: skip
+        assert second.get(key) == state
+    assert "unavailable" not in caplog.text  # no write was dropped as a failure
+    first.close()
+    second.close()
+
+
+def test_of_two_processes_claiming_a_step_at_once_exactly_one_computes_it(
+    sharing: ChainSharing,
+) -> None:
+    first, second = sharing.open(), sharing.open()
+    assert first is not None and second is not None
+    for n in range(1, 5):
+        key = _step(ANSWERS[:n]).result_key()
+        claims = _at_once([partial(store.claim, key, session_id=SESSION, n_answers=n)
+                           for store in (first, second)])  # fmt: skip
+        assert claims.count(True) == 1 and claims.count(False) == 1
+        assert not first.claim(key, session_id=SESSION, n_answers=n)  # held until it expires
+    first.close()
+    second.close()
+
+
+def test_a_step_another_process_is_computing_is_waited_for_not_computed_again(
+    sharing: ChainSharing,
+) -> None:
+    first, second = sharing.open(), sharing.open()
+    assert first is not None and second is not None
+    here, there = HeldBeliefs(shared=first), HeldBeliefs(shared=second)
+    step = _step(ANSWERS[:4])
+    # The first process has claimed the step and is computing it (its worker started the
+    # speculation): the other one's speculation leaves it, and its request waits for it.
+    assert first.claim(step.result_key(), session_id=SESSION, n_answers=4)
+    assert there.run_ahead(step) is None
+    result = here._run(step)  # what the first one computes (not stored yet)
+    computed: list[object] = []
+    waiting = threading.Thread(target=lambda: computed.append(there.run(step)))
+    waiting.start()
+    time.sleep(0.2)
+    assert waiting.is_alive()  # it waits for the first one's result, stored as a claimant does
+    first.put_result(step.result_key(), session_id=SESSION, n_answers=4, data=result.to_bytes())
+    waiting.join(timeout=30)
+    assert computed == [result] == [HeldBeliefs().run(step)]
+    assert there._held.get(SESSION) is None  # the waiting process ran no sampler
+    first.close()
+    second.close()

@@ -2,7 +2,12 @@
 
 from __future__ import annotations
 
+from datetime import timedelta
+from typing import Any
+
 from sqlalchemy import delete, select
+from sqlalchemy.dialects.postgresql import insert as pg_insert
+from sqlalchemy.dialects.sqlite import insert as sqlite_insert
 from sqlalchemy.orm import Session
 
 from backend.store.models import BeliefChainRow, StoredFile, utcnow
@@ -49,12 +54,22 @@ class BeliefChainRepository:
         )
         return data
 
+    def _insert(self, key: str, session_id: str, n_answers: int, data: bytes) -> Any:
+        """An INSERT of one row in this database's dialect (its ON CONFLICT clauses)."""
+        insert = sqlite_insert if self.db.get_bind().dialect.name == "sqlite" else pg_insert
+        return insert(BeliefChainRow).values(
+            key=key, session_id=session_id, n_answers=n_answers, data=data, created_at=utcnow()
+        )
+
     def put(
         self, key: str, session_id: str, n_answers: int, data: bytes, *, keep: int | None
     ) -> None:
         """Store a state, replacing one under ``key``, and forget the session's states more than
-        ``keep`` answers older (None: forget none) (not committed)."""
-        self.db.execute(delete(BeliefChainRow).where(BeliefChainRow.key == key))
+        ``keep`` answers older (None: forget none) (not committed).
+
+        One statement stores it (an upsert): two processes writing one key at once both
+        succeed, the later write replacing the earlier, where a delete and an insert would
+        have failed one of them on the key."""
         if keep is not None:
             self.db.execute(
                 delete(BeliefChainRow).where(
@@ -62,8 +77,30 @@ class BeliefChainRepository:
                     BeliefChainRow.n_answers < n_answers - keep,
                 )
             )
-        self.db.add(
-            BeliefChainRow(
-                key=key, session_id=session_id, n_answers=n_answers, data=data, created_at=utcnow()
+        insert = self._insert(key, session_id, n_answers, data)
+        self.db.execute(
+            insert.on_conflict_do_update(
+                index_elements=[BeliefChainRow.key],
+                set_={
+                    "n_answers": insert.excluded.n_answers,
+                    "data": insert.excluded.data,
+                    "created_at": insert.excluded.created_at,
+                },
             )
         )
+
+    def claim(self, key: str, session_id: str, n_answers: int, *, hold_s: float) -> bool:
+        """Store an empty row under ``key`` unless there is one younger than ``hold_s``
+        seconds; whether this call stored it (one statement: of two processes claiming at
+        once, exactly one gets it) (not committed)."""
+        now = utcnow()
+        insert = self._insert(key, session_id, n_answers, b"")
+        # RETURNING says whether the row was written (a row count is not given by every driver).
+        stored = self.db.scalar(
+            insert.on_conflict_do_update(
+                index_elements=[BeliefChainRow.key],
+                set_={"created_at": insert.excluded.created_at},
+                where=BeliefChainRow.created_at < now - timedelta(seconds=hold_s),
+            ).returning(BeliefChainRow.key)
+        )
+        return stored is not None
