@@ -130,11 +130,12 @@ def get_query(session_id: str, db: DbDep) -> QueryView:
 def post_answer(
     session_id: str, body: AnswerCreate, db: DbDep, token: SessionTokenDep, response: Response
 ) -> AnswerView:
-    sessions.check_session_token(sessions.get_session(db, session_id), token)
-    out, created = sessions.answer_query(db, session_id, query_id=body.query_id, choice=body.choice)
-    if created:
+    out, created, in_study = sessions.answer_query(
+        db, session_id, query_id=body.query_id, choice=body.choice, token=token
+    )
+    if created and in_study:
         studies.answer_stored(db, session_id)  # a study's fits start now, not on the next read
-    else:
+    elif not created:
         response.status_code = 200
     return out
 

@@ -43,7 +43,7 @@ from backend.services.runtime import runtime_of
 from backend.services.sessions import belief
 from backend.services.sessions.candidates import keep_candidates, session_candidates
 from backend.services.sessions.state import SessionState, missing, next_query
-from backend.services.sessions.tokens import new_token
+from backend.services.sessions.tokens import check_session_token, new_token
 from backend.services.sessions.views import (
     AnswerView,
     CreatedSessionView,
@@ -316,13 +316,18 @@ def current_query(db: Session, session_id: str) -> QueryView:
         q = _add_missing_query(db, session_id)
     if q.shown_at is None:
         # Only the first showing counts, even if two tabs ask at once.
-        repo.mark_shown(q.id, utcnow())
+        now = utcnow()
+        recorded = repo.mark_shown(q.id, now)
         db.commit()
-        # Re-read rather than refresh: the session may have been deleted meanwhile.
-        q = found(repo.query(q.id, fresh=True), missing(session_id))
+        if recorded:
+            q.shown_at = now  # as stored (the row is not read back)
+        else:
+            # Another request showed it first, or the session was deleted meanwhile: re-read.
+            q = found(repo.query(q.id, fresh=True), missing(session_id))
     beliefs = runtime_of(db).beliefs
-    if beliefs.workers and not beliefs.is_speculating(session_id):
-        # A server that has not seen this query yet (a restart, another process) gets ready too.
+    if beliefs.workers and not beliefs.is_speculating(session_id, q.index):
+        # A server that has not seen this query yet (a restart) gets ready too; one that
+        # another process is getting ready leaves it to that process, which holds the belief.
         if state.open_query is None or state.open_query.id != q.id:
             state = SessionState.load(db, session_id)
         belief.speculate_open(db, state, q)
@@ -368,18 +373,20 @@ def _add_missing_query(db: Session, session_id: str) -> QueryRow:
 
 # ---------------------------------------------------------------------- answering
 def answer_query(
-    db: Session, session_id: str, *, query_id: str, choice: Choice
-) -> tuple[AnswerView, bool]:
-    """Store the answer to the current query; return (the answer, whether it is new).
+    db: Session, session_id: str, *, query_id: str, choice: Choice, token: str | None
+) -> tuple[AnswerView, bool, bool]:
+    """Store the answer to the current query; return (the answer, whether it is new, whether
+    the session is a study's).
 
-    The same query answered again with the same choice returns the stored answer
-    (new = False). Raises :class:`ConflictError` for another choice on an
-    answered query, or a query that is not the current one.
+    ``token`` is the session's token (:class:`UnauthorizedError` otherwise). The same query
+    answered again with the same choice returns the stored answer (new = False). Raises
+    :class:`ConflictError` for another choice on an answered query, or a query that is not
+    the current one.
     """
     with runtime_of(db).session_locks.hold(session_id):
         for _ in range(_RETRIES):
             try:
-                return _answer_once(db, session_id, query_id, choice)
+                return _answer_once(db, session_id, query_id, choice, token)
             except IntegrityError:
                 # Another process answered or changed this session meanwhile: read again.
                 db.rollback()
@@ -387,11 +394,15 @@ def answer_query(
 
 
 def _answer_once(
-    db: Session, session_id: str, query_id: str, choice: Choice
-) -> tuple[AnswerView, bool]:
+    db: Session, session_id: str, query_id: str, choice: Choice, token: str | None
+) -> tuple[AnswerView, bool, bool]:
     repo = SessionRepository(db)
-    state = SessionState.load(db, session_id)
+    # The session's row lock first: another process's answer to it waits for this one, then
+    # reads it (the same answer again: the stored one; another: a conflict).
+    state = SessionState.load(db, session_id, lock=True)
     row = state.row
+    check_session_token(row, token)
+    in_study = state.plan is not None
     q = next((q for q in state.queries if q.id == query_id), None)
     if q is not None and q.id in state.answers:
         existing = state.answers[q.id]
@@ -400,7 +411,7 @@ def _answer_once(
                 f"Query '{query_id}' was already answered '{existing.choice}'; to change it, undo "
                 f"it first (DELETE /api/sessions/{session_id}/answers/last)."
             )
-        return AnswerView.of(existing, weights_after(db, state, existing)), False
+        return AnswerView.of(existing, weights_after(db, state, existing)), False, in_study
     open_q = state.open_query
     if q is None or open_q is None or q.id != open_q.id:
         raise ConflictError(
@@ -420,7 +431,6 @@ def _answer_once(
     )
     upcoming = next_query(row, result.pair, q.index + 1, state.plan, state.queries)
 
-    repo.lock(session_id)
     answer = AnswerRow(
         id=new_id(),
         session_id=session_id,
@@ -442,7 +452,7 @@ def _answer_once(
     db.commit()
     if upcoming is not None:
         belief.speculate(db, row, cands.features, answers, upcoming, asked)
-    return AnswerView.of(answer, weights), True
+    return AnswerView.of(answer, weights), True, in_study
 
 
 def weights_after(

@@ -11,7 +11,7 @@ from sqlalchemy.orm import Session
 from backend.services.beliefs import Answer
 from backend.services.errors import found
 from backend.store.models import AnswerRow, LabelSession, QueryRow
-from backend.store.repositories import SessionRepository, StudyRepository
+from backend.store.repositories import SessionRepository
 
 
 def missing(session_id: str) -> str:
@@ -34,12 +34,11 @@ class StudyPlan:
     """By position: the earlier query whose pair is asked again there, sides mirrored."""
 
     @classmethod
-    def of_session(cls, db: Session, session_id: str) -> StudyPlan | None:
-        """The plan of a study's session; None for a session of its own."""
-        found_plan = StudyRepository(db).plan_of_session(session_id)
-        if found_plan is None:
+    def of_stored(cls, found: tuple[int, list[list[int]]] | None) -> StudyPlan | None:
+        """The plan of (target answers, repeat plan) as stored; None for a session of its own."""
+        if found is None:
             return None
-        limit, repeats = found_plan
+        limit, repeats = found
         return cls(limit=limit, repeats={int(p): int(s) for p, s in repeats})
 
 
@@ -56,15 +55,18 @@ class SessionState:
     """The study's plan for this session (None: a session of its own)."""
 
     @classmethod
-    def load(cls, db: Session, session_id: str) -> SessionState:
-        """Read the session ``session_id`` fresh; :class:`NotFoundError` when there is none."""
+    def load(cls, db: Session, session_id: str, *, lock: bool = False) -> SessionState:
+        """Read the session ``session_id`` fresh (two statements); :class:`NotFoundError` when
+        there is none. With ``lock``, the session's row lock is taken first (the answers then
+        read cannot change before this transaction ends)."""
         repo = SessionRepository(db)
-        row = found(repo.get(session_id, fresh=True), missing(session_id))
+        row, plan = found(repo.get_with_plan(session_id, lock=lock), missing(session_id))
+        pairs = repo.queries_and_answers(session_id)
         return cls(
             row=row,
-            queries=repo.queries(session_id),
-            answers={a.query_id: a for a in repo.answers(session_id)},
-            plan=StudyPlan.of_session(db, session_id),
+            queries=[q for q, _ in pairs],
+            answers={a.query_id: a for _, a in pairs if a is not None},
+            plan=StudyPlan.of_stored(plan),
         )
 
     @property

@@ -15,8 +15,10 @@ from backend.store.models import (
     AnswerRow,
     BeliefChainRow,
     CandidateRow,
+    InvitationRow,
     LabelSession,
     QueryRow,
+    StudyRow,
     WeightSnapshot,
 )
 from backend.store.repositories.base import TableRepository
@@ -46,6 +48,45 @@ class SessionRepository(TableRepository[LabelSession]):
     model = LabelSession
 
     # ------------------------------------------------------------------ reading
+    def get_with_plan(
+        self, session_id: str, *, lock: bool = False
+    ) -> tuple[LabelSession, tuple[int, list[list[int]]] | None] | None:
+        """The session row, read fresh, with (target answers, repeat plan) of its study (None
+        for a session of its own), in one statement; None when there is no such session.
+        With ``lock``, the session's row lock is taken for this transaction (PostgreSQL;
+        SQLite has one writer), as :meth:`lock` takes it."""
+        query = (
+            select(LabelSession, StudyRow.target_answers, InvitationRow.repeat_plan)
+            .outerjoin(InvitationRow, InvitationRow.session_id == LabelSession.id)
+            .outerjoin(StudyRow, StudyRow.id == InvitationRow.study_id)
+            .where(LabelSession.id == session_id)
+            .execution_options(populate_existing=True)
+        )
+        if lock:
+            # FOR NO KEY UPDATE: a second writer of the session waits, while rows that refer to
+            # it (a belief chain state a worker stores meanwhile) may still be added.
+            query = query.with_for_update(of=LabelSession, key_share=True)
+        found = self.db.execute(query).first()
+        if found is None:
+            return None
+        row, target, repeats = found
+        plan = None if target is None else (int(target), [list(p) for p in repeats or []])
+        return row, plan
+
+    def queries_and_answers(self, session_id: str) -> list[tuple[QueryRow, AnswerRow | None]]:
+        """The session's queries by index, each with its answer (None: unanswered), read fresh
+        in one statement."""
+        return [
+            (q, a)
+            for q, a in self.db.execute(
+                select(QueryRow, AnswerRow)
+                .outerjoin(AnswerRow, AnswerRow.query_id == QueryRow.id)
+                .where(QueryRow.session_id == session_id)
+                .order_by(QueryRow.index)
+                .execution_options(populate_existing=True)
+            )
+        ]
+
     def queries(self, session_id: str) -> list[QueryRow]:
         """The session's queries by index, read fresh."""
         return list(
@@ -184,13 +225,15 @@ class SessionRepository(TableRepository[LabelSession]):
         """Send what was added (the unique guards of answers and queries fire here)."""
         self.db.flush()
 
-    def mark_shown(self, query_id: str, when: datetime) -> None:
-        """Record when a query was first shown; a later showing changes nothing."""
-        self.db.execute(
+    def mark_shown(self, query_id: str, when: datetime) -> bool:
+        """Record when a query was first shown; a later showing changes nothing. Whether this
+        call recorded it."""
+        done = self.db.execute(
             update(QueryRow)
             .where(QueryRow.id == query_id, QueryRow.shown_at.is_(None))
             .values(shown_at=when)
         )
+        return bool(getattr(done, "rowcount", 0) == 1)
 
     def take_back(self, session_id: str, query: QueryRow, answer: AnswerRow) -> None:
         """Remove ``answer`` (the last) with its snapshot and every later query; ``query``, the

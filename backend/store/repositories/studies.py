@@ -75,17 +75,6 @@ class StudyRepository(TableRepository[StudyRow]):
         """The invitation that made a session (None: a session of its own, in no study)."""
         return self.db.scalar(select(InvitationRow).where(InvitationRow.session_id == session_id))
 
-    def plan_of_session(self, session_id: str) -> tuple[int, list[list[int]]] | None:
-        """(target answers, repeat plan) of a study's session; None for a session of its own."""
-        found = self.db.execute(
-            select(StudyRow.target_answers, InvitationRow.repeat_plan)
-            .join(InvitationRow, InvitationRow.study_id == StudyRow.id)
-            .where(InvitationRow.session_id == session_id)
-        ).first()
-        if found is None:
-            return None
-        return int(found[0]), [list(p) for p in found[1]]
-
     def study_of_session(self, session_id: str) -> tuple[StudyRow, InvitationRow] | None:
         """The study a session belongs to, with its invitation (None: in no study)."""
         found = self.db.execute(
