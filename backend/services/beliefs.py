@@ -23,7 +23,11 @@ takes spare time only: a busy worker (:data:`BUSY_TASKS`) works out a new
 pair's skip alone, not its sides. Results are shared with the chain states, so
 that a process taking an answer another process worked out ahead reads its
 next pair too; and each session's number of stored answers, so that a worker
-drops speculation on a query another process has had answered meanwhile.
+drops speculation on a query another process has had answered meanwhile, and a
+process showing a pair the process that took its last answer works out ahead
+leaves it to that one. A worker claims a step before computing it: another
+process's worker asked for that step waits for its result rather than computing
+it again, and leaves it alone when only speculating.
 
 With ``workers=0`` the same steps run in the calling thread and nothing is
 speculated (tests, small tools).

@@ -10,7 +10,9 @@ Beside the chain states a store keeps, as small values, a step's result (the
 belief's summary and the next pair, so that a process taking an answer another
 process worked out ahead reads the pair instead of selecting it again) and
 each session's number of stored answers (so that a process drops the work it
-queued ahead for an answer another process has taken meanwhile).
+queued ahead for an answer another process has taken meanwhile), and claims:
+which step a process is computing now, so that another waits for its result
+(:meth:`ChainStore.wait_result`) instead of computing it too.
 
 - :class:`RedisChainStore`: ``SET`` with an expiry under ``<prefix>chain:<key>``;
   the choice when several hosts share a Redis (``REDIS_URL``); with another

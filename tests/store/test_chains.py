@@ -289,3 +289,17 @@ def test_a_step_another_process_is_computing_is_waited_for_not_computed_again(
     assert there._held.get(SESSION) is None  # the waiting process ran no sampler
     first.close()
     second.close()
+
+
+def test_a_pair_another_process_works_out_ahead_is_left_to_it(sharing: ChainSharing) -> None:
+    other = sharing.open()
+    assert other is not None
+    pool = BeliefPool(0, sharing)  # no workers: only what it knows of the shared store
+    try:
+        assert not pool.is_speculating(SESSION, 3)
+        other.mark_answered(SESSION, 3)  # the process that took the third answer speculates
+        assert pool.is_speculating(SESSION, 3)
+        assert not pool.is_speculating(SESSION, 4) and not pool.is_speculating(SESSION)
+    finally:
+        pool.shutdown()
+        other.close()
