@@ -429,6 +429,19 @@ class HeldBeliefs:
         result will be shared; computing it here too would only take the machine's time)."""
         return self._shared_run(step, speculative=True)
 
+    def shared_result(self, step: BeliefStep) -> StepResult | None:
+        """The step's result as another process stored it, waiting (at most :data:`WAIT_S`)
+        when one is computing it now; None when no process has or is computing it. Read in
+        the server's thread, the worker's queue is not waited for: it may be running
+        another session's step."""
+        if self.shared is None or step.select is None:
+            return None
+        key = step.result_key()
+        data = self.shared.get_result(key)
+        if data is None and self.shared.computing(key):
+            data = self.shared.wait_result(key, WAIT_S)
+        return None if data is None else StepResult.from_bytes(data)
+
     def _shared_run(self, step: BeliefStep, *, speculative: bool) -> StepResult | None:
         shared = self.shared if step.select is not None else None
         if shared is not None:
@@ -672,6 +685,9 @@ class BeliefPool:
             # Dropped as stale (another process had moved the session on, then back).
         if branches:
             metrics.SPECULATION_MISSES.inc()
+        shared = self._local.shared_result(step)
+        if shared is not None:
+            return shared
         computed: StepResult = slot.submit("step", (step,), urgent=True).result()
         return computed
 

@@ -78,6 +78,11 @@ class ChainStore(Protocol):
         :data:`CLAIM_S` seconds. An unreachable store says True: compute it."""
         ...
 
+    def computing(self, key: str) -> bool:
+        """Whether a process has claimed the step whose result goes under ``key`` (and is
+        computing it) in the last :data:`CLAIM_S` seconds."""
+        ...
+
     def wait_result(self, key: str, timeout_s: float) -> bytes | None:
         """The step result under ``key``, waiting up to ``timeout_s`` for it to be stored."""
         ...
@@ -168,11 +173,20 @@ class RedisChainStore:
             self._failures.note(exc)
             return True
 
+    def computing(self, key: str) -> bool:
+        try:
+            return bool(self._redis.exists(f"{self.prefix}running:{key}"))
+        except self._errors as exc:
+            self._failures.note(exc)
+            return False
+
     def wait_result(self, key: str, timeout_s: float) -> bytes | None:
         # Below the socket's timeout: a wait that ends is not a failure of the connection.
         wait = min(float(timeout_s), 0.9 * self._socket_timeout_s)
+        done = f"{self.prefix}done:{key}"
         try:
-            self._redis.blpop([f"{self.prefix}done:{key}"], timeout=wait)
+            if self._redis.blpop([done], timeout=wait) is not None:
+                self._redis.rpush(done, b"1")  # back for any other process waiting too
         except self._errors as exc:
             self._failures.note(exc)
             return None
@@ -239,6 +253,14 @@ class DatabaseChainStore:
             self._failures.note(exc)
             return True
         return claimed
+
+    def computing(self, key: str) -> bool:
+        try:
+            with self._sessions() as db:
+                return BeliefChainRepository(db).claimed(f"{key}:running", hold_s=CLAIM_S)
+        except SQLAlchemyError as exc:
+            self._failures.note(exc)
+            return False
 
     def wait_result(self, key: str, timeout_s: float) -> bytes | None:
         deadline = time.monotonic() + float(timeout_s)

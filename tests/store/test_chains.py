@@ -275,17 +275,23 @@ def test_a_step_another_process_is_computing_is_waited_for_not_computed_again(
     step = _step(ANSWERS[:4])
     # The first process has claimed the step and is computing it (its worker started the
     # speculation): the other one's speculation leaves it, and its request waits for it.
+    assert there.shared_result(step) is None  # nobody has it or is computing it
     assert first.claim(step.result_key(), session_id=SESSION, n_answers=4)
     assert there.run_ahead(step) is None
     result = here._run(step)  # what the first one computes (not stored yet)
     computed: list[object] = []
-    waiting = threading.Thread(target=lambda: computed.append(there.run(step)))
-    waiting.start()
+    waiting = [
+        threading.Thread(target=lambda: computed.append(there.run(step))),  # in a worker
+        threading.Thread(target=lambda: computed.append(there.shared_result(step))),  # a server
+    ]
+    for thread in waiting:
+        thread.start()
     time.sleep(0.2)
-    assert waiting.is_alive()  # it waits for the first one's result, stored as a claimant does
+    assert all(t.is_alive() for t in waiting)  # they wait for the first one's result, ...
     first.put_result(step.result_key(), session_id=SESSION, n_answers=4, data=result.to_bytes())
-    waiting.join(timeout=30)
-    assert computed == [result] == [HeldBeliefs().run(step)]
+    for thread in waiting:
+        thread.join(timeout=30)
+    assert computed == [result, result] and result == HeldBeliefs().run(step)
     assert there._held.get(SESSION) is None  # the waiting process ran no sampler
     first.close()
     second.close()

@@ -104,3 +104,13 @@ class BeliefChainRepository:
             ).returning(BeliefChainRow.key)
         )
         return stored is not None
+
+    def claimed(self, key: str, *, hold_s: float) -> bool:
+        """Whether a row under ``key`` was stored (claimed) in the last ``hold_s`` seconds."""
+        since = utcnow() - timedelta(seconds=hold_s)
+        found = self.db.scalar(
+            select(BeliefChainRow.key).where(
+                BeliefChainRow.key == key, BeliefChainRow.created_at >= since
+            )
+        )
+        return found is not None
