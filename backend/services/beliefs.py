@@ -492,8 +492,9 @@ class HeldBeliefs:
 # ---------------------------------------------------------------------- worker processes
 class _Tasks:
     """A worker's tasks in the order they run: the urgent ones first, then speculation, each
-    oldest first. Filled by a thread reading the slot's one queue, so the worker blocks until a
-    task comes instead of polling, and a drop takes queued speculation out at once."""
+        oldest first. Filled by a thread reading the slot's one queue, so the worker blocks until a
+        task comes instead of polling, a drop takes queued speculation out at once and a promotion
+    (the answer it was worked out for has come) moves it among the urgent tasks."""
 
     def __init__(self, results: Any) -> None:
         self._results = results
@@ -517,6 +518,13 @@ class _Tasks:
                     for dropped in args:
                         if self._speculative.pop(dropped, None) is not None:
                             self._results.put((dropped, True, None))
+                    continue
+                if kind == "promote":  # speculation asked for now: it goes before the rest
+                    for asked in args:
+                        promoted = self._speculative.pop(asked, None)
+                        if promoted is not None:
+                            self._urgent.append(promoted)
+                    self._ready.notify()
                     continue
                 if urgent:
                     self._urgent.append((task_id, kind, args))
@@ -601,6 +609,12 @@ class _Slot:
         with self._lock:
             return len(self._futures)
 
+    def promote(self, future: Future[Any]) -> None:
+        """Tell the worker that this speculative task, if still queued, is asked for now: it
+        runs before the other queued tasks, as the urgent ones do."""
+        if not future.done():
+            self._tasks.put((0, "promote", [future.task_id], True))  # type: ignore[attr-defined]
+
     def drop(self, futures: Sequence[Future[Any]]) -> None:
         """Tell the worker to skip these queued speculative tasks (their results go unused)."""
         ids = [f.task_id for f in futures if not f.done()]  # type: ignore[attr-defined]
@@ -677,6 +691,9 @@ class BeliefPool:
                 # Answered (or moved on): the other branches will not be asked for.
                 self._speculative.pop(step.session_id, None)
                 slot.drop([f for f in branches.values() if f is not ready])
+        if ready is not None:
+            # Queued behind other sessions' steps and speculation, it would wait for them all.
+            slot.promote(ready)
         if ready is not None and not ready.cancelled():
             result: StepResult | None = ready.result()
             if result is not None:

@@ -309,3 +309,36 @@ def test_a_pair_another_process_works_out_ahead_is_left_to_it(sharing: ChainShar
     finally:
         pool.shutdown()
         other.close()
+
+
+def _note_done(done: list[str], name: str, _future: object) -> None:
+    done.append(name)
+
+
+@pytest.mark.slow
+def test_speculation_whose_answer_came_runs_before_the_rest_of_the_queue() -> None:
+    pool = BeliefPool(1)
+    try:
+        pool.start()
+        slot = pool._slot(SESSION)
+        assert slot is not None
+        others = [  # queued ahead: other sessions' speculation (fewer than a busy worker's)
+            slot.submit("step", (replace(_step(ANSWERS), session_id=f"{n:x}" * 32),),
+                        urgent=False)
+            for n in range(1, BUSY_TASKS)
+        ]  # fmt: skip
+        before, pair = _step(ANSWERS[:3]), (6, 7)
+        select = Selection.of("mutual_information", [a[:2] for a in ANSWERS[:4]], 4)
+        pool.speculate(before, pair, select)
+        done: list[str] = []
+        for k, future in enumerate(others):
+            future.add_done_callback(partial(_note_done, done, f"other {k}"))
+        answered = before.then((6, 7, "a"), select)
+        assert pool.step(answered) == HeldBeliefs().run(answered)  # the speculated branch
+        done.append("answered")
+        for future in others:
+            future.result(timeout=120)
+        # It went before the one queued ahead of it that had not started.
+        assert done.index("answered") < done.index(f"other {len(others) - 1}")
+    finally:
+        pool.shutdown()
