@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import threading
+import time
 import uuid
 from collections.abc import Callable, Iterator
 from dataclasses import replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -207,3 +210,135 @@ def test_a_worker_drops_speculation_another_process_overtook_and_a_busy_one_spec
     finally:
         pool.shutdown()
         other.close()
+
+
+def _at_once(calls: list[Callable[[], object]]) -> list[object]:
+    """Run ``calls`` in threads of their own released together; their results in order."""
+    gate = threading.Barrier(len(calls))
+    out: list[object] = [None] * len(calls)
+
+    def run(k: int) -> None:
+        gate.wait()
+        out[k] = calls[k]()
+
+    threads = [threading.Thread(target=run, args=(k,)) for k in range(len(calls))]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(timeout=60)
+    return out
+
+
+def test_two_simultaneous_writes_of_a_mark_or_state_both_succeed(
+    sharing: ChainSharing, caplog: pytest.LogCaptureFixture
+) -> None:
+    # Two processes writing one key at the same moment (the answered mark of a session whose
+    # answer one takes while the other shows its next pair; one step's state computed by
+    # both): each write is one statement, so neither fails on the other's row.
+    first, second = sharing.open(), sharing.open()
+    assert first is not None and second is not None
+    state = HeldBeliefs().belief(_step(ANSWERS[:2])).chain_bytes()
+    key = _step(ANSWERS[:2]).chain_key()
+    for n in range(2, 12, 2):
+        _at_once([partial(first.mark_answered, SESSION, n),
+                  partial(second.mark_answered, SESSION, n + 1)])  # fmt: skip
+        assert first.answered(SESSION) in (n, n + 1) and second.answered(SESSION) in (n, n + 1)
+        _at_once([partial(store.put, key, session_id=SESSION, n_answers=2, data=state)
+                  for store in (first, second)])  # fmt: skip
+        assert second.get(key) == state
+    assert "unavailable" not in caplog.text  # no write was dropped as a failure
+    first.close()
+    second.close()
+
+
+def test_of_two_processes_claiming_a_step_at_once_exactly_one_computes_it(
+    sharing: ChainSharing,
+) -> None:
+    first, second = sharing.open(), sharing.open()
+    assert first is not None and second is not None
+    for n in range(1, 5):
+        key = _step(ANSWERS[:n]).result_key()
+        claims = _at_once([partial(store.claim, key, session_id=SESSION, n_answers=n)
+                           for store in (first, second)])  # fmt: skip
+        assert claims.count(True) == 1 and claims.count(False) == 1
+        assert not first.claim(key, session_id=SESSION, n_answers=n)  # held until it expires
+    first.close()
+    second.close()
+
+
+def test_a_step_another_process_is_computing_is_waited_for_not_computed_again(
+    sharing: ChainSharing,
+) -> None:
+    first, second = sharing.open(), sharing.open()
+    assert first is not None and second is not None
+    here, there = HeldBeliefs(shared=first), HeldBeliefs(shared=second)
+    step = _step(ANSWERS[:4])
+    # The first process has claimed the step and is computing it (its worker started the
+    # speculation): the other one's speculation leaves it, and its request waits for it.
+    assert there.shared_result(step) is None  # nobody has it or is computing it
+    assert first.claim(step.result_key(), session_id=SESSION, n_answers=4)
+    assert there.run_ahead(step) is None
+    result = here._run(step)  # what the first one computes (not stored yet)
+    computed: list[object] = []
+    waiting = [
+        threading.Thread(target=lambda: computed.append(there.run(step))),  # in a worker
+        threading.Thread(target=lambda: computed.append(there.shared_result(step))),  # a server
+    ]
+    for thread in waiting:
+        thread.start()
+    time.sleep(0.2)
+    assert all(t.is_alive() for t in waiting)  # they wait for the first one's result, ...
+    first.put_result(step.result_key(), session_id=SESSION, n_answers=4, data=result.to_bytes())
+    for thread in waiting:
+        thread.join(timeout=30)
+    assert computed == [result, result] and result == HeldBeliefs().run(step)
+    assert there._held.get(SESSION) is None  # the waiting process ran no sampler
+    first.close()
+    second.close()
+
+
+def test_a_pair_another_process_works_out_ahead_is_left_to_it(sharing: ChainSharing) -> None:
+    other = sharing.open()
+    assert other is not None
+    pool = BeliefPool(0, sharing)  # no workers: only what it knows of the shared store
+    try:
+        assert not pool.is_speculating(SESSION, 3)
+        other.mark_answered(SESSION, 3)  # the process that took the third answer speculates
+        assert pool.is_speculating(SESSION, 3)
+        assert not pool.is_speculating(SESSION, 4) and not pool.is_speculating(SESSION)
+    finally:
+        pool.shutdown()
+        other.close()
+
+
+def _note_done(done: list[str], name: str, _future: object) -> None:
+    done.append(name)
+
+
+@pytest.mark.slow
+def test_speculation_whose_answer_came_runs_before_the_rest_of_the_queue() -> None:
+    pool = BeliefPool(1)
+    try:
+        pool.start()
+        slot = pool._slot(SESSION)
+        assert slot is not None
+        others = [  # queued ahead: other sessions' speculation (fewer than a busy worker's)
+            slot.submit("step", (replace(_step(ANSWERS), session_id=f"{n:x}" * 32),),
+                        urgent=False)
+            for n in range(1, BUSY_TASKS)
+        ]  # fmt: skip
+        before, pair = _step(ANSWERS[:3]), (6, 7)
+        select = Selection.of("mutual_information", [a[:2] for a in ANSWERS[:4]], 4)
+        pool.speculate(before, pair, select)
+        done: list[str] = []
+        for k, future in enumerate(others):
+            future.add_done_callback(partial(_note_done, done, f"other {k}"))
+        answered = before.then((6, 7, "a"), select)
+        assert pool.step(answered) == HeldBeliefs().run(answered)  # the speculated branch
+        done.append("answered")
+        for future in others:
+            future.result(timeout=120)
+        # It went before the one queued ahead of it that had not started.
+        assert done.index("answered") < done.index(f"other {len(others) - 1}")
+    finally:
+        pool.shutdown()
