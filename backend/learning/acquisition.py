@@ -370,6 +370,11 @@ def ambiguity(utilities: NDArray[np.float64], deltas: NDArray[np.float64]) -> ND
     return out
 
 
+_FULL_PAIRS = 800
+"""easy_information: up to this many pairs, every score is computed without the bound's pass
+(which costs about as much as computing them when few pairs are left to rule out)."""
+
+
 def easy_information(
     utilities: NDArray[np.float64],
     delta: float,
@@ -396,8 +401,9 @@ def easy_information(
     easy = amb <= EASY_MAX_AMBIGUITY
     wanted = easy if best_of is None else easy & ~np.asarray(best_of[0], bool)
     n = 0 if best_of is None else int(best_of[1])
-    if best_of is None or int(wanted.sum()) < n:
-        # Every score, or too few clear pairs left: the n best include ambiguous ones.
+    if best_of is None or int(wanted.sum()) < n or amb.size <= _FULL_PAIRS:
+        # Every score, or too few clear pairs left: the n best include ambiguous ones, or
+        # too few pairs for the bound's pass to pay for itself (a session's 15 candidates).
         score = mutual_information(u, delta) * clear
     else:
         base = _PairSums(u, delta, entropies=False, bound=True)

@@ -129,7 +129,7 @@ def test_information_bound_is_above_mutual_information(delta: float, seed: int) 
 @pytest.mark.parametrize("seed", range(6))
 def test_easy_information_of_the_best_pairs_equals_the_plain_scores(n: int, seed: int) -> None:
     rng = np.random.default_rng(seed)
-    m, k = int(rng.choice([260, 600])), int(rng.choice([12, 40]))
+    m, k = int(rng.choice([260, 600])), int(rng.choice([12, 60]))  # the plain path, the bound's
     u = rng.normal(0.0, 1.0, (m, 3)) @ rng.uniform(0.0, 6.0, (3, k))  # few directions, many ties
     delta = float(rng.choice([0.0, 0.4, 1.0]))
     deltas = rng.uniform(0.2, 1.0, m)
