@@ -330,11 +330,10 @@ class _Posterior:
             n = owner.size
             if n == 0:
                 continue
-            # Every (answer, chain) its own column: the relative model reads one answer per
-            # column of a single row, the thesis model one per row of a single column.
-            shape = (1, n * c) if self.relative else (n * c, 1)
-            flat = margins.reshape(shape)
-            empty = np.zeros((0, n * c) if self.relative else (n * c, 0))
+            # Every (answer, chain) its own row of a single column, as the thesis model reads
+            # one answer per row (the relative model has its own path above).
+            flat = margins.reshape(n * c, 1)
+            empty = np.zeros((n * c, 0))
             lb = lb_t[owner].reshape(-1)
             ld = None if ld_t is None else ld_t[owner].reshape(-1)
             sx, sy = (flat, empty) if strict else (empty, flat)

@@ -492,8 +492,8 @@ class HeldBeliefs:
 # ---------------------------------------------------------------------- worker processes
 class _Tasks:
     """A worker's tasks in the order they run: the urgent ones first, then speculation, each
-        oldest first. Filled by a thread reading the slot's one queue, so the worker blocks until a
-        task comes instead of polling, a drop takes queued speculation out at once and a promotion
+    oldest first. Filled by a thread reading the slot's one queue, so the worker blocks until a
+    task comes instead of polling, a drop takes queued speculation out at once and a promotion
     (the answer it was worked out for has come) moves it among the urgent tasks."""
 
     def __init__(self, results: Any) -> None:
