@@ -8,7 +8,9 @@ import numpy as np
 from numpy.typing import NDArray
 from sqlalchemy.orm import Session
 
+from backend.services.errors import NotFoundError
 from backend.services.runtime import runtime_of
+from backend.services.sessions.state import missing
 from backend.store.models import CandidateRow
 from backend.store.repositories import SessionRepository
 
@@ -38,10 +40,19 @@ class SessionCandidates:
 
 
 def session_candidates(db: Session, session_id: str) -> SessionCandidates:
-    """The candidates of a session (read once, then kept in memory)."""
-    return runtime_of(db).candidates.get_or_make(
-        session_id, lambda: SessionCandidates.of_rows(SessionRepository(db).candidates(session_id))
-    )
+    """The candidates of a session (read once, then kept in memory).
+
+    Raises :class:`NotFoundError` when it has none: every session is made with its
+    candidates, so the session is unknown or was deleted (e.g. while a request read it).
+    """
+
+    def read() -> SessionCandidates:
+        rows = SessionRepository(db).candidates(session_id)
+        if not rows:
+            raise NotFoundError(missing(session_id))
+        return SessionCandidates.of_rows(rows)
+
+    return runtime_of(db).candidates.get_or_make(session_id, read)
 
 
 def keep_candidates(db: Session, session_id: str) -> None:

@@ -38,13 +38,7 @@ from backend.learning.user_model import Choice
 from backend.planning import Mode
 from backend.planning.features import FeatureKind, feature_names, features_matrix
 from backend.services import passability, scenes
-from backend.services.errors import (
-    ConflictError,
-    NotFoundError,
-    SessionBusyError,
-    SessionCompleteError,
-    found,
-)
+from backend.services.errors import ConflictError, SessionBusyError, SessionCompleteError, found
 from backend.services.runtime import runtime_of
 from backend.services.sessions import belief
 from backend.services.sessions.candidates import keep_candidates, session_candidates
@@ -337,11 +331,7 @@ def current_query(db: Session, session_id: str) -> QueryView:
         if state.open_query is None or state.open_query.id != q.id:
             state = SessionState.load(db, session_id)
         belief.speculate_open(db, state, q)
-    cands = session_candidates(db, session_id)
-    if max(q.a_index, q.b_index) >= len(cands.ids):
-        # Deleted since the pair was shown: its candidates went with it.
-        raise NotFoundError(missing(session_id))
-    return QueryView.of(q, cands)
+    return QueryView.of(q, session_candidates(db, session_id))
 
 
 def _add_missing_query(db: Session, session_id: str) -> QueryRow:
