@@ -82,7 +82,7 @@ from __future__ import annotations
 import hashlib
 import io
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -641,6 +641,8 @@ class SamplingBelief:
         features: ArrayLike,
         answers: Sequence[Answer | tuple[int, int, str]],
         times: Sequence[float | None] | None = None,
+        *,
+        pause: Callable[[], None] | None = None,
     ) -> SamplingBelief:
         """The belief after ``answers`` (all of them, oldest first) on candidates ``features``.
 
@@ -653,6 +655,10 @@ class SamplingBelief:
         times
             Seconds each answer took (None where unknown); used as evidence
             only by a belief with ``response_time=True``.
+        pause
+            Called before each of the sampler's iterations: it may wait (work that
+            matters more runs meanwhile; the result is the same) or raise to give
+            the update up (``self`` is unchanged either way).
 
         Returns
         -------
@@ -696,16 +702,23 @@ class SamplingBelief:
         elif same_features and start == len(self._answers):
             out._state = self._state  # nothing new to learn: the current samples stand
         else:
-            out._state = out._full_state(rows, new, start)
+            out._state = out._full_state(rows, new, start, pause)
         for n in range(start + 1, len(new) + 1):
             if new[n - 1].choice != "skip":
-                out._state = out._sample(out._state, out.evidence(rows, new[:n], out._times), n)
+                ev = out.evidence(rows, new[:n], out._times)
+                out._state = out._sample(out._state, ev, n, pause)
             out._history.append(_light(out._state))
         out._answers = list(new)
         out._samples = None
         return out
 
-    def _full_state(self, rows: NDArray[np.float64], answers: list[Answer], n: int) -> _ChainState:
+    def _full_state(
+        self,
+        rows: NDArray[np.float64],
+        answers: list[Answer],
+        n: int,
+        pause: Callable[[], None] | None = None,
+    ) -> _ChainState:
         """The state after ``answers[:n]`` with its samples, from the (light) history."""
         # Skips leave the state as it was: redo the last informative step, unless a state
         # with its samples is held on the way (the prior, or one given by from_chain).
@@ -719,7 +732,7 @@ class SamplingBelief:
             q -= 1
         prev = self._history[q - 1]
         assert prev is not None  # the states after the one from_chain gave are all known
-        return self._sample(prev, self.evidence(rows, answers[:q], self._times), q)
+        return self._sample(prev, self.evidence(rows, answers[:q], self._times), q, pause)
 
     def _copy(self) -> SamplingBelief:
         out = object.__new__(SamplingBelief)
@@ -1096,7 +1109,9 @@ class SamplingBelief:
         radial, direction = self.radial(v)
         return radial + self._loglik(direction, log_beta, ev, log_delta)
 
-    def _sample_joint(self, prev: _ChainState, ev: Evidence, n: int) -> _ChainState:
+    def _sample_joint(
+        self, prev: _ChainState, ev: Evidence, n: int, pause: Callable[[], None] | None = None
+    ) -> _ChainState:
         """The relative model's sampler: costs, rationality and margin move together.
 
         One proposal per iteration in the joint space (the ensemble's covariance
@@ -1140,6 +1155,8 @@ class SamplingBelief:
         draws_ld = None if prev.log_delta is None else np.empty((s, c))
         acc = rec_acc = rec_total = 0
         for t in range(self.burn_in + s * self.thin):
+            if pause is not None:
+                pause()
             prop = v + sigma * (rng.standard_normal(v.shape) @ shape.T)
             ll_prop = target(prop)
             accept = np.log(rng.random(c)) < ll_prop - ll
@@ -1178,9 +1195,12 @@ class SamplingBelief:
             draws_log_delta=draws_ld,
         )
 
-    def _sample(self, prev: _ChainState, ev: Evidence, n: int) -> _ChainState:
+    def _sample(
+        self, prev: _ChainState, ev: Evidence, n: int, pause: Callable[[], None] | None = None
+    ) -> _ChainState:
+        """The chains after one more answer's sampler run from ``prev`` (see :meth:`update`)."""
         if self.relative:
-            return self._sample_joint(prev, ev, n)
+            return self._sample_joint(prev, ev, n, pause)
         rng = np.random.default_rng([self.seed, n])
         z = prev.z.copy()
         log_beta = prev.log_beta.copy()
@@ -1201,6 +1221,8 @@ class SamplingBelief:
         rec_acc = rec_total = 0
         scalars = self.infer_beta or log_delta is not None
         for t in range(n_iter):
+            if pause is not None:
+                pause()
             prop = z + sigma * (rng.standard_normal((c, r)) @ shape.T)
             radial_p, dir_p = self.radial(prop)
             x_p, y_p = self.margins(dir_p, ev)

@@ -20,7 +20,11 @@ then finds its result ready instead of waiting for the sampler. A request's own
 step always goes before speculative ones. Because the belief is deterministic,
 a speculative result is exactly what the step would have computed. Speculation
 takes spare time only: a busy worker (:data:`BUSY_TASKS`) works out a new
-pair's skip alone, not its sides. Results are shared with the chain states, so
+pair's skip alone, not its sides; and speculation gives way to the steps asked
+for as it runs: it stops (and goes back to the queue) when one comes to its own
+worker, and waits while another worker computes one, so that an answer's step
+has the machine's cores rather than sharing them with work that may never be
+used. Results are shared with the chain states, so
 that a process taking an answer another process worked out ahead reads its
 next pair too; and each session's number of stored answers, so that a worker
 drops speculation on a query another process has had answered meanwhile, and a
@@ -40,8 +44,9 @@ import hashlib
 import json
 import multiprocessing
 import threading
+import time
 from collections import deque
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Future
 from dataclasses import dataclass, field
 from typing import Any
@@ -68,6 +73,20 @@ asked for; under load the answer's own step runs when it comes."""
 WAIT_S = 1.5
 """Longest a step asked for waits for another process computing it (then it is computed here
 too): a sampler run takes tens of milliseconds, a few hundred on a loaded machine."""
+
+YIELD_WAIT_S = 0.5
+"""Longest a speculative step waits at once, between two of its sampler's iterations, while
+another worker computes a step asked for (a step takes tens of milliseconds; a longer wait
+would only mean the count of steps asked for is wrong)."""
+
+YIELD_POLL_S = 0.002
+"""How often a waiting speculative step looks whether it may go on."""
+
+
+class Yielded(Exception):
+    """A speculative step stopped for a step asked for (it goes back to its queue), or
+    because nobody will ask for it any more."""
+
 
 Answer = tuple[int, int, str]
 """(A's candidate index, B's candidate index, choice), as the belief takes an answer."""
@@ -373,8 +392,9 @@ class HeldBeliefs:
         except ValueError:
             return None  # made by other code or settings: the answers decide, replay them
 
-    def belief(self, step: BeliefStep) -> SamplingBelief:
-        """The belief after the step's answers: held, shared, or updated from the nearest."""
+    def belief(self, step: BeliefStep, pause: Callable[[], None] | None = None) -> SamplingBelief:
+        """The belief after the step's answers: held, shared, or updated from the nearest
+        (``pause``: see :meth:`SamplingBelief.update`)."""
         answers = step.answers
         n = len(answers)
         base, known = self._nearest(step.session_id, answers)
@@ -395,7 +415,7 @@ class HeldBeliefs:
         if known == n == base.n_answers:
             belief = base
         else:
-            belief = base.update(step.features, answers, _times(step, n))
+            belief = base.update(step.features, answers, _times(step, n), pause=pause)
         if self.shared is not None and n > 0 and belief is not base and answers[-1][2] != "skip":
             self.shared.put(
                 step.chain_key(),
@@ -424,10 +444,15 @@ class HeldBeliefs:
         assert result is not None  # only speculation is left to another process
         return result
 
-    def run_ahead(self, step: BeliefStep) -> StepResult | None:
+    def run_ahead(
+        self, step: BeliefStep, pause: Callable[[], None] | None = None
+    ) -> StepResult | None:
         """:meth:`run` for speculation: None when another process is computing the step (its
-        result will be shared; computing it here too would only take the machine's time)."""
-        return self._shared_run(step, speculative=True)
+        result will be shared; computing it here too would only take the machine's time).
+        ``pause`` is called between the sampler's iterations; when it raises, the claim on
+        the step is given up (another process asking for it computes it) and the exception
+        goes on."""
+        return self._shared_run(step, speculative=True, pause=pause)
 
     def shared_result(self, step: BeliefStep) -> StepResult | None:
         """The step's result as another process stored it, waiting (at most :data:`WAIT_S`)
@@ -442,14 +467,17 @@ class HeldBeliefs:
             data = self.shared.wait_result(key, WAIT_S)
         return None if data is None else StepResult.from_bytes(data)
 
-    def _shared_run(self, step: BeliefStep, *, speculative: bool) -> StepResult | None:
+    def _shared_run(
+        self, step: BeliefStep, *, speculative: bool, pause: Callable[[], None] | None = None
+    ) -> StepResult | None:
         shared = self.shared if step.select is not None else None
+        claimed = False
         if shared is not None:
             key = step.result_key()
             data = shared.get_result(key)
-            if data is None and not shared.claim(
-                key, session_id=step.session_id, n_answers=len(step.answers)
-            ):
+            if data is None:
+                claimed = shared.claim(key, session_id=step.session_id, n_answers=len(step.answers))
+            if data is None and not claimed:
                 if speculative:
                     return None
                 data = shared.wait_result(key, WAIT_S)
@@ -458,7 +486,12 @@ class HeldBeliefs:
                 # result is this one's, the belief is deterministic. The chains are fetched
                 # when a later step needs them.
                 return StepResult.from_bytes(data)
-        result = self._run(step)
+        try:
+            result = self._run(step, pause)
+        except BaseException:
+            if shared is not None and claimed:
+                shared.release(step.result_key())
+            raise
         if shared is not None:
             shared.put_result(
                 step.result_key(),
@@ -468,8 +501,8 @@ class HeldBeliefs:
             )
         return result
 
-    def _run(self, step: BeliefStep) -> StepResult:
-        belief = self.belief(step)
+    def _run(self, step: BeliefStep, pause: Callable[[], None] | None = None) -> StepResult:
+        belief = self.belief(step, pause)
         self._held.get_or_make(step.session_id, lambda: LruCache(self.branches)).put(
             step.answers, belief
         )
@@ -494,7 +527,11 @@ class _Tasks:
     """A worker's tasks in the order they run: the urgent ones first, then speculation, each
     oldest first. Filled by a thread reading the slot's one queue, so the worker blocks until a
     task comes instead of polling, a drop takes queued speculation out at once and a promotion
-    (the answer it was worked out for has come) moves it among the urgent tasks."""
+    (the answer it was worked out for has come) moves it among the urgent tasks.
+
+    The speculative task running is followed too: a drop of it, or an urgent task coming,
+    is seen by :meth:`may_go_on` between its sampler's iterations; a promotion lets it
+    run on to the end."""
 
     def __init__(self, results: Any) -> None:
         self._results = results
@@ -503,6 +540,10 @@ class _Tasks:
         """By task id, in the order they came (dicts keep it)."""
         self._ready = threading.Condition()
         self._stopped = False
+        self._running: int | None = None
+        """The speculative task running now (None: none, or an urgent one)."""
+        self._running_dropped = False
+        self._running_asked = False
 
     def feed(self, incoming: Any) -> None:
         """Move the tasks sent on ``incoming`` here until the stop (None) comes."""
@@ -518,12 +559,16 @@ class _Tasks:
                     for dropped in args:
                         if self._speculative.pop(dropped, None) is not None:
                             self._results.put((dropped, True, None))
+                        elif dropped == self._running:
+                            self._running_dropped = True
                     continue
                 if kind == "promote":  # speculation asked for now: it goes before the rest
                     for asked in args:
                         promoted = self._speculative.pop(asked, None)
                         if promoted is not None:
                             self._urgent.append(promoted)
+                        elif asked == self._running:
+                            self._running_asked = True
                     self._ready.notify()
                     continue
                 if urgent:
@@ -539,13 +584,63 @@ class _Tasks:
                 self._ready.wait()
             if self._stopped:
                 return None
+            self._running_dropped = self._running_asked = False
             if self._urgent:
+                self._running = None
                 return self._urgent.popleft(), False
             task_id = next(iter(self._speculative))
+            self._running = task_id
             return self._speculative.pop(task_id), True
 
+    def may_go_on(self) -> bool:
+        """For the speculative task running: True to go on now; False to wait (another
+        worker computes a step asked for, see :func:`_yielding`). Raises :class:`Yielded`
+        when it was dropped, or an urgent task waits here (it goes back to the queue)."""
+        with self._ready:
+            if self._running_asked:
+                return True
+            if self._running_dropped or self._urgent or self._stopped:
+                raise Yielded
+        return True
 
-def _slot_main(incoming: Any, results: Any, sharing: ChainSharing) -> None:
+    def requeue(self, task: tuple[int, str, tuple[Any, ...]]) -> None:
+        """Put a speculative task that yielded back first in line (or answer it with None when
+        it was dropped while it ran)."""
+        with self._ready:
+            if self._running_dropped:
+                self._results.put((task[0], True, None))
+            else:
+                self._speculative = {task[0]: task, **self._speculative}
+                self._ready.notify()
+            self._running = None
+
+    def asked_for(self) -> bool:
+        """Whether the speculative task running has been promoted (its answer came)."""
+        with self._ready:
+            return self._running_asked
+
+
+def _yielding(tasks: _Tasks, urgent: Any) -> Callable[[], None]:
+    """The ``pause`` of a speculative step in a worker: it stops for an urgent task of its
+    own worker or a drop (:meth:`_Tasks.may_go_on`), and while ``urgent`` (the count of
+    steps asked for in every worker of the server) says another worker computes one, it
+    waits, at most :data:`YIELD_WAIT_S` at a time, so that step has the cores."""
+
+    def pause() -> None:
+        tasks.may_go_on()
+        if urgent.value <= 0 or tasks.asked_for():
+            return
+        deadline = time.monotonic() + YIELD_WAIT_S
+        while urgent.value > 0 and time.monotonic() < deadline:
+            time.sleep(YIELD_POLL_S)
+            tasks.may_go_on()
+            if tasks.asked_for():
+                return
+
+    return pause
+
+
+def _slot_main(incoming: Any, results: Any, sharing: ChainSharing, urgent: Any) -> None:
     """A worker process: take the next task, the urgent ones first, and send back its result."""
     # The learning code is loaded with this module, before any task; the shared store's
     # client (Redis, or an engine) is this process's own.
@@ -553,6 +648,7 @@ def _slot_main(incoming: Any, results: Any, sharing: ChainSharing) -> None:
     beliefs = HeldBeliefs(shared=sharing.open())
     tasks = _Tasks(results)
     threading.Thread(target=tasks.feed, args=(incoming,), name="tasks", daemon=True).start()
+    pause = _yielding(tasks, urgent)
     results.put((0, True, "ready"))
     while True:
         got = tasks.next()
@@ -564,27 +660,34 @@ def _slot_main(incoming: Any, results: Any, sharing: ChainSharing) -> None:
             results.put((task_id, True, None))
             continue
         try:
-            if kind == "step":
-                run = beliefs.run_ahead if speculative else beliefs.run
-                results.put((task_id, True, run(*args)))
+            if kind == "step" and speculative:
+                results.put((task_id, True, beliefs.run_ahead(args[0], pause=pause)))
+            elif kind == "step":
+                results.put((task_id, True, beliefs.run(*args)))
             else:
                 beliefs.forget(*args)
                 results.put((task_id, True, None))
+        except Yielded:
+            tasks.requeue((task_id, kind, args))
         except Exception as exc:  # the caller re-raises it
             results.put((task_id, False, exc))
 
 
 class _Slot:
-    """One worker process, its tasks (urgent or speculative) sent on one queue."""
+    """One worker process, its tasks (urgent or speculative) sent on one queue; ``urgent``
+    counts the tasks asked for (urgent or promoted) that have not come back, in every slot of
+    the server, for speculation elsewhere to give way to them."""
 
-    def __init__(self, ctx: Any, sharing: ChainSharing) -> None:
+    def __init__(self, ctx: Any, sharing: ChainSharing, urgent: Any) -> None:
         self._tasks, self._results = ctx.Queue(), ctx.Queue()
         self._futures: dict[int, Future[Any]] = {}
+        self._urgent_ids: set[int] = set()
+        self._urgent = urgent
         self._lock = threading.Lock()
         self._next = 1
         self.process = ctx.Process(
             target=_slot_main,
-            args=(self._tasks, self._results, sharing),
+            args=(self._tasks, self._results, sharing, urgent),
             daemon=True,
         )
         self.process.start()
@@ -601,8 +704,29 @@ class _Slot:
             self._next += 1
             self._futures[task_id] = future
         future.task_id = task_id  # type: ignore[attr-defined]  # for drop()
+        if urgent:
+            self._count_urgent(task_id)
         self._tasks.put((task_id, kind, args, urgent))
         return future
+
+    def _count_urgent(self, task_id: int) -> None:
+        with self._lock:
+            if task_id in self._urgent_ids or task_id not in self._futures:
+                return
+            self._urgent_ids.add(task_id)
+        with self._urgent.get_lock():
+            self._urgent.value += 1
+
+    def _uncount(self, task_ids: Iterable[int]) -> None:
+        n = 0
+        with self._lock:
+            for task_id in task_ids:
+                if task_id in self._urgent_ids:
+                    self._urgent_ids.discard(task_id)
+                    n += 1
+        if n:
+            with self._urgent.get_lock():
+                self._urgent.value -= n
 
     def pending(self) -> int:
         """Tasks sent to the worker whose result has not come back."""
@@ -613,6 +737,7 @@ class _Slot:
         """Tell the worker that this speculative task, if still queued, is asked for now: it
         runs before the other queued tasks, as the urgent ones do."""
         if not future.done():
+            self._count_urgent(future.task_id)  # type: ignore[attr-defined]
             self._tasks.put((0, "promote", [future.task_id], True))  # type: ignore[attr-defined]
 
     def drop(self, futures: Sequence[Future[Any]]) -> None:
@@ -628,6 +753,7 @@ class _Slot:
                 return
             with self._lock:
                 future = self._futures.pop(task_id, None)
+            self._uncount([task_id])
             if future is not None:
                 if ok:
                     future.set_result(value)
@@ -640,6 +766,9 @@ class _Slot:
         if self.process.is_alive():
             self.process.kill()
         self._results.put((None, True, None))
+        with self._lock:
+            ids = list(self._urgent_ids)
+        self._uncount(ids)
         with self._lock:
             for future in self._futures.values():
                 future.cancel()
@@ -655,6 +784,7 @@ class BeliefPool:
         self.sharing = sharing or ChainSharing()
         self._local = HeldBeliefs(shared=self.sharing.open())
         self._slots: list[_Slot] = []
+        self._urgent: Any = None
         self._lock = threading.Lock()
         self._speculative: dict[str, dict[Any, Future[Any]]] = {}
         self._spec_lock = threading.Lock()
@@ -665,7 +795,8 @@ class BeliefPool:
             if self._slots or self.workers == 0:
                 return
             ctx = multiprocessing.get_context("spawn")
-            self._slots = [_Slot(ctx, self.sharing) for _ in range(self.workers)]
+            self._urgent = ctx.Value("i", 0)
+            self._slots = [_Slot(ctx, self.sharing, self._urgent) for _ in range(self.workers)]
 
     def _slot(self, session_id: str) -> _Slot | None:
         if self.workers == 0:

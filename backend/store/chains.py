@@ -52,6 +52,10 @@ was killed) keeps no other from computing it for longer."""
 POLL_S = 0.01
 """How often the database is asked for a result being waited for (Redis is waited on)."""
 
+CLAIM_CHECK_POLLS = 5
+"""Every this many polls, a wait in the database also looks whether the step is still claimed:
+a claim given up (:meth:`ChainStore.release`) ends the wait."""
+
 
 class ChainStore(Protocol):
     """Chain states by key: a miss is None, whatever the reason."""
@@ -78,13 +82,19 @@ class ChainStore(Protocol):
         :data:`CLAIM_S` seconds. An unreachable store says True: compute it."""
         ...
 
+    def release(self, key: str) -> None:
+        """Give up this process's claim on the step under ``key`` (it stopped computing it,
+        to compute something more urgent): another process asking for it computes it."""
+        ...
+
     def computing(self, key: str) -> bool:
         """Whether a process has claimed the step whose result goes under ``key`` (and is
         computing it) in the last :data:`CLAIM_S` seconds."""
         ...
 
     def wait_result(self, key: str, timeout_s: float) -> bytes | None:
-        """The step result under ``key``, waiting up to ``timeout_s`` for it to be stored."""
+        """The step result under ``key``, waiting up to ``timeout_s`` for it to be stored (or
+        for the claim on it to be given up: then None)."""
         ...
 
     def answered(self, session_id: str) -> int | None:
@@ -173,6 +183,17 @@ class RedisChainStore:
             self._failures.note(exc)
             return True
 
+    def release(self, key: str) -> None:
+        done = f"{self.prefix}done:{key}"
+        try:
+            pipe = self._redis.pipeline(transaction=False)
+            pipe.delete(f"{self.prefix}running:{key}")
+            pipe.rpush(done, b"1")  # a process waiting for the result stops waiting
+            pipe.expire(done, CLAIM_S)
+            pipe.execute()
+        except self._errors as exc:
+            self._failures.note(exc)
+
     def computing(self, key: str) -> bool:
         try:
             return bool(self._redis.exists(f"{self.prefix}running:{key}"))
@@ -254,6 +275,14 @@ class DatabaseChainStore:
             return True
         return claimed
 
+    def release(self, key: str) -> None:
+        try:
+            with self._sessions() as db:
+                BeliefChainRepository(db).delete(f"{key}:running")
+                db.commit()
+        except SQLAlchemyError as exc:
+            self._failures.note(exc)
+
     def computing(self, key: str) -> bool:
         try:
             with self._sessions() as db:
@@ -264,10 +293,14 @@ class DatabaseChainStore:
 
     def wait_result(self, key: str, timeout_s: float) -> bytes | None:
         deadline = time.monotonic() + float(timeout_s)
+        polls = 0
         while True:
             data = self.get_result(key)
             if data is not None or time.monotonic() >= deadline:
                 return data
+            polls += 1
+            if polls % CLAIM_CHECK_POLLS == 0 and not self.computing(key):
+                return self.get_result(key)  # given up (released) or stored meanwhile
             time.sleep(POLL_S)
 
     def answered(self, session_id: str) -> int | None:

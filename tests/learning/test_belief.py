@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -203,3 +205,41 @@ def test_a_symmetric_belief_still_reports_a_unit_axis() -> None:
         b = SamplingBelief(2, seed=seed, n_samples=40).update(phi, [(0, 1, "equal")])
         assert np.linalg.norm(b.mean) == pytest.approx(1.0)
         assert abs(abs(b.mean[0]) - np.sqrt(0.5)) < 1e-9
+
+
+@pytest.mark.parametrize("relative", [False, True])
+def test_a_sampler_run_may_wait_or_be_given_up_and_the_belief_is_the_same(relative: bool) -> None:
+    """Speculation gives way to urgent work through ``pause``: waiting changes nothing, and
+    an update given up leaves the belief it started from as it was."""
+    phi = np.array([[1.0, 0.2, 0.1], [0.1, 1.0, 0.3], [0.4, 0.3, 1.0], [0.6, 0.6, 0.2]])
+    answers = [(0, 1, "a"), (2, 1, "b"), (0, 3, "equal")]
+    start = SamplingBelief(3, seed=2, n_samples=200, relative=relative, delta=0.2).update(
+        phi, answers[:1]
+    )
+    calls: list[int] = []
+
+    def slow() -> None:
+        calls.append(1)
+        if len(calls) % 20 == 0:
+            time.sleep(0.001)
+
+    waited = start.update(phi, answers, pause=slow)
+    plain = start.update(phi, answers)
+    # One call per sampler iteration of each of the two answers' runs.
+    assert len(calls) == 2 * (start.burn_in + start.draws_per_chain * start.thin)
+    assert np.array_equal(waited.samples, plain.samples)
+
+    class GiveUp(Exception):
+        pass
+
+    def give_up() -> None:
+        calls.append(1)
+        if len(calls) > 5:
+            raise GiveUp
+
+    calls.clear()
+    before = start.samples.copy()
+    with pytest.raises(GiveUp):
+        start.update(phi, answers, pause=give_up)
+    assert start.n_answers == 1 and np.array_equal(start.samples, before)
+    assert np.array_equal(start.update(phi, answers).samples, plain.samples)

@@ -16,7 +16,14 @@ import redis
 
 from backend.learning import LearnerConfig
 from backend.services import metrics
-from backend.services.beliefs import BUSY_TASKS, BeliefPool, BeliefStep, HeldBeliefs, Selection
+from backend.services.beliefs import (
+    BUSY_TASKS,
+    BeliefPool,
+    BeliefStep,
+    HeldBeliefs,
+    Selection,
+    Yielded,
+)
 from backend.store import make_engine, make_session_factory, upgrade_database
 from backend.store.chains import ChainSharing, ChainStore, RedisChainStore
 from backend.store.models import LabelSession, SceneRow
@@ -295,6 +302,38 @@ def test_a_step_another_process_is_computing_is_waited_for_not_computed_again(
     assert there._held.get(SESSION) is None  # the waiting process ran no sampler
     first.close()
     second.close()
+
+
+def test_a_step_given_up_is_no_longer_claimed_and_a_waiting_process_computes_it(
+    sharing: ChainSharing,
+) -> None:
+    """Speculation that gives way to a step asked for gives up its claim: a process waiting
+    for its result stops waiting and computes the step itself."""
+    here_store, there_store = sharing.open(), sharing.open()
+    assert here_store is not None and there_store is not None
+    here, there = HeldBeliefs(shared=here_store), HeldBeliefs(shared=there_store)
+    step = _step(ANSWERS[:2])
+    waited: list[object] = []
+    waiter = threading.Thread(target=lambda: waited.append(there.shared_result(step)))
+    calls: list[int] = []
+
+    def give_way() -> None:
+        calls.append(1)
+        if len(calls) == 1:  # the step is claimed here now: the other process waits for it
+            waiter.start()
+            time.sleep(0.3)
+            assert waiter.is_alive()
+        else:
+            raise Yielded
+
+    with pytest.raises(Yielded):
+        here.run_ahead(step, pause=give_way)
+    assert not here_store.computing(step.result_key())
+    waiter.join(timeout=1.2)  # not the 1.5 s a claim held to its end would make it wait
+    assert not waiter.is_alive() and waited == [None]
+    assert there.run(step) == HeldBeliefs().run(step)  # so it computes the step itself
+    here_store.close()
+    there_store.close()
 
 
 def test_a_pair_another_process_works_out_ahead_is_left_to_it(sharing: ChainSharing) -> None:

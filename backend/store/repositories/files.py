@@ -105,6 +105,10 @@ class BeliefChainRepository:
         )
         return stored is not None
 
+    def delete(self, key: str) -> None:
+        """Forget the row under ``key``, if any (not committed)."""
+        self.db.execute(delete(BeliefChainRow).where(BeliefChainRow.key == key))
+
     def claimed(self, key: str, *, hold_s: float) -> bool:
         """Whether a row under ``key`` was stored (claimed) in the last ``hold_s`` seconds."""
         since = utcnow() - timedelta(seconds=hold_s)

@@ -1,0 +1,116 @@
+"""Speculation takes spare time only: it gives way, as it runs, to the steps asked for."""
+
+from __future__ import annotations
+
+import multiprocessing
+import queue
+import threading
+import time
+from functools import partial
+
+import numpy as np
+import pytest
+
+from backend.services.beliefs import (
+    YIELD_WAIT_S,
+    BeliefPool,
+    BeliefStep,
+    HeldBeliefs,
+    Selection,
+    Yielded,
+    _Tasks,
+    _yielding,
+)
+
+GROUPS = ("tree", "water", "road", "sand")
+FEATURES = np.random.default_rng(5).dirichlet(np.ones(4), size=8)
+PAIRS = [(i, j) for i in range(8) for j in range(i + 1, 8)]
+CHOICES = ("a", "b", "equal")
+
+
+def _step(session: str, n: int) -> BeliefStep:
+    answers = tuple((i, j, CHOICES[k % 3]) for k, (i, j) in enumerate(PAIRS[:n]))
+    return BeliefStep(
+        session_id=session, features=FEATURES, answers=answers, seed=3, group_names=GROUPS,
+        select=Selection.of("mutual_information", [a[:2] for a in answers], n),
+    )  # fmt: skip
+
+
+LONG = _step("a" * 32, 26)
+"""A step nothing is held for: the worker replays 26 answers, a sampler run each."""
+
+SHORT = _step("b" * 32, 1)
+
+
+def _note(done: list[str], name: str, _future: object) -> None:
+    done.append(name)
+
+
+@pytest.mark.slow
+def test_a_step_asked_for_goes_before_the_speculation_running_which_then_resumes() -> None:
+    pool = BeliefPool(1)
+    try:
+        pool.start()
+        slot = pool._slot(LONG.session_id)
+        assert slot is not None and slot is pool._slot(SHORT.session_id)
+        done: list[str] = []
+        ahead = slot.submit("step", (LONG,), urgent=False)
+        ahead.add_done_callback(partial(_note, done, "speculation"))
+        time.sleep(0.5)  # the replay runs now: a second or more
+        asked = slot.submit("step", (SHORT,), urgent=True)
+        asked.add_done_callback(partial(_note, done, "asked"))
+        assert asked.result(timeout=120) == HeldBeliefs().run(SHORT)
+        # The speculation gave way, went back to the queue and ran again to the same result.
+        assert ahead.result(timeout=120) == HeldBeliefs().run(LONG)
+        assert done == ["asked", "speculation"]
+    finally:
+        pool.shutdown()
+
+
+@pytest.mark.slow
+def test_speculation_dropped_while_it_runs_stops_there() -> None:
+    pool = BeliefPool(1)
+    try:
+        pool.start()
+        slot = pool._slot(LONG.session_id)
+        assert slot is not None
+        ahead = slot.submit("step", (LONG,), urgent=False)
+        time.sleep(0.5)
+        slot.drop([ahead])  # answered otherwise: nobody will ask for it
+        assert ahead.result(timeout=120) is None
+    finally:
+        pool.shutdown()
+
+
+def test_speculation_waits_while_another_worker_computes_a_step_asked_for() -> None:
+    tasks = _Tasks(queue.Queue())
+    urgent = multiprocessing.get_context("spawn").Value("i", 1)
+    pause = _yielding(tasks, urgent)
+    threading.Timer(0.2, lambda: setattr(urgent, "value", 0)).start()
+    t0 = time.monotonic()
+    pause()  # waits for the other worker's step
+    assert 0.15 <= time.monotonic() - t0 < 10 * YIELD_WAIT_S
+    pause()  # nothing asked for any more: on at once
+
+    # A step asked for in its own worker: the speculation stops, to run again later.
+    tasks._urgent.append((7, "step", ()))
+    with pytest.raises(Yielded):
+        pause()
+
+
+def test_speculation_whose_answer_came_runs_on_even_while_other_steps_are_asked_for() -> None:
+    incoming: queue.Queue[object] = queue.Queue()
+    tasks = _Tasks(queue.Queue())
+    threading.Thread(target=tasks.feed, args=(incoming,), daemon=True).start()
+    incoming.put((4, "step", (), False))
+    got = tasks.next()
+    assert got is not None and got[1]  # the speculative task 4 runs
+    incoming.put((0, "promote", [4], True))  # its answer came
+    deadline = time.monotonic() + 30
+    while not tasks.asked_for() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    urgent = multiprocessing.get_context("spawn").Value("i", 3)  # itself among them
+    t0 = time.monotonic()
+    _yielding(tasks, urgent)()
+    assert time.monotonic() - t0 < YIELD_WAIT_S  # it did not wait for itself
+    incoming.put(None)
