@@ -64,11 +64,11 @@ SPECULATED = ("a", "b", "skip")
 """The answers worked out ahead: the two sides, and skip (no sampler run, only the next pair).
 "About equal" is rarer; it is computed when it comes."""
 
-BUSY_TASKS = len(SPECULATED)
-"""A worker with this many tasks queued or running (another pair's speculation, say) is busy:
-the sides of a new pair are not worked out ahead there (a sampler run each, one of which at
-most is used), only its skip. Speculation takes spare time, never the time of the steps
-asked for; under load the answer's own step runs when it comes."""
+BUSY_TASKS = 8 * len(SPECULATED)
+"""A worker with this many tasks queued or running (eight pairs' speculation, a second or so of
+sampler runs) is busy: the sides of a new pair are not worked out ahead there (they would not
+be reached before the answer comes), only its skip. Below that, speculation costs the steps
+asked for nothing: it gives way to them as it runs (:func:`_yielding`)."""
 
 WAIT_S = 1.5
 """Longest a step asked for waits for another process computing it (then it is computed here
@@ -445,14 +445,20 @@ class HeldBeliefs:
         return result
 
     def run_ahead(
-        self, step: BeliefStep, pause: Callable[[], None] | None = None
+        self,
+        step: BeliefStep,
+        pause: Callable[[], None] | None = None,
+        stop: Callable[[], None] | None = None,
     ) -> StepResult | None:
         """:meth:`run` for speculation: None when another process is computing the step (its
         result will be shared; computing it here too would only take the machine's time).
-        ``pause`` is called between the sampler's iterations; when it raises, the claim on
-        the step is given up (another process asking for it computes it) and the exception
-        goes on."""
-        return self._shared_run(step, speculative=True, pause=pause)
+
+        ``pause`` (it may wait, or raise) is called before the step is claimed, and between
+        the sampler's iterations when nothing is shared; ``stop`` (it may raise, never wait)
+        between the iterations of a claimed step: another process may be waiting for its
+        result. When either raises, the claim is given up (a process asking for the step
+        computes it) and the exception goes on."""
+        return self._shared_run(step, speculative=True, pause=pause, stop=stop)
 
     def shared_result(self, step: BeliefStep) -> StepResult | None:
         """The step's result as another process stored it, waiting (at most :data:`WAIT_S`)
@@ -468,15 +474,24 @@ class HeldBeliefs:
         return None if data is None else StepResult.from_bytes(data)
 
     def _shared_run(
-        self, step: BeliefStep, *, speculative: bool, pause: Callable[[], None] | None = None
+        self,
+        step: BeliefStep,
+        *,
+        speculative: bool,
+        pause: Callable[[], None] | None = None,
+        stop: Callable[[], None] | None = None,
     ) -> StepResult | None:
         shared = self.shared if step.select is not None else None
         claimed = False
         if shared is not None:
             key = step.result_key()
             data = shared.get_result(key)
+            if data is None and pause is not None:
+                pause()
+                data = shared.get_result(key)  # another process may have computed it meanwhile
             if data is None:
                 claimed = shared.claim(key, session_id=step.session_id, n_answers=len(step.answers))
+                pause = stop
             if data is None and not claimed:
                 if speculative:
                     return None
@@ -592,16 +607,14 @@ class _Tasks:
             self._running = task_id
             return self._speculative.pop(task_id), True
 
-    def may_go_on(self) -> bool:
-        """For the speculative task running: True to go on now; False to wait (another
-        worker computes a step asked for, see :func:`_yielding`). Raises :class:`Yielded`
-        when it was dropped, or an urgent task waits here (it goes back to the queue)."""
+    def may_go_on(self) -> None:
+        """For the speculative task running: raises :class:`Yielded` when it was dropped, or
+        (unless its answer has come) an urgent task waits here: it goes back to the queue."""
         with self._ready:
-            if self._running_asked:
-                return True
-            if self._running_dropped or self._urgent or self._stopped:
+            if self._running_dropped or self._stopped:
                 raise Yielded
-        return True
+            if self._urgent and not self._running_asked:
+                raise Yielded
 
     def requeue(self, task: tuple[int, str, tuple[Any, ...]]) -> None:
         """Put a speculative task that yielded back first in line (or answer it with None when
@@ -622,9 +635,10 @@ class _Tasks:
 
 def _yielding(tasks: _Tasks, urgent: Any) -> Callable[[], None]:
     """The ``pause`` of a speculative step in a worker: it stops for an urgent task of its
-    own worker or a drop (:meth:`_Tasks.may_go_on`), and while ``urgent`` (the count of
-    steps asked for in every worker of the server) says another worker computes one, it
-    waits, at most :data:`YIELD_WAIT_S` at a time, so that step has the cores."""
+    own worker or a drop (:meth:`_Tasks.may_go_on`, also the step's ``stop`` once it is
+    claimed), and while ``urgent`` (the count of steps asked for in every worker of the
+    server) says another worker computes one, it waits, at most :data:`YIELD_WAIT_S` at a
+    time, so that step has the cores."""
 
     def pause() -> None:
         tasks.may_go_on()
@@ -661,7 +675,8 @@ def _slot_main(incoming: Any, results: Any, sharing: ChainSharing, urgent: Any) 
             continue
         try:
             if kind == "step" and speculative:
-                results.put((task_id, True, beliefs.run_ahead(args[0], pause=pause)))
+                ahead = beliefs.run_ahead(args[0], pause=pause, stop=tasks.may_go_on)
+                results.put((task_id, True, ahead))
             elif kind == "step":
                 results.put((task_id, True, beliefs.run(*args)))
             else:

@@ -327,7 +327,7 @@ def test_a_step_given_up_is_no_longer_claimed_and_a_waiting_process_computes_it(
             raise Yielded
 
     with pytest.raises(Yielded):
-        here.run_ahead(step, pause=give_way)
+        here.run_ahead(step, stop=give_way)
     assert not here_store.computing(step.result_key())
     waiter.join(timeout=1.2)  # not the 1.5 s a claim held to its end would make it wait
     assert not waiter.is_alive() and waited == [None]
@@ -381,3 +381,24 @@ def test_speculation_whose_answer_came_runs_before_the_rest_of_the_queue() -> No
         assert done.index("answered") < done.index(f"other {len(others) - 1}")
     finally:
         pool.shutdown()
+
+
+def test_speculation_waits_before_it_claims_a_step_and_never_once_it_holds_the_claim(
+    sharing: ChainSharing,
+) -> None:
+    """While it waits, no process would wait for it: the claim comes after the wait."""
+    store = sharing.open()
+    assert store is not None
+    here = HeldBeliefs(shared=store)
+    step = _step(ANSWERS[:2])
+    seen: list[tuple[str, bool]] = []
+    key = step.result_key()
+    result = here.run_ahead(
+        step,
+        pause=lambda: seen.append(("pause", store.computing(key))),
+        stop=lambda: seen.append(("stop", store.computing(key))),
+    )
+    assert result == HeldBeliefs().run(step)
+    assert seen[0] == ("pause", False) and {w for w, _ in seen[1:]} == {"stop"}
+    assert all(claimed for _, claimed in seen[1:])
+    store.close()
