@@ -82,6 +82,11 @@ would only mean the count of steps asked for is wrong)."""
 YIELD_POLL_S = 0.002
 """How often a waiting speculative step looks whether it may go on."""
 
+MAX_YIELDS = 3
+"""A speculative step stopped this many times for steps asked for is given up (its answer's
+step is computed when it comes): each stop throws its sampler's work so far away, and a
+worker that busy has no spare time to speculate in."""
+
 
 class Yielded(Exception):
     """A speculative step stopped for a step asked for (it goes back to its queue), or
@@ -559,6 +564,9 @@ class _Tasks:
         """The speculative task running now (None: none, or an urgent one)."""
         self._running_dropped = False
         self._running_asked = False
+        self._yields: dict[int, int] = {}
+        """How many times each queued speculative task has stopped for an urgent one."""
+        self._running_yields = 0
 
     def feed(self, incoming: Any) -> None:
         """Move the tasks sent on ``incoming`` here until the stop (None) comes."""
@@ -572,6 +580,7 @@ class _Tasks:
                 task_id, kind, args, urgent = item
                 if kind == "drop":  # speculation nobody will ask for any more
                     for dropped in args:
+                        self._yields.pop(dropped, None)
                         if self._speculative.pop(dropped, None) is not None:
                             self._results.put((dropped, True, None))
                         elif dropped == self._running:
@@ -605,6 +614,7 @@ class _Tasks:
                 return self._urgent.popleft(), False
             task_id = next(iter(self._speculative))
             self._running = task_id
+            self._running_yields = self._yields.pop(task_id, 0)
             return self._speculative.pop(task_id), True
 
     def may_go_on(self) -> None:
@@ -618,11 +628,13 @@ class _Tasks:
 
     def requeue(self, task: tuple[int, str, tuple[Any, ...]]) -> None:
         """Put a speculative task that yielded back first in line (or answer it with None when
-        it was dropped while it ran)."""
+        it was dropped while it ran, or has yielded :data:`MAX_YIELDS` times)."""
         with self._ready:
-            if self._running_dropped:
+            yields = self._running_yields + 1
+            if self._running_dropped or yields >= MAX_YIELDS:
                 self._results.put((task[0], True, None))
             else:
+                self._yields[task[0]] = yields
                 self._speculative = {task[0]: task, **self._speculative}
                 self._ready.notify()
             self._running = None

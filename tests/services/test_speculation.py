@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from backend.services.beliefs import (
+    MAX_YIELDS,
     YIELD_WAIT_S,
     BeliefPool,
     BeliefStep,
@@ -114,3 +115,20 @@ def test_speculation_whose_answer_came_runs_on_even_while_other_steps_are_asked_
     _yielding(tasks, urgent)()
     assert time.monotonic() - t0 < YIELD_WAIT_S  # it did not wait for itself
     incoming.put(None)
+
+
+def test_speculation_stopped_again_and_again_is_given_up() -> None:
+    results: queue.Queue[tuple[int, bool, object]] = queue.Queue()
+    tasks = _Tasks(results)
+    tasks._speculative[9] = (9, "step", ())
+    for _ in range(MAX_YIELDS):
+        got = tasks.next()
+        assert got is not None and got[0][0] == 9 and got[1]
+        tasks._urgent.append((10, "step", ()))  # a step asked for comes
+        with pytest.raises(Yielded):
+            tasks.may_go_on()
+        tasks.requeue(got[0])
+        assert tasks.next() == ((10, "step", ()), False)  # the urgent one first
+    # Its answer's step will be computed when it comes: speculation gave it up.
+    assert results.get(timeout=5) == (9, True, None)
+    assert not tasks._speculative and not tasks._yields
