@@ -627,11 +627,15 @@ class _Tasks:
                 raise Yielded
 
     def requeue(self, task: tuple[int, str, tuple[Any, ...]]) -> None:
-        """Put a speculative task that yielded back first in line (or answer it with None when
-        it was dropped while it ran, or has yielded :data:`MAX_YIELDS` times)."""
+        """Put a speculative task that yielded back first in line (among the urgent ones when
+        its answer came meanwhile; answered with None when it was dropped while it ran, or
+        has yielded :data:`MAX_YIELDS` times)."""
         with self._ready:
             yields = self._running_yields + 1
-            if self._running_dropped or yields >= MAX_YIELDS:
+            if self._running_asked:  # its answer came as it stopped: it is urgent now
+                self._urgent.append(task)
+                self._ready.notify()
+            elif self._running_dropped or yields >= MAX_YIELDS:
                 self._results.put((task[0], True, None))
             else:
                 self._yields[task[0]] = yields

@@ -132,3 +132,27 @@ def test_speculation_stopped_again_and_again_is_given_up() -> None:
     # Its answer's step will be computed when it comes: speculation gave it up.
     assert results.get(timeout=5) == (9, True, None)
     assert not tasks._speculative and not tasks._yields
+
+
+def test_speculation_whose_answer_comes_as_it_stops_runs_next_as_asked_for() -> None:
+    incoming: queue.Queue[object] = queue.Queue()
+    tasks = _Tasks(queue.Queue())
+    threading.Thread(target=tasks.feed, args=(incoming,), daemon=True).start()
+    incoming.put((4, "step", (), False))
+    incoming.put((5, "step", (), False))
+    got = tasks.next()
+    assert got is not None and got[0][0] == 4
+    tasks._urgent.append((6, "step", ()))  # a step asked for: task 4 stops ...
+    with pytest.raises(Yielded):
+        tasks.may_go_on()
+    incoming.put((0, "promote", [4], True))  # ... and its own answer comes just then
+    deadline = time.monotonic() + 30
+    while not tasks.asked_for() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    tasks.requeue(got[0])
+    assert [tasks.next(), tasks.next(), tasks.next()] == [
+        ((6, "step", ()), False),
+        ((4, "step", ()), False),  # asked for now, before the rest of the speculation
+        ((5, "step", ()), True),
+    ]
+    incoming.put(None)
