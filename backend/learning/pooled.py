@@ -59,6 +59,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 from scipy.special import gammaln
@@ -84,6 +85,87 @@ _ADAPT_EVERY = 10
 _MAX_STAGES = 40
 """Most powers of the likelihood in the annealed start (the last goes straight to 1)."""
 _SHRINKAGE = 0.1
+
+
+_EXACT_ONE = -38.0
+"""Below this exponent ``exp(t) < 2**-54``, so ``1.0 + exp(t)`` rounds to exactly 1.0: the
+compiled rows skip the exponential (the same numbers)."""
+
+
+@numba.njit(cache=True, nogil=True)
+def _strict_rows(
+    x: NDArray[np.float64],
+    owner: NDArray[np.intp],
+    beta: NDArray[np.float64],
+    m: NDArray[np.float64],
+    sharp: NDArray[np.float64],
+    lapse: float,
+    weak: bool,
+    out: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled
+    """The relative model's log-probability of each strict answer (row) at each chain
+    (column) into ``out`` (n, C): :meth:`SamplingBelief.strict_log_p` with a lapse in (0, 1),
+    its operations in its order, one pass instead of a dozen (the pooled sampler's most
+    frequent work). Row ``k`` reads its annotator ``owner[k]``'s row of the (J, C)
+    ``beta``, ``m`` and ``sharp``.
+
+    The exponentials and logarithms are most of the time; those whose result is known
+    to the last bit are skipped: ``1 + exp(t)`` is exactly 1 below :data:`_EXACT_ONE`,
+    and where ``t = -beta x`` is above ``hi`` the choice's probability is below half a
+    unit in the last place of the lapse's floor ``lapse / 2``, so that the sum is the
+    floor itself."""
+    keep = 1.0 - lapse
+    floor = 0.5 * lapse
+    # keep e^-hi < floor 2^-54 / e, a margin of e for the rounding of 1 / (1 + e^t)
+    hi = math.log(keep / floor) + 54.0 * math.log(2.0) + 1.0
+    log_floor = math.log(floor)
+    n, c = x.shape
+    for k in range(n):
+        j = owner[k]
+        for i in range(c):
+            xv = x[k, i]
+            t = -(beta[j, i] * xv)
+            if t > 700.0:  # np.minimum's clip, NaN kept
+                t = 700.0
+            e = 0.0
+            if weak:
+                e = sharp[j, i] * (m[j, i] - abs(xv))
+                if e > 700.0:
+                    e = 700.0
+            if t > hi and e == e:
+                out[k, i] = log_floor
+                continue
+            p = 1.0 if t < _EXACT_ONE else 1.0 / (math.exp(t) + 1.0)
+            if weak and not e < _EXACT_ONE:
+                p = p / (math.exp(e) + 1.0)
+            p = p * keep
+            p = p + floor
+            out[k, i] = math.log(p)
+
+
+@numba.njit(cache=True, nogil=True)
+def _equal_rows(
+    y: NDArray[np.float64],
+    owner: NDArray[np.intp],
+    m: NDArray[np.float64],
+    sharp: NDArray[np.float64],
+    lapse_log: float,
+    out: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled
+    """The relative model's log-probability of each "equal" answer (row) at each chain
+    into ``out`` (n, C): :meth:`SamplingBelief.equal_log_p`'s ``log_sigmoid(sharp (m -
+    |y|))`` (as :func:`~backend.learning.user_model.log_sigmoid` computes it) plus
+    ``lapse_log``, the lapse's factor (0.0 adds nothing: no lapse)."""
+    n, c = y.shape
+    for k in range(n):
+        j = owner[k]
+        for i in range(c):
+            z = sharp[j, i] * (m[j, i] - abs(y[k, i]))
+            lo = z if z < 0.0 or z != z else 0.0  # np.minimum(z, 0.0), NaN kept
+            v = lo - math.log1p(math.exp(-abs(z)))
+            if lapse_log != 0.0:
+                v = v + lapse_log
+            out[k, i] = v
 
 
 @dataclass(frozen=True)
@@ -246,7 +328,7 @@ class _Posterior:
         b = self.belief
         self.basis: NDArray[np.float64] = b.basis
         self.relative = b.relative
-        self._scratch: dict[tuple[int, int, bool], NDArray[np.float64]] = {}
+        self._scratch: dict[tuple[int, ...], NDArray[np.float64]] = {}
         self.infer_beta = infer_beta
         self.beta_sd = CAREFUL_LOG_BETA_SD if careful_prior else LOG_BETA_PRIOR_SD
         self.infer_delta = b.infer_delta
@@ -362,6 +444,26 @@ class _Posterior:
             None if log_delta is None else np.ascontiguousarray(log_delta.T),
         )
         out = np.zeros((self.n_annotators, c))
+        if b.lapse > 0:
+            # The compiled rows (the same numbers): each annotator's scales read in place.
+            full_m = np.full(beta.shape, m) if np.ndim(m) == 0 else m
+            full_s = np.full(beta.shape, sharp) if np.ndim(sharp) == 0 else sharp
+            for margins, owner, summer, strict in (
+                (x, self.strict_owner, self.strict_sum, True),
+                (y, self.equal_owner, self.equal_sum, False),
+            ):
+                n = owner.size
+                if n == 0:
+                    continue
+                ll = self._scratch.get((n, c, strict))
+                if ll is None:
+                    ll = self._scratch[(n, c, strict)] = np.empty((n, c))
+                if strict:
+                    _strict_rows(margins, owner, beta, full_m, full_s, b.lapse, b.user.weak, ll)
+                else:
+                    _equal_rows(margins, owner, full_m, full_s, b.equal_lapse_log, ll)
+                out += summer.T @ ll
+            return out.T
         for margins, owner, summer, strict in (
             (x, self.strict_owner, self.strict_sum, True),
             (y, self.equal_owner, self.equal_sum, False),
@@ -369,9 +471,9 @@ class _Posterior:
             n = owner.size
             if n == 0:
                 continue
-            buf = self._scratch.get((n, c, strict))
+            buf = self._scratch.get((n, c, strict, 5))
             if buf is None:
-                buf = self._scratch[(n, c, strict)] = np.empty((5, n, c))
+                buf = self._scratch[(n, c, strict, 5)] = np.empty((5, n, c))
             rows_m = m if np.ndim(m) == 0 else np.take(m, owner, axis=0, out=buf[1])
             rows_s = sharp if np.ndim(sharp) == 0 else np.take(sharp, owner, axis=0, out=buf[2])
             if strict:
