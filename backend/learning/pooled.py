@@ -88,8 +88,7 @@ _SHRINKAGE = 0.1
 
 
 _EXACT_ONE = -38.0
-"""Below this exponent ``exp(t) < 2**-54``, so ``1.0 + exp(t)`` rounds to exactly 1.0: the
-compiled rows skip the exponential (the same numbers)."""
+"""Below this exponent ``exp(e) < 2**-54``, so ``exp(e) + 1.0`` rounds to exactly 1.0."""
 
 
 @numba.njit(cache=True, nogil=True)
@@ -105,42 +104,47 @@ def _strict_rows(
 ) -> None:  # pragma: no cover - compiled
     """The relative model's log-probability of each strict answer (row) at each chain
     (column) into ``out`` (n, C): :meth:`SamplingBelief.strict_log_p` with a lapse in (0, 1),
-    its operations in its order, one pass instead of a dozen (the pooled sampler's most
-    frequent work). Row ``k`` reads its annotator ``owner[k]``'s row of the (J, C)
-    ``beta``, ``m`` and ``sharp``.
+    its operations in its order (the pooled sampler's most frequent work). Row ``k``
+    reads its annotator ``owner[k]``'s row of the (J, C) ``beta``, ``m`` and ``sharp``.
 
-    The exponentials and logarithms are most of the time; those whose result is known
-    to the last bit are skipped: ``1 + exp(t)`` is exactly 1 below :data:`_EXACT_ONE`,
-    and where ``t = -beta x`` is above ``hi`` the choice's probability is below half a
-    unit in the last place of the lapse's floor ``lapse / 2``, so that the sum is the
-    floor itself."""
+    The exponentials and the logarithm are most of the time: each row goes through
+    them in loops of their own (independent calls, as numpy's passes make them, but on
+    one row in cache and without the dozen passes over the whole array), and the
+    "equal" factor's exponential is left out where it cannot move the result: below
+    :data:`_EXACT_ONE`, ``exp(e) + 1.0`` is 1.0 to the last bit (gathered first, so the
+    loop of calls has no branch to mispredict)."""
     keep = 1.0 - lapse
     floor = 0.5 * lapse
-    # keep e^-hi < floor 2^-54 / e, a margin of e for the rounding of 1 / (1 + e^t)
-    hi = math.log(keep / floor) + 54.0 * math.log(2.0) + 1.0
-    log_floor = math.log(floor)
     n, c = x.shape
+    t = np.empty(c)
+    e = np.zeros(c)  # without the "equal" factor, p / (0.0 + 1.0) is p itself
+    live = np.empty(c, np.intp)
     for k in range(n):
         j = owner[k]
         for i in range(c):
-            xv = x[k, i]
-            t = -(beta[j, i] * xv)
-            if t > 700.0:  # np.minimum's clip, NaN kept
-                t = 700.0
-            e = 0.0
+            v = -(beta[j, i] * x[k, i])
+            t[i] = 700.0 if v > 700.0 else v  # np.minimum's clip, NaN kept
             if weak:
-                e = sharp[j, i] * (m[j, i] - abs(xv))
-                if e > 700.0:
-                    e = 700.0
-            if t > hi and e == e:
-                out[k, i] = log_floor
-                continue
-            p = 1.0 if t < _EXACT_ONE else 1.0 / (math.exp(t) + 1.0)
-            if weak and not e < _EXACT_ONE:
-                p = p / (math.exp(e) + 1.0)
+                v = sharp[j, i] * (m[j, i] - abs(x[k, i]))
+                e[i] = 700.0 if v > 700.0 else v
+        for i in range(c):
+            t[i] = math.exp(t[i])
+        if weak:
+            q = 0
+            for i in range(c):
+                live[q] = i
+                q += 0 if e[i] < _EXACT_ONE else 1
+            for i in range(c):
+                e[i] = 0.0 if e[i] < _EXACT_ONE else e[i]
+            for u in range(q):
+                e[live[u]] = math.exp(e[live[u]])
+        for i in range(c):
+            p = 1.0 / (t[i] + 1.0)
+            p = p / (e[i] + 1.0)
             p = p * keep
-            p = p + floor
-            out[k, i] = math.log(p)
+            out[k, i] = p + floor
+        for i in range(c):
+            out[k, i] = math.log(out[k, i])
 
 
 @numba.njit(cache=True, nogil=True)
@@ -388,6 +392,8 @@ class _Posterior:
             x, y = self.belief.margins(np.ascontiguousarray(direction[:, g]), ev)
             xs.append(x if self.relative else x.T)
             ys.append(y if self.relative else y.T)
+        if self.relative and len(xs) == 1:
+            return xs[0], ys[0]  # already (n, C) arrays of their own: no copy
         return np.concatenate(xs), np.concatenate(ys)
 
     def per_annotator(
@@ -627,8 +633,10 @@ class _Chains:
         self.v = np.where(accept[:, :, None], prop, self.v)
         self.radial = np.where(accept, radial_p, self.radial)
         self.ll = np.where(accept[:, post.group_of], ll_p, self.ll)
-        self.x = np.where(accept.T[post.strict_group], x_p, self.x)
-        self.y = np.where(accept.T[post.equal_group], y_p, self.y)
+        # In place, the new margins where the chain moved (one mask row for a pool).
+        taken = accept.T[:1] if g_n == 1 else accept.T[post.strict_group]
+        np.copyto(self.x, x_p, where=taken)
+        np.copyto(self.y, y_p, where=taken if g_n == 1 else accept.T[post.equal_group])
         self.acc_w += accept.sum(axis=0)
         self.moves += 1
         if not (post.infer_beta or self.log_delta is not None):
