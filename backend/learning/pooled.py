@@ -91,7 +91,7 @@ _EXACT_ONE = -38.0
 """Below this exponent ``exp(e) < 2**-54``, so ``exp(e) + 1.0`` rounds to exactly 1.0."""
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _strict_rows(
     x: NDArray[np.float64],
     owner: NDArray[np.intp],
@@ -147,7 +147,7 @@ def _strict_rows(
             out[k, i] = math.log(out[k, i])
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _equal_rows(
     y: NDArray[np.float64],
     owner: NDArray[np.intp],
