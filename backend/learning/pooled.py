@@ -65,6 +65,7 @@ from numpy.typing import NDArray
 from scipy.special import gammaln
 
 from backend.learning.belief import (
+    _MIN_COST,
     LOG_BETA_PRIOR_SD,
     LOG_DELTA_PRIOR_SD,
     TARGET_ACCEPTANCE,
@@ -145,6 +146,23 @@ def _strict_rows(
             out[k, i] = p + floor
         for i in range(c):
             out[k, i] = math.log(out[k, i])
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _differences(
+    log_cost: NDArray[np.float64],
+    plus: NDArray[np.intp],
+    minus: NDArray[np.intp],
+    out: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled
+    """``out[k] = log_cost[plus[k]] - log_cost[minus[k]]`` (rows of (n, C)), without the
+    two gathered temporaries."""
+    n, c = out.shape
+    for k in range(n):
+        a = plus[k]
+        b = minus[k]
+        for i in range(c):
+            out[k, i] = log_cost[a, i] - log_cost[b, i]
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -356,6 +374,19 @@ class _Posterior:
                 strict_owner += [j for a in got if a.choice != "equal"]
                 equal_owner += [j for a in got if a.choice == "equal"]
             self.evidence.append(b.evidence(rows, answers))
+        if self.relative:
+            # Every group's named candidates stacked, and each answer's rows in that stack:
+            # the margins of all groups gathered in one pass (see margins).
+            sizes = [ev.rows.shape[0] for ev in self.evidence if ev.rows is not None]
+            base = np.concatenate([[0], np.cumsum(sizes)]).astype(np.intp)
+            self._n_named = int(base[-1])
+            stack = lambda key: np.concatenate(  # noqa: E731
+                [getattr(ev, key) + base[g] for g, ev in enumerate(self.evidence)]
+                or [np.zeros(0, np.intp)]
+            ).astype(np.intp)
+            self._lose, self._win = stack("lose"), stack("win")
+            self._eq_j, self._eq_i = stack("eq_j"), stack("eq_i")
+            self._named = base
         self.strict_owner = np.array(strict_owner, np.intp)
         self.equal_owner = np.array(equal_owner, np.intp)
         self.strict_group = self.group_of[self.strict_owner]
@@ -386,14 +417,32 @@ class _Posterior:
         return prior.reshape(c, g), direction.reshape(c, g, r)
 
     def margins(self, direction: NDArray[np.float64]) -> tuple[Any, Any]:
-        """(n_strict, C) and (n_equal, C) margins of every answer at each chain's direction."""
+        """(n_strict, C) and (n_equal, C) margins of every answer at each chain's direction.
+
+        For the relative model: :meth:`SamplingBelief.margins`' numbers, each group's
+        log costs stacked and every answer's difference gathered in one pass, into
+        buffers kept from call to call (valid until the next call)."""
+        if self.relative:
+            c = direction.shape[0]
+            buf = self._scratch.get((c, -1))
+            if buf is None:
+                n_s, n_e = self._lose.size, self._eq_j.size
+                buf = self._scratch[(c, -1)] = np.empty((self._n_named + n_s + n_e, c))
+            log_cost = buf[: self._n_named]
+            x = buf[self._n_named : self._n_named + self._lose.size]
+            y = buf[self._n_named + self._lose.size :]
+            for g, ev in enumerate(self.evidence):
+                z = np.ascontiguousarray(direction[:, g])
+                part = log_cost[self._named[g] : self._named[g + 1]]
+                np.log(np.maximum(-(ev.rows @ z.T), _MIN_COST, out=part), out=part)
+            _differences(log_cost, self._lose, self._win, x)
+            _differences(log_cost, self._eq_j, self._eq_i, y)
+            return x, y
         xs, ys = [], []
         for g, ev in enumerate(self.evidence):
             x, y = self.belief.margins(np.ascontiguousarray(direction[:, g]), ev)
             xs.append(x if self.relative else x.T)
             ys.append(y if self.relative else y.T)
-        if self.relative and len(xs) == 1:
-            return xs[0], ys[0]  # already (n, C) arrays of their own: no copy
         return np.concatenate(xs), np.concatenate(ys)
 
     def per_annotator(
@@ -566,7 +615,8 @@ class _Chains:
         self.log_careful = math.log(PRIOR_CAREFUL)
         self.log_random = math.log1p(-PRIOR_CAREFUL) + post.null
         self.radial, direction = post.radial(self.v)
-        self.x, self.y = post.margins(direction)
+        x, y = post.margins(direction)
+        self.x, self.y = x.copy(), y.copy()  # the state's own (margins' buffers are reused)
         self.ll = post.per_annotator(self.x, self.y, self.log_beta, self.log_delta)
         self.prior_s = post.scalar_prior(self.log_beta, self.log_delta)
         self.sigma = np.full(g_n, 0.5)
