@@ -377,7 +377,8 @@ class _Posterior:
         if self.relative:
             # Every group's named candidates stacked, and each answer's rows in that stack:
             # the margins of all groups gathered in one pass (see margins).
-            sizes = [ev.rows.shape[0] for ev in self.evidence if ev.rows is not None]
+            self._rows = [ev.rows for ev in self.evidence if ev.rows is not None]
+            sizes = [rows_g.shape[0] for rows_g in self._rows]
             base = np.concatenate([[0], np.cumsum(sizes)]).astype(np.intp)
             self._n_named = int(base[-1])
             stack = lambda key: np.concatenate(  # noqa: E731
@@ -431,10 +432,10 @@ class _Posterior:
             log_cost = buf[: self._n_named]
             x = buf[self._n_named : self._n_named + self._lose.size]
             y = buf[self._n_named + self._lose.size :]
-            for g, ev in enumerate(self.evidence):
+            for g, rows_g in enumerate(self._rows):
                 z = np.ascontiguousarray(direction[:, g])
                 part = log_cost[self._named[g] : self._named[g + 1]]
-                np.log(np.maximum(-(ev.rows @ z.T), _MIN_COST, out=part), out=part)
+                np.log(np.maximum(-(rows_g @ z.T), _MIN_COST, out=part), out=part)
             _differences(log_cost, self._lose, self._win, x)
             _differences(log_cost, self._eq_j, self._eq_i, y)
             return x, y
