@@ -626,6 +626,14 @@ class _Chains:
         self.acc_w = np.zeros(g_n)
         self.acc_s = np.zeros(j_n)
         self.moves = 0
+        self._combined: tuple[float, NDArray[np.float64]] | None = None
+
+    def combined(self) -> NDArray[np.float64]:
+        """:meth:`combine` of the state's :attr:`ll`, kept while the chains and :attr:`mix`
+        stay (each step updates it where it moved the chains: combine is elementwise)."""
+        if self._combined is None or self._combined[0] != self.mix:
+            self._combined = (self.mix, self.combine(self.ll))
+        return self._combined[1]
 
     def combine(self, ll: NDArray[np.float64]) -> NDArray[np.float64]:
         """(C, J) each annotator's likelihood with their class summed out, bridged from
@@ -644,7 +652,7 @@ class _Chains:
 
     def group_loglik(self) -> NDArray[np.float64]:
         """(C, G) each weight group's log-likelihood at each chain."""
-        return self.combine(self.ll) @ self.post.member
+        return self.combined() @ self.post.member
 
     def careful(self) -> NDArray[np.float64]:
         """(C, J) the probability that each annotator is careful, given each chain's state."""
@@ -667,6 +675,7 @@ class _Chains:
             self.log_delta = take(self.log_delta, by_annotator, axis=0)
         self.x = take(self.x, idx.T[post.strict_group], axis=1)
         self.y = take(self.y, idx.T[post.equal_group], axis=1)
+        self._combined = None
 
     def step(self, tau: float) -> None:
         """One Metropolis-within-Gibbs iteration at likelihood power ``tau``."""
@@ -678,12 +687,17 @@ class _Chains:
         radial_p, dir_p = post.radial(prop)
         x_p, y_p = post.margins(dir_p)
         ll_p = post.per_annotator(x_p, y_p, self.log_beta, self.log_delta)
-        cur = self.radial + tau * self.group_loglik()
-        new = radial_p + tau * (self.combine(ll_p) @ post.member)
+        combined = self.combined()
+        cur = self.radial + tau * (combined @ post.member)
+        combined_p = self.combine(ll_p)
+        new = radial_p + tau * (combined_p @ post.member)
         accept = np.log(rng.random((c, g_n))) < new - cur
         self.v = np.where(accept[:, :, None], prop, self.v)
         self.radial = np.where(accept, radial_p, self.radial)
-        self.ll = np.where(accept[:, post.group_of], ll_p, self.ll)
+        by_annotator = accept[:, post.group_of]
+        self.ll = np.where(by_annotator, ll_p, self.ll)
+        combined = np.where(by_annotator, combined_p, combined)
+        self._combined = (self.mix, combined)
         # In place, the new margins where the chain moved (one mask row for a pool).
         taken = accept.T[:1] if g_n == 1 else accept.T[post.strict_group]
         np.copyto(self.x, x_p, where=taken)
@@ -701,8 +715,10 @@ class _Chains:
             ld_p = self.log_delta + self.sigma_s * rng.standard_normal((c, j_n))
         ll_s = post.per_annotator(self.x, self.y, lb_p, ld_p)
         prior_p = post.scalar_prior(lb_p, ld_p)
-        gain = tau * (self.combine(ll_s) - self.combine(self.ll)) + prior_p - self.prior_s
+        combined_s = self.combine(ll_s)
+        gain = tau * (combined_s - combined) + prior_p - self.prior_s
         ok = np.log(rng.random((c, j_n))) < gain
+        self._combined = (self.mix, np.where(ok, combined_s, combined))
         self.log_beta = np.where(ok, lb_p, self.log_beta)
         if self.log_delta is not None and ld_p is not None:
             self.log_delta = np.where(ok, ld_p, self.log_delta)
