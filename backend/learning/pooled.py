@@ -65,6 +65,7 @@ from numpy.typing import NDArray
 from scipy.special import gammaln
 
 from backend.learning.belief import (
+    _EQUAL_SHARPNESS,
     _MIN_COST,
     LOG_BETA_PRIOR_SD,
     LOG_DELTA_PRIOR_SD,
@@ -149,6 +150,44 @@ def _strict_rows(
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
+def _scales(
+    log_beta: NDArray[np.float64],
+    log_delta: NDArray[np.float64],
+    infer_delta: bool,
+    delta: float,
+    weak: bool,
+    beta: NDArray[np.float64],
+    m: NDArray[np.float64],
+    sharp: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled
+    """:meth:`SamplingBelief.relative_scales` of (C, J) log rationalities and margins (the
+    margin ``delta`` where it is not inferred) into (J, C) ``beta``, ``m`` and ``sharp``."""
+    c, j_n = log_beta.shape
+    for j in range(j_n):
+        for i in range(c):
+            beta[j, i] = math.exp(log_beta[i, j])
+            mm = math.exp(log_delta[i, j]) if infer_delta else delta
+            m[j, i] = mm
+            sharp[j, i] = _EQUAL_SHARPNESS / mm if weak else 0.0
+
+
+def _same_libm() -> bool:
+    """Whether numpy's exponential and logarithms are the C library's, as the compiled
+    loops' are (numpy's own vector versions, on some processors, differ in the last bit:
+    there the numpy path keeps the numbers)."""
+    v = np.linspace(-40.0, 5.0, 1999)
+    p = np.linspace(1e-3, 1.0, 1999)
+    return (
+        np.array_equal(np.exp(v), [math.exp(t) for t in v])
+        and np.array_equal(np.log(p), [math.log(t) for t in p])
+        and np.array_equal(np.log1p(p), [math.log1p(t) for t in p])
+    )
+
+
+_COMPILED_ROWS = _same_libm()
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _differences(
     log_cost: NDArray[np.float64],
     plus: NDArray[np.intp],
@@ -183,8 +222,11 @@ def _equal_rows(
         j = owner[k]
         for i in range(c):
             z = sharp[j, i] * (m[j, i] - abs(y[k, i]))
-            lo = z if z < 0.0 or z != z else 0.0  # np.minimum(z, 0.0), NaN kept
-            v = lo - math.log1p(math.exp(-abs(z)))
+            if z < _EXACT_ONE:
+                v = z  # log1p(exp(z)) < 2**-54 is below half a unit in the last place of z
+            else:
+                lo = z if z < 0.0 or z != z else 0.0  # np.minimum(z, 0.0), NaN kept
+                v = lo - math.log1p(math.exp(-abs(z)))
             if lapse_log != 0.0:
                 v = v + lapse_log
             out[k, i] = v
@@ -495,15 +537,23 @@ class _Posterior:
         is mostly page faults)."""
         b = self.belief
         c = log_beta.shape[0]
-        beta, m, sharp = b.relative_scales(
-            np.ascontiguousarray(log_beta.T),
-            None if log_delta is None else np.ascontiguousarray(log_delta.T),
-        )
         out = np.zeros((self.n_annotators, c))
-        if b.lapse > 0:
+        if b.lapse > 0 and _COMPILED_ROWS:
             # The compiled rows (the same numbers): each annotator's scales read in place.
-            full_m = np.full(beta.shape, m) if np.ndim(m) == 0 else m
-            full_s = np.full(beta.shape, sharp) if np.ndim(sharp) == 0 else sharp
+            scales = self._scratch.get((c, -2))
+            if scales is None:
+                scales = self._scratch[(c, -2)] = np.empty((3, self.n_annotators, c))
+            beta, full_m, full_s = scales
+            _scales(
+                log_beta,
+                log_beta if log_delta is None else log_delta,
+                log_delta is not None,
+                b.user.delta,
+                b.user.weak,
+                beta,
+                full_m,
+                full_s,
+            )
             for margins, owner, summer, strict in (
                 (x, self.strict_owner, self.strict_sum, True),
                 (y, self.equal_owner, self.equal_sum, False),
@@ -520,6 +570,10 @@ class _Posterior:
                     _equal_rows(margins, owner, full_m, full_s, b.equal_lapse_log, ll)
                 out += summer.T @ ll
             return out.T
+        beta, m, sharp = b.relative_scales(
+            np.ascontiguousarray(log_beta.T),
+            None if log_delta is None else np.ascontiguousarray(log_delta.T),
+        )
         for margins, owner, summer, strict in (
             (x, self.strict_owner, self.strict_sum, True),
             (y, self.equal_owner, self.equal_sum, False),
