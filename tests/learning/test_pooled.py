@@ -179,3 +179,48 @@ def test_a_careful_annotators_likelihood_is_the_session_learners(config: Learner
         ld = None if log_delta is None else log_delta[:, k]
         want = b.answer_loglik(xs, ys, log_beta[:, k], ld)
         np.testing.assert_allclose(got[:, k], want, rtol=1e-9, atol=1e-9)
+
+
+def test_the_compiled_rows_are_the_beliefs_numbers_to_the_bit(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The pool's compiled likelihood of each answer is the belief's numpy one exactly, not
+    nearly: stored fits and their figures are the same either way. The margins run from
+    close calls to far past the clip, so that skipped exponentials are exercised."""
+    from backend.learning import pooled
+
+    if not pooled._COMPILED_ROWS:
+        pytest.skip("numpy's exp and log are not the C library's here: the numpy path runs")
+    rng = np.random.default_rng(3)
+    b = LearnerConfig.default().belief(D, seed=0, n_samples=1)
+    n, c, j_n = 60, 33, 3
+    x = rng.standard_normal((n, c)) * rng.choice([1e-3, 0.05, 1.0, 40.0], (n, 1))
+    owner = np.sort(rng.integers(0, j_n, n)).astype(np.intp)
+    log_beta = np.log(20.0) + 1.5 * rng.standard_normal((c, j_n))
+    log_delta = np.log(0.02) + rng.standard_normal((c, j_n))
+    beta, m, sharp = b.relative_scales(log_beta.T.copy(), log_delta.T.copy())
+    scales = np.empty((3, j_n, c))
+    pooled._scales(log_beta, log_delta, True, b.user.delta, b.user.weak, *scales)
+    for got, want in zip(scales, (beta, m, sharp), strict=True):
+        assert np.array_equal(got, want)
+    e = sharp[owner] * (m[owner] - np.abs(x))
+    assert 0.1 < np.mean(e < pooled._EXACT_ONE) < 0.9
+    got = np.empty((n, c))
+    pooled._strict_rows(x, owner, beta, m, sharp, b.lapse, b.user.weak, got)
+    assert np.array_equal(got, b.strict_log_p(x, beta[owner], m[owner], sharp[owner]))
+    pooled._equal_rows(x, owner, m, sharp, b.equal_lapse_log, got)
+    want = b.equal_log_p(x, m[owner], sharp[owner]) + b.equal_lapse_log
+    assert np.array_equal(got, want)
+
+    # And the whole of a pool's likelihood, margins included, compiled or not.
+    phi = _phi()
+    anns = [_annotator("a", 1, n=20), _annotator("b", 2, n=15), _annotator("c", 3, n=12)]
+    post = pooled._Posterior(phi, anns, LearnerConfig.default(), seed=0, mode=None, infer_beta=True)
+    points = post.prior_points(np.random.default_rng(1), c)
+    _, direction = post.radial(points)
+    x, y = (v.copy() for v in post.margins(direction))
+    got = post.per_annotator(x, y, log_beta, log_delta)
+    xs, ys = post.belief.margins(np.ascontiguousarray(direction[:, 0]), post.evidence[0])
+    assert np.array_equal(x, xs) and np.array_equal(y, ys)
+    monkeypatch.setattr(pooled, "_COMPILED_ROWS", False)
+    assert np.array_equal(got, post.per_annotator(x, y, log_beta, log_delta))
