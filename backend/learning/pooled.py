@@ -89,6 +89,8 @@ _MAX_STAGES = 40
 _SHRINKAGE = 0.1
 
 
+_LN2 = 0.6931471805599453
+"""numpy's ``NPY_LOGE2``: ``logaddexp(a, a) = a + ln 2``."""
 _EXACT_ONE = -38.0
 """Below this exponent ``exp(e) < 2**-54``, so ``exp(e) + 1.0`` rounds to exactly 1.0."""
 
@@ -202,6 +204,53 @@ def _differences(
         b = minus[k]
         for i in range(c):
             out[k, i] = log_cost[a, i] - log_cost[b, i]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _mixture(
+    ll: NDArray[np.float64],
+    log_careful: float,
+    log_random: NDArray[np.float64],
+    mix: float,
+    out: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled
+    """:meth:`_Chains.combine` of (C, J) ``ll`` at ``mix`` in (0, 1] into ``out``: numpy's
+    ``logaddexp(log_careful + ll, log_random)`` (its own formula), bridged from ``ll``."""
+    c, j_n = ll.shape
+    for i in range(c):
+        for j in range(j_n):
+            a = log_careful + ll[i, j]
+            b = log_random[j]
+            if a == b:
+                v = a + _LN2
+            else:
+                d = a - b
+                if d > 0:
+                    v = a + math.log1p(math.exp(-d))
+                elif d <= 0:
+                    v = b + math.log1p(math.exp(d))
+                else:
+                    v = d  # NaN
+            if mix < 1.0:
+                v = (1.0 - mix) * ll[i, j] + mix * v
+            out[i, j] = v
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _keep_moved(
+    x: NDArray[np.float64],
+    x_new: NDArray[np.float64],
+    accept: NDArray[np.bool_],
+    group: NDArray[np.intp],
+) -> None:  # pragma: no cover - compiled
+    """``x[k, i] = x_new[k, i]`` where chain ``i`` of row ``k``'s weight group ``group[k]``
+    moved (``accept`` (C, G)): the margins of the moved chains, in place."""
+    n, c = x.shape
+    for k in range(n):
+        g = group[k]
+        for i in range(c):
+            if accept[i, g]:
+                x[k, i] = x_new[k, i]
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -694,6 +743,10 @@ class _Chains:
         "everyone careful" by :attr:`mix` (0: the user model alone, 1: the mixture)."""
         if not self.mixture or self.mix <= 0.0:
             return ll
+        if _COMPILED_ROWS:
+            out = np.empty(ll.shape)
+            _mixture(ll, self.log_careful, self.log_random, self.mix, out)
+            return out
         mixed = np.logaddexp(self.log_careful + ll, self.log_random)
         return mixed if self.mix >= 1.0 else (1.0 - self.mix) * ll + self.mix * mixed
 
@@ -752,10 +805,8 @@ class _Chains:
         self.ll = np.where(by_annotator, ll_p, self.ll)
         combined = np.where(by_annotator, combined_p, combined)
         self._combined = (self.mix, combined)
-        # In place, the new margins where the chain moved (one mask row for a pool).
-        taken = accept.T[:1] if g_n == 1 else accept.T[post.strict_group]
-        np.copyto(self.x, x_p, where=taken)
-        np.copyto(self.y, y_p, where=taken if g_n == 1 else accept.T[post.equal_group])
+        _keep_moved(self.x, x_p, accept, post.strict_group)
+        _keep_moved(self.y, y_p, accept, post.equal_group)
         self.acc_w += accept.sum(axis=0)
         self.moves += 1
         if not (post.infer_beta or self.log_delta is not None):
