@@ -59,11 +59,14 @@ from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from typing import Any
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 from scipy.special import gammaln
 
 from backend.learning.belief import (
+    _EQUAL_SHARPNESS,
+    _MIN_COST,
     LOG_BETA_PRIOR_SD,
     LOG_DELTA_PRIOR_SD,
     TARGET_ACCEPTANCE,
@@ -84,6 +87,198 @@ _ADAPT_EVERY = 10
 _MAX_STAGES = 40
 """Most powers of the likelihood in the annealed start (the last goes straight to 1)."""
 _SHRINKAGE = 0.1
+
+
+_LN2 = 0.6931471805599453
+"""numpy's ``NPY_LOGE2``: ``logaddexp(a, a) = a + ln 2``."""
+_EXACT_ONE = -38.0
+"""Below this exponent ``exp(e) < 2**-54``, so ``exp(e) + 1.0`` rounds to exactly 1.0."""
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _strict_rows(
+    x: NDArray[np.float64],
+    owner: NDArray[np.intp],
+    beta: NDArray[np.float64],
+    m: NDArray[np.float64],
+    sharp: NDArray[np.float64],
+    lapse: float,
+    weak: bool,
+    out: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled
+    """The relative model's log-probability of each strict answer (row) at each chain
+    (column) into ``out`` (n, C): :meth:`SamplingBelief.strict_log_p` with a lapse in (0, 1),
+    its operations in its order (the pooled sampler's most frequent work). Row ``k``
+    reads its annotator ``owner[k]``'s row of the (J, C) ``beta``, ``m`` and ``sharp``.
+
+    The exponentials and the logarithm are most of the time: each row goes through
+    them in loops of their own (independent calls, as numpy's passes make them, but on
+    one row in cache and without the dozen passes over the whole array), and the
+    "equal" factor's exponential is left out where it cannot move the result: below
+    :data:`_EXACT_ONE`, ``exp(e) + 1.0`` is 1.0 to the last bit (gathered first, so the
+    loop of calls has no branch to mispredict)."""
+    keep = 1.0 - lapse
+    floor = 0.5 * lapse
+    n, c = x.shape
+    t = np.empty(c)
+    e = np.zeros(c)  # without the "equal" factor, p / (0.0 + 1.0) is p itself
+    live = np.empty(c, np.intp)
+    for k in range(n):
+        j = owner[k]
+        for i in range(c):
+            v = -(beta[j, i] * x[k, i])
+            t[i] = 700.0 if v > 700.0 else v  # np.minimum's clip, NaN kept
+            if weak:
+                v = sharp[j, i] * (m[j, i] - abs(x[k, i]))
+                e[i] = 700.0 if v > 700.0 else v
+        for i in range(c):
+            t[i] = math.exp(t[i])
+        if weak:
+            q = 0
+            for i in range(c):
+                live[q] = i
+                q += 0 if e[i] < _EXACT_ONE else 1
+            for i in range(c):
+                e[i] = 0.0 if e[i] < _EXACT_ONE else e[i]
+            for u in range(q):
+                e[live[u]] = math.exp(e[live[u]])
+        for i in range(c):
+            p = 1.0 / (t[i] + 1.0)
+            p = p / (e[i] + 1.0)
+            p = p * keep
+            out[k, i] = p + floor
+        for i in range(c):
+            out[k, i] = math.log(out[k, i])
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _scales(
+    log_beta: NDArray[np.float64],
+    log_delta: NDArray[np.float64],
+    infer_delta: bool,
+    delta: float,
+    weak: bool,
+    beta: NDArray[np.float64],
+    m: NDArray[np.float64],
+    sharp: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled
+    """:meth:`SamplingBelief.relative_scales` of (C, J) log rationalities and margins (the
+    margin ``delta`` where it is not inferred) into (J, C) ``beta``, ``m`` and ``sharp``."""
+    c, j_n = log_beta.shape
+    for j in range(j_n):
+        for i in range(c):
+            beta[j, i] = math.exp(log_beta[i, j])
+            mm = math.exp(log_delta[i, j]) if infer_delta else delta
+            m[j, i] = mm
+            sharp[j, i] = _EQUAL_SHARPNESS / mm if weak else 0.0
+
+
+def _same_libm() -> bool:
+    """Whether numpy's exponential and logarithms are the C library's, as the compiled
+    loops' are (numpy's own vector versions, on some processors, differ in the last bit:
+    there the numpy path keeps the numbers)."""
+    v = np.linspace(-40.0, 5.0, 1999)
+    p = np.linspace(1e-3, 1.0, 1999)
+    return (
+        np.array_equal(np.exp(v), [math.exp(t) for t in v])
+        and np.array_equal(np.log(p), [math.log(t) for t in p])
+        and np.array_equal(np.log1p(p), [math.log1p(t) for t in p])
+    )
+
+
+_COMPILED_ROWS = _same_libm()
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _differences(
+    log_cost: NDArray[np.float64],
+    plus: NDArray[np.intp],
+    minus: NDArray[np.intp],
+    out: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled
+    """``out[k] = log_cost[plus[k]] - log_cost[minus[k]]`` (rows of (n, C)), without the
+    two gathered temporaries."""
+    n, c = out.shape
+    for k in range(n):
+        a = plus[k]
+        b = minus[k]
+        for i in range(c):
+            out[k, i] = log_cost[a, i] - log_cost[b, i]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _mixture(
+    ll: NDArray[np.float64],
+    log_careful: float,
+    log_random: NDArray[np.float64],
+    mix: float,
+    out: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled
+    """:meth:`_Chains.combine` of (C, J) ``ll`` at ``mix`` in (0, 1] into ``out``: numpy's
+    ``logaddexp(log_careful + ll, log_random)`` (its own formula), bridged from ``ll``."""
+    c, j_n = ll.shape
+    for i in range(c):
+        for j in range(j_n):
+            a = log_careful + ll[i, j]
+            b = log_random[j]
+            if a == b:
+                v = a + _LN2
+            else:
+                d = a - b
+                if d > 0:
+                    v = a + math.log1p(math.exp(-d))
+                elif d <= 0:
+                    v = b + math.log1p(math.exp(d))
+                else:
+                    v = d  # NaN
+            if mix < 1.0:
+                v = (1.0 - mix) * ll[i, j] + mix * v
+            out[i, j] = v
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _keep_moved(
+    x: NDArray[np.float64],
+    x_new: NDArray[np.float64],
+    accept: NDArray[np.bool_],
+    group: NDArray[np.intp],
+) -> None:  # pragma: no cover - compiled
+    """``x[k, i] = x_new[k, i]`` where chain ``i`` of row ``k``'s weight group ``group[k]``
+    moved (``accept`` (C, G)): the margins of the moved chains, in place."""
+    n, c = x.shape
+    for k in range(n):
+        g = group[k]
+        for i in range(c):
+            if accept[i, g]:
+                x[k, i] = x_new[k, i]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _equal_rows(
+    y: NDArray[np.float64],
+    owner: NDArray[np.intp],
+    m: NDArray[np.float64],
+    sharp: NDArray[np.float64],
+    lapse_log: float,
+    out: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled
+    """The relative model's log-probability of each "equal" answer (row) at each chain
+    into ``out`` (n, C): :meth:`SamplingBelief.equal_log_p`'s ``log_sigmoid(sharp (m -
+    |y|))`` (as :func:`~backend.learning.user_model.log_sigmoid` computes it) plus
+    ``lapse_log``, the lapse's factor (0.0 adds nothing: no lapse)."""
+    n, c = y.shape
+    for k in range(n):
+        j = owner[k]
+        for i in range(c):
+            z = sharp[j, i] * (m[j, i] - abs(y[k, i]))
+            if z < _EXACT_ONE:
+                v = z  # log1p(exp(z)) < 2**-54 is below half a unit in the last place of z
+            else:
+                lo = z if z < 0.0 or z != z else 0.0  # np.minimum(z, 0.0), NaN kept
+                v = lo - math.log1p(math.exp(-abs(z)))
+            if lapse_log != 0.0:
+                v = v + lapse_log
+            out[k, i] = v
 
 
 @dataclass(frozen=True)
@@ -246,7 +441,7 @@ class _Posterior:
         b = self.belief
         self.basis: NDArray[np.float64] = b.basis
         self.relative = b.relative
-        self._scratch: dict[tuple[int, int, bool], NDArray[np.float64]] = {}
+        self._scratch: dict[tuple[int, ...], NDArray[np.float64]] = {}
         self.infer_beta = infer_beta
         self.beta_sd = CAREFUL_LOG_BETA_SD if careful_prior else LOG_BETA_PRIOR_SD
         self.infer_delta = b.infer_delta
@@ -270,6 +465,20 @@ class _Posterior:
                 strict_owner += [j for a in got if a.choice != "equal"]
                 equal_owner += [j for a in got if a.choice == "equal"]
             self.evidence.append(b.evidence(rows, answers))
+        if self.relative:
+            # Every group's named candidates stacked, and each answer's rows in that stack:
+            # the margins of all groups gathered in one pass (see margins).
+            self._rows = [ev.rows for ev in self.evidence if ev.rows is not None]
+            sizes = [rows_g.shape[0] for rows_g in self._rows]
+            base = np.concatenate([[0], np.cumsum(sizes)]).astype(np.intp)
+            self._n_named = int(base[-1])
+            stack = lambda key: np.concatenate(  # noqa: E731
+                [getattr(ev, key) + base[g] for g, ev in enumerate(self.evidence)]
+                or [np.zeros(0, np.intp)]
+            ).astype(np.intp)
+            self._lose, self._win = stack("lose"), stack("win")
+            self._eq_j, self._eq_i = stack("eq_j"), stack("eq_i")
+            self._named = base
         self.strict_owner = np.array(strict_owner, np.intp)
         self.equal_owner = np.array(equal_owner, np.intp)
         self.strict_group = self.group_of[self.strict_owner]
@@ -300,7 +509,27 @@ class _Posterior:
         return prior.reshape(c, g), direction.reshape(c, g, r)
 
     def margins(self, direction: NDArray[np.float64]) -> tuple[Any, Any]:
-        """(n_strict, C) and (n_equal, C) margins of every answer at each chain's direction."""
+        """(n_strict, C) and (n_equal, C) margins of every answer at each chain's direction.
+
+        For the relative model: :meth:`SamplingBelief.margins`' numbers, each group's
+        log costs stacked and every answer's difference gathered in one pass, into
+        buffers kept from call to call (valid until the next call)."""
+        if self.relative:
+            c = direction.shape[0]
+            buf = self._scratch.get((c, -1))
+            if buf is None:
+                n_s, n_e = self._lose.size, self._eq_j.size
+                buf = self._scratch[(c, -1)] = np.empty((self._n_named + n_s + n_e, c))
+            log_cost = buf[: self._n_named]
+            x = buf[self._n_named : self._n_named + self._lose.size]
+            y = buf[self._n_named + self._lose.size :]
+            for g, rows_g in enumerate(self._rows):
+                z = np.ascontiguousarray(direction[:, g])
+                part = log_cost[self._named[g] : self._named[g + 1]]
+                np.log(np.maximum(-(rows_g @ z.T), _MIN_COST, out=part), out=part)
+            _differences(log_cost, self._lose, self._win, x)
+            _differences(log_cost, self._eq_j, self._eq_i, y)
+            return x, y
         xs, ys = [], []
         for g, ev in enumerate(self.evidence):
             x, y = self.belief.margins(np.ascontiguousarray(direction[:, g]), ev)
@@ -357,11 +586,43 @@ class _Posterior:
         is mostly page faults)."""
         b = self.belief
         c = log_beta.shape[0]
+        out = np.zeros((self.n_annotators, c))
+        if b.lapse > 0 and _COMPILED_ROWS:
+            # The compiled rows (the same numbers): each annotator's scales read in place.
+            scales = self._scratch.get((c, -2))
+            if scales is None:
+                scales = self._scratch[(c, -2)] = np.empty((3, self.n_annotators, c))
+            beta, full_m, full_s = scales
+            _scales(
+                log_beta,
+                log_beta if log_delta is None else log_delta,
+                log_delta is not None,
+                b.user.delta,
+                b.user.weak,
+                beta,
+                full_m,
+                full_s,
+            )
+            for margins, owner, summer, strict in (
+                (x, self.strict_owner, self.strict_sum, True),
+                (y, self.equal_owner, self.equal_sum, False),
+            ):
+                n = owner.size
+                if n == 0:
+                    continue
+                ll = self._scratch.get((n, c, strict))
+                if ll is None:
+                    ll = self._scratch[(n, c, strict)] = np.empty((n, c))
+                if strict:
+                    _strict_rows(margins, owner, beta, full_m, full_s, b.lapse, b.user.weak, ll)
+                else:
+                    _equal_rows(margins, owner, full_m, full_s, b.equal_lapse_log, ll)
+                out += summer.T @ ll
+            return out.T
         beta, m, sharp = b.relative_scales(
             np.ascontiguousarray(log_beta.T),
             None if log_delta is None else np.ascontiguousarray(log_delta.T),
         )
-        out = np.zeros((self.n_annotators, c))
         for margins, owner, summer, strict in (
             (x, self.strict_owner, self.strict_sum, True),
             (y, self.equal_owner, self.equal_sum, False),
@@ -369,9 +630,9 @@ class _Posterior:
             n = owner.size
             if n == 0:
                 continue
-            buf = self._scratch.get((n, c, strict))
+            buf = self._scratch.get((n, c, strict, 5))
             if buf is None:
-                buf = self._scratch[(n, c, strict)] = np.empty((5, n, c))
+                buf = self._scratch[(n, c, strict, 5)] = np.empty((5, n, c))
             rows_m = m if np.ndim(m) == 0 else np.take(m, owner, axis=0, out=buf[1])
             rows_s = sharp if np.ndim(sharp) == 0 else np.take(sharp, owner, axis=0, out=buf[2])
             if strict:
@@ -458,7 +719,8 @@ class _Chains:
         self.log_careful = math.log(PRIOR_CAREFUL)
         self.log_random = math.log1p(-PRIOR_CAREFUL) + post.null
         self.radial, direction = post.radial(self.v)
-        self.x, self.y = post.margins(direction)
+        x, y = post.margins(direction)
+        self.x, self.y = x.copy(), y.copy()  # the state's own (margins' buffers are reused)
         self.ll = post.per_annotator(self.x, self.y, self.log_beta, self.log_delta)
         self.prior_s = post.scalar_prior(self.log_beta, self.log_delta)
         self.sigma = np.full(g_n, 0.5)
@@ -467,12 +729,24 @@ class _Chains:
         self.acc_w = np.zeros(g_n)
         self.acc_s = np.zeros(j_n)
         self.moves = 0
+        self._combined: tuple[float, NDArray[np.float64]] | None = None
+
+    def combined(self) -> NDArray[np.float64]:
+        """:meth:`combine` of the state's :attr:`ll`, kept while the chains and :attr:`mix`
+        stay (each step updates it where it moved the chains: combine is elementwise)."""
+        if self._combined is None or self._combined[0] != self.mix:
+            self._combined = (self.mix, self.combine(self.ll))
+        return self._combined[1]
 
     def combine(self, ll: NDArray[np.float64]) -> NDArray[np.float64]:
         """(C, J) each annotator's likelihood with their class summed out, bridged from
         "everyone careful" by :attr:`mix` (0: the user model alone, 1: the mixture)."""
         if not self.mixture or self.mix <= 0.0:
             return ll
+        if _COMPILED_ROWS:
+            out = np.empty(ll.shape)
+            _mixture(ll, self.log_careful, self.log_random, self.mix, out)
+            return out
         mixed = np.logaddexp(self.log_careful + ll, self.log_random)
         return mixed if self.mix >= 1.0 else (1.0 - self.mix) * ll + self.mix * mixed
 
@@ -485,7 +759,7 @@ class _Chains:
 
     def group_loglik(self) -> NDArray[np.float64]:
         """(C, G) each weight group's log-likelihood at each chain."""
-        return self.combine(self.ll) @ self.post.member
+        return self.combined() @ self.post.member
 
     def careful(self) -> NDArray[np.float64]:
         """(C, J) the probability that each annotator is careful, given each chain's state."""
@@ -508,6 +782,7 @@ class _Chains:
             self.log_delta = take(self.log_delta, by_annotator, axis=0)
         self.x = take(self.x, idx.T[post.strict_group], axis=1)
         self.y = take(self.y, idx.T[post.equal_group], axis=1)
+        self._combined = None
 
     def step(self, tau: float) -> None:
         """One Metropolis-within-Gibbs iteration at likelihood power ``tau``."""
@@ -519,14 +794,19 @@ class _Chains:
         radial_p, dir_p = post.radial(prop)
         x_p, y_p = post.margins(dir_p)
         ll_p = post.per_annotator(x_p, y_p, self.log_beta, self.log_delta)
-        cur = self.radial + tau * self.group_loglik()
-        new = radial_p + tau * (self.combine(ll_p) @ post.member)
+        combined = self.combined()
+        cur = self.radial + tau * (combined @ post.member)
+        combined_p = self.combine(ll_p)
+        new = radial_p + tau * (combined_p @ post.member)
         accept = np.log(rng.random((c, g_n))) < new - cur
         self.v = np.where(accept[:, :, None], prop, self.v)
         self.radial = np.where(accept, radial_p, self.radial)
-        self.ll = np.where(accept[:, post.group_of], ll_p, self.ll)
-        self.x = np.where(accept.T[post.strict_group], x_p, self.x)
-        self.y = np.where(accept.T[post.equal_group], y_p, self.y)
+        by_annotator = accept[:, post.group_of]
+        self.ll = np.where(by_annotator, ll_p, self.ll)
+        combined = np.where(by_annotator, combined_p, combined)
+        self._combined = (self.mix, combined)
+        _keep_moved(self.x, x_p, accept, post.strict_group)
+        _keep_moved(self.y, y_p, accept, post.equal_group)
         self.acc_w += accept.sum(axis=0)
         self.moves += 1
         if not (post.infer_beta or self.log_delta is not None):
@@ -540,8 +820,10 @@ class _Chains:
             ld_p = self.log_delta + self.sigma_s * rng.standard_normal((c, j_n))
         ll_s = post.per_annotator(self.x, self.y, lb_p, ld_p)
         prior_p = post.scalar_prior(lb_p, ld_p)
-        gain = tau * (self.combine(ll_s) - self.combine(self.ll)) + prior_p - self.prior_s
+        combined_s = self.combine(ll_s)
+        gain = tau * (combined_s - combined) + prior_p - self.prior_s
         ok = np.log(rng.random((c, j_n))) < gain
+        self._combined = (self.mix, np.where(ok, combined_s, combined))
         self.log_beta = np.where(ok, lb_p, self.log_beta)
         if self.log_delta is not None and ld_p is not None:
             self.log_delta = np.where(ok, ld_p, self.log_delta)
