@@ -358,6 +358,10 @@ class HeldBeliefs:
     sessions: int = 512
     branches: int = 8
     shared: ChainStore | None = None
+    computing: Any = None
+    """A count shared by a server's workers (a ``multiprocessing.Value``), or None: how many
+    steps asked for they are computing now (not waiting for another process's result), for
+    their speculation to give way to (:func:`_yielding`)."""
     _held: LruCache[str, LruCache[tuple[Answer, ...], SamplingBelief]] = field(init=False)
 
     def __post_init__(self) -> None:
@@ -507,7 +511,16 @@ class HeldBeliefs:
                 # when a later step needs them.
                 return StepResult.from_bytes(data)
         try:
-            result = self._run(step, pause)
+            if speculative or self.computing is None:
+                result = self._run(step, pause)
+            else:
+                with self.computing.get_lock():
+                    self.computing.value += 1
+                try:
+                    result = self._run(step)
+                finally:
+                    with self.computing.get_lock():
+                        self.computing.value -= 1
         except BaseException:
             if shared is not None and claimed:
                 shared.release(step.result_key())
@@ -652,8 +665,9 @@ class _Tasks:
 def _yielding(tasks: _Tasks, urgent: Any) -> Callable[[], None]:
     """The ``pause`` of a speculative step in a worker: it stops for an urgent task of its
     own worker or a drop (:meth:`_Tasks.may_go_on`, also the step's ``stop`` once it is
-    claimed), and while ``urgent`` (the count of steps asked for in every worker of the
-    server) says another worker computes one, it waits, at most :data:`YIELD_WAIT_S` at a
+    claimed), and while ``urgent`` (the count of steps asked for being computed in the
+    server's workers, :attr:`HeldBeliefs.computing`) says another worker computes one
+    (a step waiting for another process's result does not count), it waits, at most :data:`YIELD_WAIT_S` at a
     time, so that step has the cores."""
 
     def pause() -> None:
@@ -675,7 +689,7 @@ def _slot_main(incoming: Any, results: Any, sharing: ChainSharing, urgent: Any) 
     # The learning code is loaded with this module, before any task; the shared store's
     # client (Redis, or an engine) is this process's own.
     exit_with_parent()
-    beliefs = HeldBeliefs(shared=sharing.open())
+    beliefs = HeldBeliefs(shared=sharing.open(), computing=urgent)
     tasks = _Tasks(results)
     threading.Thread(target=tasks.feed, args=(incoming,), name="tasks", daemon=True).start()
     pause = _yielding(tasks, urgent)
@@ -706,14 +720,12 @@ def _slot_main(incoming: Any, results: Any, sharing: ChainSharing, urgent: Any) 
 
 class _Slot:
     """One worker process, its tasks (urgent or speculative) sent on one queue; ``urgent``
-    counts the tasks asked for (urgent or promoted) that have not come back, in every slot of
-    the server, for speculation elsewhere to give way to them."""
+    counts the steps asked for being computed in every slot of the server, for speculation
+    elsewhere to give way to them (:attr:`HeldBeliefs.computing`)."""
 
     def __init__(self, ctx: Any, sharing: ChainSharing, urgent: Any) -> None:
         self._tasks, self._results = ctx.Queue(), ctx.Queue()
         self._futures: dict[int, Future[Any]] = {}
-        self._urgent_ids: set[int] = set()
-        self._urgent = urgent
         self._lock = threading.Lock()
         self._next = 1
         self.process = ctx.Process(
@@ -735,29 +747,8 @@ class _Slot:
             self._next += 1
             self._futures[task_id] = future
         future.task_id = task_id  # type: ignore[attr-defined]  # for drop()
-        if urgent:
-            self._count_urgent(task_id)
         self._tasks.put((task_id, kind, args, urgent))
         return future
-
-    def _count_urgent(self, task_id: int) -> None:
-        with self._lock:
-            if task_id in self._urgent_ids or task_id not in self._futures:
-                return
-            self._urgent_ids.add(task_id)
-        with self._urgent.get_lock():
-            self._urgent.value += 1
-
-    def _uncount(self, task_ids: Iterable[int]) -> None:
-        n = 0
-        with self._lock:
-            for task_id in task_ids:
-                if task_id in self._urgent_ids:
-                    self._urgent_ids.discard(task_id)
-                    n += 1
-        if n:
-            with self._urgent.get_lock():
-                self._urgent.value -= n
 
     def pending(self) -> int:
         """Tasks sent to the worker whose result has not come back."""
@@ -768,7 +759,6 @@ class _Slot:
         """Tell the worker that this speculative task, if still queued, is asked for now: it
         runs before the other queued tasks, as the urgent ones do."""
         if not future.done():
-            self._count_urgent(future.task_id)  # type: ignore[attr-defined]
             self._tasks.put((0, "promote", [future.task_id], True))  # type: ignore[attr-defined]
 
     def drop(self, futures: Sequence[Future[Any]]) -> None:
@@ -784,7 +774,6 @@ class _Slot:
                 return
             with self._lock:
                 future = self._futures.pop(task_id, None)
-            self._uncount([task_id])
             if future is not None:
                 if ok:
                     future.set_result(value)
@@ -797,9 +786,6 @@ class _Slot:
         if self.process.is_alive():
             self.process.kill()
         self._results.put((None, True, None))
-        with self._lock:
-            ids = list(self._urgent_ids)
-        self._uncount(ids)
         with self._lock:
             for future in self._futures.values():
                 future.cancel()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import multiprocessing
 import threading
 import time
 import uuid
@@ -402,3 +403,31 @@ def test_speculation_waits_before_it_claims_a_step_and_never_once_it_holds_the_c
     assert seen[0] == ("pause", False) and {w for w, _ in seen[1:]} == {"stop"}
     assert all(claimed for _, claimed in seen[1:])
     store.close()
+
+
+def test_a_step_asked_for_counts_while_computed_not_while_it_waits_for_another_process(
+    sharing: ChainSharing,
+) -> None:
+    """Speculation gives way to the steps asked for that a worker computes; one waiting for
+    another process's result takes no core, and nobody need give way to it."""
+    first, second = sharing.open(), sharing.open()
+    assert first is not None and second is not None
+    computing = multiprocessing.get_context("spawn").Value("i", 0)
+    there = HeldBeliefs(shared=second, computing=computing)
+    step = _step(ANSWERS)
+    assert first.claim(step.result_key(), session_id=SESSION, n_answers=len(ANSWERS))
+    seen: set[int] = set()
+    waiting = threading.Thread(target=lambda: there.run(step))
+    waiting.start()
+    deadline = time.monotonic() + 0.5
+    while time.monotonic() < deadline:  # it waits for the first process's result
+        seen.add(computing.value)
+        time.sleep(0.005)
+    assert waiting.is_alive() and seen == {0}
+    first.release(step.result_key())  # given up: it computes the step itself, counted
+    while waiting.is_alive():
+        seen.add(computing.value)
+        time.sleep(0.001)
+    assert seen == {0, 1} and computing.value == 0
+    first.close()
+    second.close()
