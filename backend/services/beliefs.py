@@ -566,8 +566,11 @@ class _Tasks:
     is seen by :meth:`may_go_on` between its sampler's iterations; a promotion lets it
     run on to the end."""
 
-    def __init__(self, results: Any) -> None:
+    def __init__(self, results: Any, computing: Any = None) -> None:
         self._results = results
+        self._computing = computing
+        """:attr:`HeldBeliefs.computing`: a speculative task asked for as it runs counts there
+        from then on, as a step asked for."""
         self._urgent: deque[tuple[int, str, tuple[Any, ...]]] = deque()
         self._speculative: dict[int, tuple[int, str, tuple[Any, ...]]] = {}
         """By task id, in the order they came (dicts keep it)."""
@@ -604,8 +607,9 @@ class _Tasks:
                         promoted = self._speculative.pop(asked, None)
                         if promoted is not None:
                             self._urgent.append(promoted)
-                        elif asked == self._running:
+                        elif asked == self._running and not self._running_asked:
                             self._running_asked = True
+                            self._count(1)
                     self._ready.notify()
                     continue
                 if urgent:
@@ -617,11 +621,12 @@ class _Tasks:
     def next(self) -> tuple[tuple[int, str, tuple[Any, ...]], bool] | None:
         """The next task to run and whether it is speculative, waiting for one; None: stop."""
         with self._ready:
+            self._end_running()  # the one before is over
+            self._running = None
             while not (self._stopped or self._urgent or self._speculative):
                 self._ready.wait()
             if self._stopped:
                 return None
-            self._running_dropped = self._running_asked = False
             if self._urgent:
                 self._running = None
                 return self._urgent.popleft(), False
@@ -654,7 +659,19 @@ class _Tasks:
                 self._yields[task[0]] = yields
                 self._speculative = {task[0]: task, **self._speculative}
                 self._ready.notify()
+            self._end_running()
             self._running = None
+
+    def _end_running(self) -> None:
+        """The running task is over (held lock)."""
+        if self._running_asked:
+            self._count(-1)
+        self._running_dropped = self._running_asked = False
+
+    def _count(self, n: int) -> None:
+        if self._computing is not None:
+            with self._computing.get_lock():
+                self._computing.value += n
 
     def asked_for(self) -> bool:
         """Whether the speculative task running has been promoted (its answer came)."""
@@ -690,7 +707,7 @@ def _slot_main(incoming: Any, results: Any, sharing: ChainSharing, urgent: Any) 
     # client (Redis, or an engine) is this process's own.
     exit_with_parent()
     beliefs = HeldBeliefs(shared=sharing.open(), computing=urgent)
-    tasks = _Tasks(results)
+    tasks = _Tasks(results, computing=urgent)
     threading.Thread(target=tasks.feed, args=(incoming,), name="tasks", daemon=True).start()
     pause = _yielding(tasks, urgent)
     results.put((0, True, "ready"))

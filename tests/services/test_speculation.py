@@ -156,3 +156,23 @@ def test_speculation_whose_answer_comes_as_it_stops_runs_next_as_asked_for() -> 
         ((5, "step", ()), True),
     ]
     incoming.put(None)
+
+
+def test_speculation_asked_for_as_it_runs_counts_as_a_step_asked_for_until_it_ends() -> None:
+    computing = multiprocessing.get_context("spawn").Value("i", 0)
+    incoming: queue.Queue[object] = queue.Queue()
+    tasks = _Tasks(queue.Queue(), computing=computing)
+    threading.Thread(target=tasks.feed, args=(incoming,), daemon=True).start()
+    incoming.put((4, "step", (), False))
+    assert tasks.next() == ((4, "step", ()), True)
+    incoming.put((0, "promote", [4], True))
+    incoming.put((0, "promote", [4], True))  # asked twice (two requests): counted once
+    deadline = time.monotonic() + 30
+    while not tasks.asked_for() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    time.sleep(0.05)
+    assert computing.value == 1  # other workers' speculation gives way to it now
+    incoming.put((5, "step", (), False))
+    assert tasks.next() == ((5, "step", ()), True)  # task 4 ended
+    assert computing.value == 0
+    incoming.put(None)
