@@ -358,6 +358,10 @@ class HeldBeliefs:
     sessions: int = 512
     branches: int = 8
     shared: ChainStore | None = None
+    computing: Any = None
+    """A count shared by a server's workers (a ``multiprocessing.Value``), or None: how many
+    steps asked for they are computing now (not waiting for another process's result), for
+    their speculation to give way to (:func:`_yielding`)."""
     _held: LruCache[str, LruCache[tuple[Answer, ...], SamplingBelief]] = field(init=False)
 
     def __post_init__(self) -> None:
@@ -507,7 +511,16 @@ class HeldBeliefs:
                 # when a later step needs them.
                 return StepResult.from_bytes(data)
         try:
-            result = self._run(step, pause)
+            if speculative or self.computing is None:
+                result = self._run(step, pause)
+            else:
+                with self.computing.get_lock():
+                    self.computing.value += 1
+                try:
+                    result = self._run(step)
+                finally:
+                    with self.computing.get_lock():
+                        self.computing.value -= 1
         except BaseException:
             if shared is not None and claimed:
                 shared.release(step.result_key())
@@ -553,8 +566,11 @@ class _Tasks:
     is seen by :meth:`may_go_on` between its sampler's iterations; a promotion lets it
     run on to the end."""
 
-    def __init__(self, results: Any) -> None:
+    def __init__(self, results: Any, computing: Any = None) -> None:
         self._results = results
+        self._computing = computing
+        """:attr:`HeldBeliefs.computing`: a speculative task asked for as it runs counts there
+        from then on, as a step asked for."""
         self._urgent: deque[tuple[int, str, tuple[Any, ...]]] = deque()
         self._speculative: dict[int, tuple[int, str, tuple[Any, ...]]] = {}
         """By task id, in the order they came (dicts keep it)."""
@@ -591,8 +607,9 @@ class _Tasks:
                         promoted = self._speculative.pop(asked, None)
                         if promoted is not None:
                             self._urgent.append(promoted)
-                        elif asked == self._running:
+                        elif asked == self._running and not self._running_asked:
                             self._running_asked = True
+                            self._count(1)
                     self._ready.notify()
                     continue
                 if urgent:
@@ -604,11 +621,12 @@ class _Tasks:
     def next(self) -> tuple[tuple[int, str, tuple[Any, ...]], bool] | None:
         """The next task to run and whether it is speculative, waiting for one; None: stop."""
         with self._ready:
+            self._end_running()  # the one before is over
+            self._running = None
             while not (self._stopped or self._urgent or self._speculative):
                 self._ready.wait()
             if self._stopped:
                 return None
-            self._running_dropped = self._running_asked = False
             if self._urgent:
                 self._running = None
                 return self._urgent.popleft(), False
@@ -641,7 +659,19 @@ class _Tasks:
                 self._yields[task[0]] = yields
                 self._speculative = {task[0]: task, **self._speculative}
                 self._ready.notify()
+            self._end_running()
             self._running = None
+
+    def _end_running(self) -> None:
+        """The running task is over (held lock)."""
+        if self._running_asked:
+            self._count(-1)
+        self._running_dropped = self._running_asked = False
+
+    def _count(self, n: int) -> None:
+        if self._computing is not None:
+            with self._computing.get_lock():
+                self._computing.value += n
 
     def asked_for(self) -> bool:
         """Whether the speculative task running has been promoted (its answer came)."""
@@ -652,8 +682,9 @@ class _Tasks:
 def _yielding(tasks: _Tasks, urgent: Any) -> Callable[[], None]:
     """The ``pause`` of a speculative step in a worker: it stops for an urgent task of its
     own worker or a drop (:meth:`_Tasks.may_go_on`, also the step's ``stop`` once it is
-    claimed), and while ``urgent`` (the count of steps asked for in every worker of the
-    server) says another worker computes one, it waits, at most :data:`YIELD_WAIT_S` at a
+    claimed), and while ``urgent`` (the count of steps asked for being computed in the
+    server's workers, :attr:`HeldBeliefs.computing`) says another worker computes one
+    (a step waiting for another process's result does not count), it waits, at most :data:`YIELD_WAIT_S` at a
     time, so that step has the cores."""
 
     def pause() -> None:
@@ -675,8 +706,8 @@ def _slot_main(incoming: Any, results: Any, sharing: ChainSharing, urgent: Any) 
     # The learning code is loaded with this module, before any task; the shared store's
     # client (Redis, or an engine) is this process's own.
     exit_with_parent()
-    beliefs = HeldBeliefs(shared=sharing.open())
-    tasks = _Tasks(results)
+    beliefs = HeldBeliefs(shared=sharing.open(), computing=urgent)
+    tasks = _Tasks(results, computing=urgent)
     threading.Thread(target=tasks.feed, args=(incoming,), name="tasks", daemon=True).start()
     pause = _yielding(tasks, urgent)
     results.put((0, True, "ready"))
@@ -706,14 +737,12 @@ def _slot_main(incoming: Any, results: Any, sharing: ChainSharing, urgent: Any) 
 
 class _Slot:
     """One worker process, its tasks (urgent or speculative) sent on one queue; ``urgent``
-    counts the tasks asked for (urgent or promoted) that have not come back, in every slot of
-    the server, for speculation elsewhere to give way to them."""
+    counts the steps asked for being computed in every slot of the server, for speculation
+    elsewhere to give way to them (:attr:`HeldBeliefs.computing`)."""
 
     def __init__(self, ctx: Any, sharing: ChainSharing, urgent: Any) -> None:
         self._tasks, self._results = ctx.Queue(), ctx.Queue()
         self._futures: dict[int, Future[Any]] = {}
-        self._urgent_ids: set[int] = set()
-        self._urgent = urgent
         self._lock = threading.Lock()
         self._next = 1
         self.process = ctx.Process(
@@ -735,29 +764,8 @@ class _Slot:
             self._next += 1
             self._futures[task_id] = future
         future.task_id = task_id  # type: ignore[attr-defined]  # for drop()
-        if urgent:
-            self._count_urgent(task_id)
         self._tasks.put((task_id, kind, args, urgent))
         return future
-
-    def _count_urgent(self, task_id: int) -> None:
-        with self._lock:
-            if task_id in self._urgent_ids or task_id not in self._futures:
-                return
-            self._urgent_ids.add(task_id)
-        with self._urgent.get_lock():
-            self._urgent.value += 1
-
-    def _uncount(self, task_ids: Iterable[int]) -> None:
-        n = 0
-        with self._lock:
-            for task_id in task_ids:
-                if task_id in self._urgent_ids:
-                    self._urgent_ids.discard(task_id)
-                    n += 1
-        if n:
-            with self._urgent.get_lock():
-                self._urgent.value -= n
 
     def pending(self) -> int:
         """Tasks sent to the worker whose result has not come back."""
@@ -768,7 +776,6 @@ class _Slot:
         """Tell the worker that this speculative task, if still queued, is asked for now: it
         runs before the other queued tasks, as the urgent ones do."""
         if not future.done():
-            self._count_urgent(future.task_id)  # type: ignore[attr-defined]
             self._tasks.put((0, "promote", [future.task_id], True))  # type: ignore[attr-defined]
 
     def drop(self, futures: Sequence[Future[Any]]) -> None:
@@ -784,7 +791,6 @@ class _Slot:
                 return
             with self._lock:
                 future = self._futures.pop(task_id, None)
-            self._uncount([task_id])
             if future is not None:
                 if ok:
                     future.set_result(value)
@@ -797,9 +803,6 @@ class _Slot:
         if self.process.is_alive():
             self.process.kill()
         self._results.put((None, True, None))
-        with self._lock:
-            ids = list(self._urgent_ids)
-        self._uncount(ids)
         with self._lock:
             for future in self._futures.values():
                 future.cancel()
