@@ -89,6 +89,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from backend.learning.kernels import COMPILED_ROWS, strict_rows
 from backend.learning.query import Answer, as_answers
 from backend.learning.user_model import DEFAULT_BETA, DEFAULT_DELTA, SoftmaxUser, log_sigmoid
 
@@ -955,7 +956,18 @@ class SamplingBelief:
         # x, y are (n, C): one row per answer, one column per chain.
         beta, m, sharp = self.relative_scales(log_beta, log_delta)
         ll = np.zeros(x.shape[1])
-        if x.shape[0]:
+        if x.shape[0] and self.lapse > 0 and COMPILED_ROWS:
+            # The same numbers in one compiled pass per answer (the sampler's most frequent work).
+            c = x.shape[1]
+            rows = np.empty_like(x)
+            strict_rows(
+                np.ascontiguousarray(x), np.zeros(x.shape[0], np.intp), beta.reshape(1, c),
+                np.broadcast_to(np.asarray(m, np.float64), (c,)).reshape(1, c).copy(),
+                np.broadcast_to(np.asarray(sharp, np.float64), (c,)).reshape(1, c).copy(),
+                self.lapse, self.user.weak, rows,
+            )  # fmt: skip
+            ll += rows.sum(axis=0)
+        elif x.shape[0]:
             ll += self.strict_log_p(x, beta, m, sharp).sum(axis=0)
         if y.shape[0]:
             ll += self.equal_log_p(y, m, sharp).sum(axis=0)

@@ -54,7 +54,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from backend.learning import LearnerConfig, SamplingBelief, select_batch, select_query
+from backend.learning import LearnerConfig, SamplingBelief, kernels, select_batch, select_query
 from backend.lru import LruCache
 from backend.services import metrics
 from backend.services.workers import exit_with_parent
@@ -679,6 +679,7 @@ def _slot_main(incoming: Any, results: Any, sharing: ChainSharing, urgent: Any) 
     tasks = _Tasks(results)
     threading.Thread(target=tasks.feed, args=(incoming,), name="tasks", daemon=True).start()
     pause = _yielding(tasks, urgent)
+    kernels.warm_up()  # so that no step waits for the compiled likelihood to load
     results.put((0, True, "ready"))
     while True:
         got = tasks.next()

@@ -243,3 +243,25 @@ def test_a_sampler_run_may_wait_or_be_given_up_and_the_belief_is_the_same(relati
         start.update(phi, answers, pause=give_up)
     assert start.n_answers == 1 and np.array_equal(start.samples, before)
     assert np.array_equal(start.update(phi, answers).samples, plain.samples)
+
+
+@pytest.mark.parametrize("weak", [False, True])
+def test_the_compiled_likelihood_gives_the_numpy_numbers_to_the_bit(
+    weak: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from backend.learning import belief as belief_module
+    from backend.learning import kernels
+
+    if not kernels.COMPILED_ROWS:
+        pytest.skip("numpy's exp and log here are not the C library's: the numpy path runs")
+    rng = np.random.default_rng(8)
+    phi = rng.uniform(20.0, 120.0, size=(9, 4))
+    answers = [(int(i), int(j), str(c)) for i, j, c in zip(
+        rng.integers(0, 9, 24), rng.integers(0, 9, 24), rng.choice(["a", "b", "equal"] if weak else ["a", "b"], 24),
+        strict=True) if i != j]  # fmt: skip
+    kw = dict(relative=True, lapse=0.1, delta=0.05 if weak else 0.0, infer_beta=True)
+    compiled = SamplingBelief(4, seed=1, n_samples=300, **kw).update(phi, answers)
+    monkeypatch.setattr(belief_module, "COMPILED_ROWS", False)
+    plain = SamplingBelief(4, seed=1, n_samples=300, **kw).update(phi, answers)
+    assert np.array_equal(compiled.samples, plain.samples)
+    assert np.array_equal(compiled.beta_samples, plain.beta_samples)
