@@ -26,17 +26,6 @@ from backend.world.osm import (
 )
 
 
-@pytest.fixture(scope="module")
-def helsinki(helsinki_pbf):
-    return import_osm(helsinki_pbf, resolution=1.0)
-
-
-@pytest.fixture(scope="module")
-def bounds(helsinki_pbf):
-    """The extract's lon/lat bounds, as the importer reads them."""
-    return read_osm(helsinki_pbf).bounds
-
-
 def _features(pbf, name_or_id):
     """Outer rings (lon/lat) of the named areas, read with osmium independently of the importer."""
     import osmium
@@ -87,26 +76,32 @@ def test_helsinki_world_has_the_expected_size_and_credit(helsinki):
         ("Ateneum", "building"),
     ],
 )
-def test_named_buildings_sit_where_osm_puts_them(helsinki, helsinki_pbf, bounds, name, expected):
+def test_named_buildings_sit_where_osm_puts_them(
+    helsinki, helsinki_pbf, helsinki_bounds, name, expected
+):
     rings = _features(helsinki_pbf, name)
     assert rings, f"{name} is not in the extract"
-    labels, _ = _cells_inside(helsinki, max(rings, key=len), bounds)
+    labels, _ = _cells_inside(helsinki, max(rings, key=len), helsinki_bounds)
     assert labels.size > 100
     share = np.mean(labels == helsinki.class_index(expected))
     assert share >= 0.9, f"only {share:.0%} of {name}'s cells are {expected}"
 
 
-def test_building_heights_come_from_tags(helsinki, helsinki_pbf, bounds):
+def test_building_heights_come_from_tags(helsinki, helsinki_pbf, helsinki_bounds):
     # Stockmann is tagged height=39; Rautatalo building:levels=7 -> 7 x 3 + 1 m.
-    _, heights = _cells_inside(helsinki, max(_features(helsinki_pbf, "Stockmann"), key=len), bounds)
+    _, heights = _cells_inside(
+        helsinki, max(_features(helsinki_pbf, "Stockmann"), key=len), helsinki_bounds
+    )
     assert np.median(heights) == pytest.approx(39.0)
-    _, heights = _cells_inside(helsinki, max(_features(helsinki_pbf, "Rautatalo"), key=len), bounds)
+    _, heights = _cells_inside(
+        helsinki, max(_features(helsinki_pbf, "Rautatalo"), key=len), helsinki_bounds
+    )
     assert np.median(heights) == pytest.approx(22.0)
 
 
-def test_a_park_is_grass_trees_and_paths(helsinki, helsinki_pbf, bounds):
+def test_a_park_is_grass_trees_and_paths(helsinki, helsinki_pbf, helsinki_bounds):
     labels, _ = _cells_inside(
-        helsinki, max(_features(helsinki_pbf, "Esplanadinpuisto"), key=len), bounds
+        helsinki, max(_features(helsinki_pbf, "Esplanadinpuisto"), key=len), helsinki_bounds
     )
     names = np.array(helsinki.classes)[labels]
     # Open ground with trees, paths and benches; a restaurant and a bandstand stand in it.
@@ -116,7 +111,7 @@ def test_a_park_is_grass_trees_and_paths(helsinki, helsinki_pbf, bounds):
     assert np.mean(names == "grass") > 0.5 and np.mean(names == "tree") > 0.05
 
 
-def test_water_and_single_trees_are_placed(helsinki, helsinki_pbf, bounds):
+def test_water_and_single_trees_are_placed(helsinki, helsinki_pbf, helsinki_bounds):
     import osmium
 
     tree_cells = []
@@ -127,7 +122,7 @@ def test_water_and_single_trees_are_placed(helsinki, helsinki_pbf, bounds):
         elif obj.is_area() and obj.tags.get("natural") == "water":
             for outer in obj.outer_rings():
                 water.append(np.array([[n.lon, n.lat] for n in outer]))
-    lon_min, lat_min, lon_max, lat_max = bounds
+    lon_min, lat_min, lon_max, lat_max = helsinki_bounds
     proj = LocalProjection((lon_min + lon_max) / 2, (lat_min + lat_max) / 2)
     lon, lat = np.array(tree_cells).T
     x, y = proj.forward(lon, lat)
@@ -154,12 +149,12 @@ def test_water_and_single_trees_are_placed(helsinki, helsinki_pbf, bounds):
     ]
     assert np.mean(crown) >= 0.97
     biggest = max(water, key=lambda r: len(r))
-    labels, _ = _cells_inside(helsinki, biggest, bounds)
+    labels, _ = _cells_inside(helsinki, biggest, helsinki_bounds)
     assert np.mean(labels == helsinki.class_index("water")) >= 0.8
 
 
-def test_a_bbox_imports_only_that_area(helsinki, helsinki_pbf, bounds):
-    lon_min, lat_min, lon_max, lat_max = bounds
+def test_a_bbox_imports_only_that_area(helsinki, helsinki_pbf, helsinki_bounds):
+    lon_min, lat_min, lon_max, lat_max = helsinki_bounds
     half = (lon_min, lat_min, lon_max, (lat_min + lat_max) / 2)
     south = import_osm(helsinki_pbf, resolution=2.0, bbox=half)
     assert abs(south.height - helsinki.height / 4) <= 2

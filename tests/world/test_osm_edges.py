@@ -236,16 +236,6 @@ def test_without_coastline_or_cut_areas_nothing_is_added(tmp_path):
 
 
 # ---------------------------------------------------------------------- the Helsinki extract
-@pytest.fixture(scope="module")
-def helsinki(helsinki_pbf):
-    return import_osm(helsinki_pbf, resolution=1.0)
-
-
-@pytest.fixture(scope="module")
-def helsinki_bounds(helsinki_pbf):
-    return read_osm(helsinki_pbf).bounds
-
-
 def _header_box(pbf):
     import osmium
 

@@ -251,11 +251,6 @@ GROUND = ("paved", "gravel", "grass")
 
 
 @pytest.fixture(scope="module")
-def helsinki(helsinki_pbf):
-    return import_osm(helsinki_pbf, resolution=1.0)
-
-
-@pytest.fixture(scope="module")
 def centres(helsinki):
     rows, cols = np.mgrid[0 : helsinki.height, 0 : helsinki.width]
     cx, cy = helsinki.grid.cell_to_world(rows, cols)
