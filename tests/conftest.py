@@ -26,6 +26,18 @@ settings.register_profile(
 )
 settings.load_profile("ci" if os.environ.get("CI") else "dev")
 
+
+@pytest.hookimpl(trylast=True)  # after pytest has grouped the tests by their fixtures' params
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The slow tests first, in their order, then the rest in theirs.
+
+    ``make test`` hands the tests to two workers in this order; a test of half a minute
+    handed out last keeps one worker busy while the other has nothing left to do. Begun
+    first, the long ones run beside each other and the many short ones even out the end.
+    """
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
+
+
 SMALL_CLASSES = ("grass", "tree", "building", "water", "sand", "rock", "road")
 SMALL_GROUPS = {
     "tree": ("tree",),
