@@ -34,6 +34,10 @@ TINY = EvaluationConfig(
 )
 
 
+# The tests reading the run go to one test process, which makes it once.
+ON_THE_RUN = pytest.mark.xdist_group("evaluation_tiny_run")
+
+
 @pytest.fixture(scope="module")
 def tiny_run(demo_world_64: World, tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, Path]:
     results = run_evaluation(demo_world_64, TINY)
@@ -43,6 +47,7 @@ def tiny_run(demo_world_64: World, tmp_path_factory: pytest.TempPathFactory) -> 
 
 
 @pytest.mark.slow
+@ON_THE_RUN
 def test_the_pipeline_writes_the_report_plots_and_json(tiny_run: tuple[dict, Path]) -> None:
     results, out = tiny_run
     names = {p.name for p in out.iterdir()}
@@ -74,6 +79,7 @@ def test_the_pipeline_writes_the_report_plots_and_json(tiny_run: tuple[dict, Pat
 
 
 @pytest.mark.slow
+@ON_THE_RUN
 def test_every_mission_is_scored_against_the_true_plan(tiny_run: tuple[dict, Path]) -> None:
     results, _ = tiny_run
     for seed in results["seeds"]:
