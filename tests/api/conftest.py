@@ -49,6 +49,10 @@ def api_settings(data_dir: Any, database_url: str | None, **changes: Any) -> Set
         "max_upload_bytes": 2_000_000,
         "log_requests": False,
         "belief_workers": 0,
+        # Fits in a thread of this process, as beliefs are: an app starts no fit processes
+        # (two, seconds each). tests/api/test_study_fits.py and tests/services/test_fits.py
+        # run the fit worker processes.
+        "study_fit_workers": 0,
     }
     values.update(changes)
     return Settings(**values)
