@@ -33,6 +33,7 @@ def test_simulate_study_in_process_prints_the_pooled_model(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     monkeypatch.setenv("STEALTHNAV_BELIEF_WORKERS", "0")
+    monkeypatch.setenv("STEALTHNAV_STUDY_FIT_WORKERS", "0")  # fits in a thread, as beliefs
     for key in ("STEALTHNAV_ADMIN_TOKEN", "DATABASE_URL"):
         monkeypatch.delenv(key, raising=False)
     assert main(["simulate-study", "--data-dir", str(tmp_path), *SMALL,
