@@ -25,7 +25,11 @@ pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("viewer_endpoint")]
 @pytest.fixture(scope="module")
 def app(tmp_path_factory: pytest.TempPathFactory) -> Any:
     data = tmp_path_factory.mktemp("viewer-api")
-    settings = Settings(data_dir=data, admin_token="admin", demo_size=96, log_requests=False)
+    # Beliefs in the server's thread: the viewer reads a query's pair, however it was chosen,
+    # and two belief processes would take seconds to start.
+    settings = Settings(
+        data_dir=data, admin_token="admin", demo_size=96, log_requests=False, belief_workers=0
+    )
     return create_app(settings)
 
 
