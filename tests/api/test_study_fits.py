@@ -36,6 +36,10 @@ from backend.store.repositories import StudyRepository
 
 TARGET = 6
 
+# One server per database for the module (each starts its fit processes): its tests go to one
+# test process (make test uses loadgroup), which starts each server once.
+pytestmark = pytest.mark.xdist_group("study_fits")
+
 
 def _free_port() -> int:
     with socket.socket() as s:
