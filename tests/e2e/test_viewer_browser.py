@@ -21,7 +21,9 @@ from PIL import Image
 
 from viewer.scene import A_COLOR, B_COLOR
 
-pytestmark = [pytest.mark.browser, pytest.mark.slow]
+# With the other browser tests, on their test process's server and Chromium (make test uses
+# loadgroup): elsewhere it started a server and a browser of its own.
+pytestmark = [pytest.mark.browser, pytest.mark.slow, pytest.mark.xdist_group("browser")]
 
 
 def colour_pixels(image: NDArray[np.uint8], colour: tuple[int, int, int], tol: int = 36) -> int:
