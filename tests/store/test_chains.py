@@ -91,6 +91,16 @@ def sharing(
     yield ChainSharing("database", url)
 
 
+@pytest.fixture
+def stores(sharing: ChainSharing) -> Iterator[tuple[ChainStore, ChainStore]]:
+    """Two processes' stores on one shared Redis or database, closed after the test."""
+    first, second = sharing.open(), sharing.open()
+    assert first is not None and second is not None
+    yield first, second
+    first.close()
+    second.close()
+
+
 def test_a_process_continues_from_the_state_another_shared(sharing: ChainSharing) -> None:
     first, second = sharing.open(), sharing.open()
     assert first is not None and second is not None
@@ -140,10 +150,9 @@ def test_an_unreachable_redis_is_a_miss_and_a_warning(caplog: pytest.LogCaptureF
 
 
 def test_a_step_another_process_computed_is_read_not_computed_again(
-    sharing: ChainSharing,
+    stores: tuple[ChainStore, ChainStore],
 ) -> None:
-    first, second = sharing.open(), sharing.open()
-    assert first is not None and second is not None
+    first, second = stores
     here, there = HeldBeliefs(shared=first), HeldBeliefs(shared=second)
     step = _step(ANSWERS[:4])
     computed = here.run(step)  # speculated, say, by the process that showed the pair
@@ -154,8 +163,6 @@ def test_a_step_another_process_computed_is_read_not_computed_again(
     assert there._held.get(SESSION) is None  # it read the pair rather than sample and select
     # The next step there continues from the state the first process stored.
     assert there.run(_step(ANSWERS[:5])) == HeldBeliefs().run(_step(ANSWERS[:5]))
-    first.close()
-    second.close()
 
 
 def test_speculation_on_a_query_answered_or_undone_elsewhere_is_stale(
@@ -238,13 +245,12 @@ def _at_once(calls: list[Callable[[], object]]) -> list[object]:
 
 
 def test_two_simultaneous_writes_of_a_mark_or_state_both_succeed(
-    sharing: ChainSharing, caplog: pytest.LogCaptureFixture
+    stores: tuple[ChainStore, ChainStore], caplog: pytest.LogCaptureFixture
 ) -> None:
     # Two processes writing one key at the same moment (the answered mark of a session whose
     # answer one takes while the other shows its next pair; one step's state computed by
     # both): each write is one statement, so neither fails on the other's row.
-    first, second = sharing.open(), sharing.open()
-    assert first is not None and second is not None
+    first, second = stores
     state = HeldBeliefs().belief(_step(ANSWERS[:2])).chain_bytes()
     key = _step(ANSWERS[:2]).chain_key()
     for n in range(2, 12, 2):
@@ -255,30 +261,24 @@ def test_two_simultaneous_writes_of_a_mark_or_state_both_succeed(
                   for store in (first, second)])  # fmt: skip
         assert second.get(key) == state
     assert "unavailable" not in caplog.text  # no write was dropped as a failure
-    first.close()
-    second.close()
 
 
 def test_of_two_processes_claiming_a_step_at_once_exactly_one_computes_it(
-    sharing: ChainSharing,
+    stores: tuple[ChainStore, ChainStore],
 ) -> None:
-    first, second = sharing.open(), sharing.open()
-    assert first is not None and second is not None
+    first, second = stores
     for n in range(1, 5):
         key = _step(ANSWERS[:n]).result_key()
         claims = _at_once([partial(store.claim, key, session_id=SESSION, n_answers=n)
                            for store in (first, second)])  # fmt: skip
         assert claims.count(True) == 1 and claims.count(False) == 1
         assert not first.claim(key, session_id=SESSION, n_answers=n)  # held until it expires
-    first.close()
-    second.close()
 
 
 def test_a_step_another_process_is_computing_is_waited_for_not_computed_again(
-    sharing: ChainSharing,
+    stores: tuple[ChainStore, ChainStore],
 ) -> None:
-    first, second = sharing.open(), sharing.open()
-    assert first is not None and second is not None
+    first, second = stores
     here, there = HeldBeliefs(shared=first), HeldBeliefs(shared=second)
     step = _step(ANSWERS[:4])
     # The first process has claimed the step and is computing it (its worker started the
@@ -301,17 +301,14 @@ def test_a_step_another_process_is_computing_is_waited_for_not_computed_again(
         thread.join(timeout=30)
     assert computed == [result, result] and result == HeldBeliefs().run(step)
     assert there._held.get(SESSION) is None  # the waiting process ran no sampler
-    first.close()
-    second.close()
 
 
 def test_a_step_given_up_is_no_longer_claimed_and_a_waiting_process_computes_it(
-    sharing: ChainSharing,
+    stores: tuple[ChainStore, ChainStore],
 ) -> None:
     """Speculation that gives way to a step asked for gives up its claim: a process waiting
     for its result stops waiting and computes the step itself."""
-    here_store, there_store = sharing.open(), sharing.open()
-    assert here_store is not None and there_store is not None
+    here_store, there_store = stores
     here, there = HeldBeliefs(shared=here_store), HeldBeliefs(shared=there_store)
     step = _step(ANSWERS[:2])
     waited: list[object] = []
@@ -333,8 +330,6 @@ def test_a_step_given_up_is_no_longer_claimed_and_a_waiting_process_computes_it(
     waiter.join(timeout=1.2)  # not the 1.5 s a claim held to its end would make it wait
     assert not waiter.is_alive() and waited == [None]
     assert there.run(step) == HeldBeliefs().run(step)  # so it computes the step itself
-    here_store.close()
-    there_store.close()
 
 
 def test_a_pair_another_process_works_out_ahead_is_left_to_it(sharing: ChainSharing) -> None:
@@ -406,12 +401,11 @@ def test_speculation_waits_before_it_claims_a_step_and_never_once_it_holds_the_c
 
 
 def test_a_step_asked_for_counts_while_computed_not_while_it_waits_for_another_process(
-    sharing: ChainSharing,
+    stores: tuple[ChainStore, ChainStore],
 ) -> None:
     """Speculation gives way to the steps asked for that a worker computes; one waiting for
     another process's result takes no core, and nobody need give way to it."""
-    first, second = sharing.open(), sharing.open()
-    assert first is not None and second is not None
+    first, second = stores
     computing = multiprocessing.get_context("spawn").Value("i", 0)
     there = HeldBeliefs(shared=second, computing=computing)
     step = _step(ANSWERS)
@@ -429,5 +423,3 @@ def test_a_step_asked_for_counts_while_computed_not_while_it_waits_for_another_p
         seen.add(computing.value)
         time.sleep(0.001)
     assert seen == {0, 1} and computing.value == 0
-    first.close()
-    second.close()
