@@ -628,7 +628,6 @@ class _Tasks:
             if self._stopped:
                 return None
             if self._urgent:
-                self._running = None
                 return self._urgent.popleft(), False
             task_id = next(iter(self._speculative))
             self._running = task_id
