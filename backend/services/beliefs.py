@@ -42,7 +42,9 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import logging
 import multiprocessing
+import queue
 import threading
 import time
 from collections import deque
@@ -57,8 +59,10 @@ from numpy.typing import NDArray
 from backend.learning import LearnerConfig, SamplingBelief, kernels, select_batch, select_query
 from backend.lru import LruCache
 from backend.services import metrics
-from backend.services.workers import exit_with_parent
+from backend.services.workers import WATCH_S, exit_with_parent
 from backend.store.chains import ChainSharing, ChainStore
+
+log = logging.getLogger(__name__)
 
 SPECULATED = ("a", "b", "skip")
 """The answers worked out ahead: the two sides, and skip (no sampler run, only the next pair).
@@ -73,6 +77,9 @@ asked for nothing: it gives way to them as it runs (:func:`_yielding`)."""
 WAIT_S = 1.5
 """Longest a step asked for waits for another process computing it (then it is computed here
 too): a sampler run takes tens of milliseconds, a few hundred on a loaded machine."""
+
+START_S = 300.0
+"""Longest a belief worker may take to start (load the learning code and its compiled loops)."""
 
 YIELD_WAIT_S = 0.5
 """Longest a speculative step waits at once, between two of its sampler's iterations, while
@@ -700,15 +707,30 @@ def _yielding(tasks: _Tasks, urgent: Any) -> Callable[[], None]:
     return pause
 
 
-def _slot_main(incoming: Any, results: Any, sharing: ChainSharing, urgent: Any) -> None:
-    """A worker process: take the next task, the urgent ones first, and send back its result."""
+class _Total:
+    """The sum of the workers' counts of steps asked for being computed (each worker keeps
+    its own, so that a worker lost mid-step leaves no count behind: the pool clears it)."""
+
+    def __init__(self, counts: Sequence[Any]) -> None:
+        self._counts = tuple(counts)
+
+    @property
+    def value(self) -> int:
+        return sum(c.value for c in self._counts)
+
+
+def _slot_main(
+    incoming: Any, results: Any, sharing: ChainSharing, own: Any, every: Sequence[Any]
+) -> None:
+    """A worker process: take the next task, the urgent ones first, and send back its result.
+    ``own`` counts the steps asked for it computes, ``every`` holds every worker's count."""
     # The learning code is loaded with this module, before any task; the shared store's
     # client (Redis, or an engine) is this process's own.
     exit_with_parent()
-    beliefs = HeldBeliefs(shared=sharing.open(), computing=urgent)
-    tasks = _Tasks(results, computing=urgent)
+    beliefs = HeldBeliefs(shared=sharing.open(), computing=own)
+    tasks = _Tasks(results, computing=own)
     threading.Thread(target=tasks.feed, args=(incoming,), name="tasks", daemon=True).start()
-    pause = _yielding(tasks, urgent)
+    pause = _yielding(tasks, _Total(every))
     kernels.warm_up()  # so that no step waits for the compiled likelihood to load
     results.put((0, True, "ready"))
     while True:
@@ -735,23 +757,39 @@ def _slot_main(incoming: Any, results: Any, sharing: ChainSharing, urgent: Any) 
             results.put((task_id, False, exc))
 
 
-class _Slot:
-    """One worker process, its tasks (urgent or speculative) sent on one queue; ``urgent``
-    counts the steps asked for being computed in every slot of the server, for speculation
-    elsewhere to give way to them (:attr:`HeldBeliefs.computing`)."""
+class WorkerLost(RuntimeError):
+    """A belief worker process ended (killed, out of memory) before giving a task's result."""
 
-    def __init__(self, ctx: Any, sharing: ChainSharing, urgent: Any) -> None:
+
+class _Slot:
+    """One worker process, its tasks (urgent or speculative) sent on one queue; ``counts``
+    are the server's workers' counts of the steps asked for they compute, this slot's at
+    ``index``, for speculation elsewhere to give way to them (:attr:`HeldBeliefs.computing`).
+
+    When the process ends unasked, every task waiting for it fails with :class:`WorkerLost`
+    within :data:`WATCH_S` (its results' reader watches it), and :attr:`lost` is set."""
+
+    def __init__(self, ctx: Any, sharing: ChainSharing, counts: Sequence[Any], index: int) -> None:
+        self.lost = False
         self._tasks, self._results = ctx.Queue(), ctx.Queue()
         self._futures: dict[int, Future[Any]] = {}
         self._lock = threading.Lock()
         self._next = 1
         self.process = ctx.Process(
             target=_slot_main,
-            args=(self._tasks, self._results, sharing, urgent),
+            args=(self._tasks, self._results, sharing, counts[index], tuple(counts)),
             daemon=True,
         )
         self.process.start()
-        ready = self._results.get(timeout=300)
+        deadline = time.monotonic() + START_S
+        while True:
+            try:
+                ready = self._results.get(timeout=WATCH_S)
+                break
+            except queue.Empty:
+                if not self.process.is_alive() or time.monotonic() > deadline:
+                    self.process.kill()
+                    raise RuntimeError("A belief worker did not start.") from None
         if ready[2] != "ready":
             raise RuntimeError("A belief worker did not start.")
         self._reader = threading.Thread(target=self._read, name="belief-results", daemon=True)
@@ -760,6 +798,9 @@ class _Slot:
     def submit(self, kind: str, args: tuple[Any, ...], *, urgent: bool) -> Future[Any]:
         future: Future[Any] = Future()
         with self._lock:
+            if self.lost:
+                future.set_exception(WorkerLost("The belief worker has ended."))
+                return future
             task_id = self._next
             self._next += 1
             self._futures[task_id] = future
@@ -786,7 +827,13 @@ class _Slot:
 
     def _read(self) -> None:
         while True:
-            task_id, ok, value = self._results.get()
+            try:
+                task_id, ok, value = self._results.get(timeout=WATCH_S)
+            except queue.Empty:
+                if self.process.is_alive():
+                    continue
+                self._lose()
+                return
             if task_id is None:
                 return
             with self._lock:
@@ -796,6 +843,18 @@ class _Slot:
                     future.set_result(value)
                 else:
                     future.set_exception(value)
+
+    def _lose(self) -> None:
+        """The process is gone: fail what waited for it (the pool starts another)."""
+        with self._lock:
+            self.lost = True
+            futures = list(self._futures.values())
+            self._futures.clear()
+        code = self.process.exitcode
+        for future in futures:
+            future.set_exception(
+                WorkerLost(f"The belief worker (pid {self.process.pid}) ended with code {code}.")
+            )
 
     def stop(self) -> None:
         self._tasks.put(None)
@@ -818,7 +877,8 @@ class BeliefPool:
         self.sharing = sharing or ChainSharing()
         self._local = HeldBeliefs(shared=self.sharing.open())
         self._slots: list[_Slot] = []
-        self._urgent: Any = None
+        self._counts: list[Any] = []
+        self._ctx: Any = None
         self._lock = threading.Lock()
         self._speculative: dict[str, dict[Any, Future[Any]]] = {}
         self._spec_lock = threading.Lock()
@@ -828,16 +888,50 @@ class BeliefPool:
         with self._lock:
             if self._slots or self.workers == 0:
                 return
-            ctx = multiprocessing.get_context("spawn")
-            self._urgent = ctx.Value("i", 0)
-            self._slots = [_Slot(ctx, self.sharing, self._urgent) for _ in range(self.workers)]
+            self._ctx = multiprocessing.get_context("spawn")
+            self._counts = [self._ctx.Value("i", 0) for _ in range(self.workers)]
+            self._slots = [
+                _Slot(self._ctx, self.sharing, self._counts, i) for i in range(self.workers)
+            ]
 
     def _slot(self, session_id: str) -> _Slot | None:
         if self.workers == 0:
             return None
         if not self._slots:
             self.start()
-        return self._slots[int(session_id[:8], 16) % len(self._slots)]
+        return self._slot_at(int(session_id[:8], 16) % self.workers)
+
+    def _slot_at(self, index: int) -> _Slot:
+        """The worker at ``index``; a new one in its place when it was lost (its count of
+        steps asked for, left as it was mid-step, cleared)."""
+        slot = self._slots[index]
+        if not slot.lost:
+            return slot
+        with self._lock:
+            if self._slots and self._slots[index] is slot:
+                log.warning(
+                    "Belief worker %d (pid %s) ended with code %s; starting another",
+                    index, slot.process.pid, slot.process.exitcode,
+                )  # fmt: skip
+                metrics.BELIEF_WORKER_RESTARTS.inc()
+                with self._counts[index].get_lock():
+                    self._counts[index].value = 0
+                self._slots[index] = _Slot(self._ctx, self.sharing, self._counts, index)
+            return self._slots[index]
+
+    def _computed(self, step: BeliefStep) -> StepResult:
+        """The step computed by the session's worker: asked again of a new worker when the
+        one computing it is lost (once; the step itself may be what ended it)."""
+        try:
+            return self._ask(step)
+        except WorkerLost:
+            return self._ask(step)
+
+    def _ask(self, step: BeliefStep) -> StepResult:
+        slot = self._slot(step.session_id)
+        assert slot is not None
+        result: StepResult = slot.submit("step", (step,), urgent=True).result()
+        return result
 
     def step(self, step: BeliefStep) -> StepResult:
         """The belief after ``step.answers`` and, with ``step.select``, the next pair.
@@ -860,7 +954,10 @@ class BeliefPool:
             # Queued behind other sessions' steps and speculation, it would wait for them all.
             slot.promote(ready)
         if ready is not None and not ready.cancelled():
-            result: StepResult | None = ready.result()
+            try:
+                result: StepResult | None = ready.result()
+            except WorkerLost:
+                result = None  # computed below, by the worker started in its place
             if result is not None:
                 metrics.SPECULATION_HITS.inc()
                 return result
@@ -870,8 +967,7 @@ class BeliefPool:
         shared = self._local.shared_result(step)
         if shared is not None:
             return shared
-        computed: StepResult = slot.submit("step", (step,), urgent=True).result()
-        return computed
+        return self._computed(step)
 
     def speculate(self, before: BeliefStep, pair: tuple[int, int], select: Selection) -> None:
         """Start working out, at low priority, the steps after each answer to ``pair``.
@@ -926,8 +1022,11 @@ class BeliefPool:
                 self._speculative.clear()
             else:
                 self._speculative.pop(session_id, None)
-        for slot in list(self._slots):
-            slot.submit("forget", (session_id,), urgent=True).result()
+        for index in range(len(self._slots)):
+            try:
+                self._slot_at(index).submit("forget", (session_id,), urgent=True).result()
+            except WorkerLost:
+                pass  # a worker lost meanwhile holds nothing; the one after it starts empty
 
     def shutdown(self) -> None:
         with self._lock:

@@ -195,6 +195,10 @@ SPECULATIONS = Counter(
     "stealthnav_speculative_steps_total",
     "Belief steps started ahead of an answer (one per possible answer to a shown pair).",
 )
+BELIEF_WORKER_RESTARTS = Counter(
+    "stealthnav_belief_worker_restarts_total",
+    "Belief worker processes started in place of one that ended (killed, out of memory).",
+)
 BELIEF_QUEUE = Gauge(
     "stealthnav_belief_queue_depth",
     "Belief tasks queued or running in this process's belief workers.",
@@ -222,6 +226,6 @@ STUDY_FIT_QUEUE = Gauge(
 )
 
 SERVICE = (REQUESTS, LATENCY, BELIEF_STEPS, SPECULATION_HITS, SPECULATION_MISSES, SPECULATIONS,
-           BELIEF_QUEUE, STUDY_FITS, STUDY_FIT_SECONDS, STUDY_FIT_CPU_SECONDS,
+           BELIEF_WORKER_RESTARTS, BELIEF_QUEUE, STUDY_FITS, STUDY_FIT_SECONDS, STUDY_FIT_CPU_SECONDS,
            STUDY_FIT_QUEUE)  # fmt: skip
 """Every metric of the service, in the order ``/api/metrics`` lists them."""
