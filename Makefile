@@ -59,8 +59,8 @@ bench: install-test
 	$(BIN)/python benchmarks/run.py
 
 lint: install-test
-	$(BIN)/ruff check backend viewer tests benchmarks
-	$(BIN)/ruff format --check backend viewer tests benchmarks
+	$(BIN)/ruff check backend viewer tests benchmarks migrations
+	$(BIN)/ruff format --check backend viewer tests benchmarks migrations
 	$(BIN)/mypy
 
 # The wheel (pages and migrations inside) in dist/, built offline with the test tools' setuptools.

@@ -34,9 +34,9 @@ def upgrade() -> None:
     )
     bind = op.get_bind()
     rows = bind.execute(
-        sa.select(
-            invitations.c.id, invitations.c.study_id, invitations.c.number
-        ).order_by(invitations.c.study_id, invitations.c.created_at, invitations.c.id)
+        sa.select(invitations.c.id, invitations.c.study_id, invitations.c.number).order_by(
+            invitations.c.study_id, invitations.c.created_at, invitations.c.id
+        )
     ).all()
     largest: dict[str, int] = {}
     for row in rows:
