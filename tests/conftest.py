@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -25,6 +26,13 @@ settings.register_profile(
     "ci", deadline=None, derandomize=True, print_blob=True, suppress_health_check=_SLOW_IS_FINE
 )
 settings.load_profile("ci" if os.environ.get("CI") else "dev")
+
+# The belief workers of a host give way to each other's steps (backend.services.urgency):
+# each test process keeps its own count, apart from the other test process and from any
+# server running on this machine, and the servers the tests start inherit it.
+os.environ.setdefault(
+    "STEALTHNAV_URGENCY_FILE", str(Path(tempfile.mkdtemp(prefix="stealthnav-tests-")) / "urgent")
+)
 
 
 @pytest.hookimpl(trylast=True)  # after pytest has grouped the tests by their fixtures' params

@@ -51,6 +51,7 @@ from collections import deque
 from collections.abc import Callable, Iterable, Sequence
 from concurrent.futures import Future
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -59,6 +60,7 @@ from numpy.typing import NDArray
 from backend.learning import LearnerConfig, SamplingBelief, kernels, select_batch, select_query
 from backend.lru import LruCache
 from backend.services import metrics
+from backend.services.urgency import HostCounts, default_path
 from backend.services.workers import WATCH_S, exit_with_parent
 from backend.store.chains import ChainSharing, ChainStore
 
@@ -366,9 +368,10 @@ class HeldBeliefs:
     branches: int = 8
     shared: ChainStore | None = None
     computing: Any = None
-    """A count shared by a server's workers (a ``multiprocessing.Value``), or None: how many
-    steps asked for they are computing now (not waiting for another process's result), for
-    their speculation to give way to (:func:`_yielding`)."""
+    """This worker's count (a :class:`~backend.services.urgency.HostSlot`, or anything with
+    ``get_lock()`` and ``value``), or None: how many steps asked for it is computing now (not
+    waiting for another process's result), for the host's speculation to give way to
+    (:func:`_yielding`)."""
     _held: LruCache[str, LruCache[tuple[Answer, ...], SamplingBelief]] = field(init=False)
 
     def __post_init__(self) -> None:
@@ -688,10 +691,11 @@ class _Tasks:
 def _yielding(tasks: _Tasks, urgent: Any) -> Callable[[], None]:
     """The ``pause`` of a speculative step in a worker: it stops for an urgent task of its
     own worker or a drop (:meth:`_Tasks.may_go_on`, also the step's ``stop`` once it is
-    claimed), and while ``urgent`` (the count of steps asked for being computed in the
-    server's workers, :attr:`HeldBeliefs.computing`) says another worker computes one
-    (a step waiting for another process's result does not count), it waits, at most :data:`YIELD_WAIT_S` at a
-    time, so that step has the cores."""
+    claimed), and while ``urgent`` (the count of steps asked for being computed by the
+    host's belief workers, :class:`~backend.services.urgency.HostCounts`, of this server
+    process and of others) says another worker computes one (a step waiting for another
+    process's result does not count), it waits, at most :data:`YIELD_WAIT_S` at a time, so
+    that step has the cores."""
 
     def pause() -> None:
         tasks.may_go_on()
@@ -707,35 +711,26 @@ def _yielding(tasks: _Tasks, urgent: Any) -> Callable[[], None]:
     return pause
 
 
-class _Total:
-    """The sum of the workers' counts of steps asked for being computed (each worker keeps
-    its own, so that a worker lost mid-step leaves no count behind: the pool clears it)."""
-
-    def __init__(self, counts: Sequence[Any]) -> None:
-        self._counts = tuple(counts)
-
-    @property
-    def value(self) -> int:
-        return sum(c.value for c in self._counts)
-
-
-def _slot_main(
-    incoming: Any, results: Any, sharing: ChainSharing, own: Any, every: Sequence[Any]
-) -> None:
+def _slot_main(incoming: Any, results: Any, sharing: ChainSharing, counts_path: str) -> None:
     """A worker process: take the next task, the urgent ones first, and send back its result.
-    ``own`` counts the steps asked for it computes, ``every`` holds every worker's count."""
+    It counts the steps asked for it computes in a slot of the host's counts (``counts_path``,
+    :class:`~backend.services.urgency.HostCounts`), and its speculation gives way to the
+    host's."""
     # The learning code is loaded with this module, before any task; the shared store's
     # client (Redis, or an engine) is this process's own.
     exit_with_parent()
+    host = HostCounts(counts_path)
+    own = host.claim()
     beliefs = HeldBeliefs(shared=sharing.open(), computing=own)
     tasks = _Tasks(results, computing=own)
     threading.Thread(target=tasks.feed, args=(incoming,), name="tasks", daemon=True).start()
-    pause = _yielding(tasks, _Total(every))
+    pause = _yielding(tasks, host)
     kernels.warm_up()  # so that no step waits for the compiled likelihood to load
     results.put((0, True, "ready"))
     while True:
         got = tasks.next()
         if got is None:
+            own.release()
             return
         (task_id, kind, args), speculative = got
         if speculative and kind == "step" and beliefs.stale(*args):
@@ -762,14 +757,14 @@ class WorkerLost(RuntimeError):
 
 
 class _Slot:
-    """One worker process, its tasks (urgent or speculative) sent on one queue; ``counts``
-    are the server's workers' counts of the steps asked for they compute, this slot's at
-    ``index``, for speculation elsewhere to give way to them (:attr:`HeldBeliefs.computing`).
+    """One worker process, its tasks (urgent or speculative) sent on one queue; it counts the
+    steps asked for it computes in the host's counts at ``counts_path``, for speculation
+    elsewhere to give way to them (:attr:`HeldBeliefs.computing`).
 
     When the process ends unasked, every task waiting for it fails with :class:`WorkerLost`
     within :data:`WATCH_S` (its results' reader watches it), and :attr:`lost` is set."""
 
-    def __init__(self, ctx: Any, sharing: ChainSharing, counts: Sequence[Any], index: int) -> None:
+    def __init__(self, ctx: Any, sharing: ChainSharing, counts_path: Path) -> None:
         self.lost = False
         self._tasks, self._results = ctx.Queue(), ctx.Queue()
         self._futures: dict[int, Future[Any]] = {}
@@ -777,7 +772,7 @@ class _Slot:
         self._next = 1
         self.process = ctx.Process(
             target=_slot_main,
-            args=(self._tasks, self._results, sharing, counts[index], tuple(counts)),
+            args=(self._tasks, self._results, sharing, str(counts_path)),
             daemon=True,
         )
         self.process.start()
@@ -872,12 +867,15 @@ class BeliefPool:
     """Belief steps on ``workers`` pinned worker processes (0: in the calling thread), sharing
     chain states with other server processes as ``sharing`` says."""
 
-    def __init__(self, workers: int, sharing: ChainSharing | None = None) -> None:
+    def __init__(
+        self, workers: int, sharing: ChainSharing | None = None, counts_path: Path | None = None
+    ) -> None:
         self.workers = max(0, int(workers))
         self.sharing = sharing or ChainSharing()
+        self.counts_path = default_path() if counts_path is None else Path(counts_path)
+        """The host's counts of steps asked for (:mod:`backend.services.urgency`)."""
         self._local = HeldBeliefs(shared=self.sharing.open())
         self._slots: list[_Slot] = []
-        self._counts: list[Any] = []
         self._ctx: Any = None
         self._lock = threading.Lock()
         self._speculative: dict[str, dict[Any, Future[Any]]] = {}
@@ -888,10 +886,10 @@ class BeliefPool:
         with self._lock:
             if self._slots or self.workers == 0:
                 return
+            HostCounts(self.counts_path)  # made here, so that a bad path is the server's error
             self._ctx = multiprocessing.get_context("spawn")
-            self._counts = [self._ctx.Value("i", 0) for _ in range(self.workers)]
             self._slots = [
-                _Slot(self._ctx, self.sharing, self._counts, i) for i in range(self.workers)
+                _Slot(self._ctx, self.sharing, self.counts_path) for _ in range(self.workers)
             ]
 
     def _slot(self, session_id: str) -> _Slot | None:
@@ -903,7 +901,7 @@ class BeliefPool:
 
     def _slot_at(self, index: int) -> _Slot:
         """The worker at ``index``; a new one in its place when it was lost (its count of
-        steps asked for, left as it was mid-step, cleared)."""
+        steps asked for, left as it was mid-step, counts no more: its process is gone)."""
         slot = self._slots[index]
         if not slot.lost:
             return slot
@@ -914,9 +912,7 @@ class BeliefPool:
                     index, slot.process.pid, slot.process.exitcode,
                 )  # fmt: skip
                 metrics.BELIEF_WORKER_RESTARTS.inc()
-                with self._counts[index].get_lock():
-                    self._counts[index].value = 0
-                self._slots[index] = _Slot(self._ctx, self.sharing, self._counts, index)
+                self._slots[index] = _Slot(self._ctx, self.sharing, self.counts_path)
             return self._slots[index]
 
     def _computed(self, step: BeliefStep) -> StepResult:

@@ -12,6 +12,7 @@ import pytest
 
 from backend.services import metrics
 from backend.services.beliefs import BeliefPool, BeliefStep, HeldBeliefs, Selection, WorkerLost
+from backend.services.urgency import HostCounts
 
 GROUPS = ("tree", "water", "road", "sand")
 FEATURES = np.random.default_rng(5).dirichlet(np.ones(4), size=8)
@@ -72,9 +73,9 @@ def test_a_step_whose_worker_is_killed_mid_step_is_computed_by_a_new_worker() ->
         assert out == [HeldBeliefs().run(LONG)]
         assert _pid(pool, LONG.session_id) != killed
         assert metrics.BELIEF_WORKER_RESTARTS.value() == restarts + 1
-        # The new worker's count of steps asked for starts from nothing (not the killed
-        # one's mid-step 1, which would hold every speculation back for good).
-        assert [c.value for c in pool._counts] == [0]
+        # The killed worker's count (1, mid-step) counts no more: it would hold every
+        # speculation of the host back for good.
+        assert HostCounts(pool.counts_path).value == 0
     finally:
         pool.shutdown()
 
