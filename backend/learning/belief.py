@@ -116,6 +116,15 @@ _EQUAL_SHARPNESS = 4.0
 """Relative model: "equal" becomes unlikely over about a margin's width (slope 4 / margin)."""
 LOG_DELTA_PRIOR_SD = 0.7
 """Spread (in log units) of the log-normal prior on the "about equal" margin when inferred."""
+SCHEDULES = ("fixed", "adaptive")
+"""How many sampler iterations an answer gets (see :func:`sampler_schedule`)."""
+MOVED_LITTLE = 0.9
+"""Adaptive schedule: a new answer moved the posterior little when the importance weights it
+gives the chains' points keep at least this share of them effective (see :func:`sampler_schedule`)."""
+SHORT_BURN_IN = 0
+"""Adaptive schedule: burn-in iterations of a short run (sigma keeps the last run's value)."""
+SHORT_THIN = 10
+"""Adaptive schedule: iterations between the draws of a short run."""
 SAMPLER_VERSION = 2
 """Which arithmetic the sampler does (2: the relative prior's quadratic form as a product and
 a sum); in a chain state's digest, so that a state another version made, whose continuation
@@ -253,6 +262,57 @@ def effective_sample_size(draws: NDArray[np.float64]) -> float:
     return best
 
 
+def importance_share(log_weights: ArrayLike) -> float:
+    """Share of points still effective under importance weights ``exp(log_weights)``:
+    ``(sum w)^2 / (n sum w^2)`` in [1/n, 1] (Kish's effective sample size over ``n``).
+
+    1 when every point weighs the same, ``1/n`` when one point carries all the weight;
+    0 when no weight is a finite number.
+
+    Examples
+    --------
+    >>> importance_share([0.0, 0.0, 0.0, 0.0])
+    1.0
+    >>> round(importance_share([0.0, -50.0, -50.0, -50.0]), 6)
+    0.25
+    """
+    lw = np.asarray(log_weights, dtype=np.float64).reshape(-1)
+    if lw.size == 0:
+        return 1.0
+    if np.isnan(lw).any() or not np.isfinite(lw.max()):
+        return 0.0
+    w = np.exp(lw - lw.max())
+    return float(w.sum() ** 2 / (lw.size * (w * w).sum()))
+
+
+def sampler_schedule(
+    schedule: str, burn_in: int, thin: int, log_weights: NDArray[np.float64] | None
+) -> tuple[int, int]:
+    """The burn-in and thinning of one answer's sampler run: ``(burn_in, thin)``.
+
+    ``"fixed"`` gives every answer the configured run. ``"adaptive"`` looks first at how
+    far the new answer moved the posterior: the chains' points follow the posterior of
+    the answers before it, so the new answer's likelihood at each point
+    (``log_weights``) is the importance weight that turns them into draws of the new
+    posterior. When those weights keep at least :data:`MOVED_LITTLE` of the chains
+    effective (:func:`importance_share`), the chains already stand almost where the
+    new posterior puts them: a short run (:data:`SHORT_BURN_IN` burn-in, draws
+    :data:`SHORT_THIN` iterations apart, never more than the configured run) moves them
+    that little way and decorrelates the draws, with ``sigma`` as the last run adapted
+    it and the proposal's shape from the chains' spread as always. Otherwise (a
+    surprising answer, an answer on terrain no answer spoke of yet, a replay after an
+    edit that changes much) the configured run, as when ``log_weights`` is None: the
+    first informative answer, whose chains start from the prior with an untuned ``sigma``.
+    """
+    if schedule not in SCHEDULES:
+        raise ValueError(f"schedule must be one of {', '.join(SCHEDULES)}; got {schedule!r}.")
+    if schedule == "fixed" or log_weights is None:
+        return burn_in, thin
+    if importance_share(log_weights) >= MOVED_LITTLE:
+        return min(SHORT_BURN_IN, burn_in), min(SHORT_THIN, thin)
+    return burn_in, thin
+
+
 class SamplingBelief:
     """Posterior samples of the expert's unit-norm reward weights.
 
@@ -293,6 +353,10 @@ class SamplingBelief:
         then follows the others of its block.
     draws_per_chain, burn_in, thin
         The sampler's schedule per answer.
+    schedule
+        ``"fixed"``: every answer runs ``burn_in + draws_per_chain * thin`` iterations;
+        ``"adaptive"``: a short run where the answer moved the posterior little
+        (:func:`sampler_schedule`).
 
     Examples
     --------
@@ -322,6 +386,7 @@ class SamplingBelief:
         prior_blocks: Sequence[int] | None = None,
         prior_correlation: float = 0.0,
         response_time: bool = False,
+        schedule: str = "fixed",
     ) -> None:
         if int(n_features) < 1:
             raise ValueError(f"A belief needs at least one feature; got n_features={n_features}.")
@@ -329,6 +394,8 @@ class SamplingBelief:
             raise ValueError(f"n_samples must be at least 1; got {n_samples}.")
         if int(draws_per_chain) < 1 or int(burn_in) < 0 or int(thin) < 1:
             raise ValueError("draws_per_chain and thin must be >= 1 and burn_in >= 0.")
+        if schedule not in SCHEDULES:
+            raise ValueError(f"schedule must be one of {', '.join(SCHEDULES)}; got {schedule!r}.")
         if not (np.isfinite(lapse) and 0.0 <= float(lapse) < 1.0):
             raise ValueError(f"lapse must be a probability in [0, 1); got {lapse}.")
         if max_ratio is not None and not (np.isfinite(max_ratio) and max_ratio > 1 and relative):
@@ -369,6 +436,7 @@ class SamplingBelief:
         self.n_chains = math.ceil(self.n_samples / self.draws_per_chain)
         self.burn_in = int(burn_in)
         self.thin = int(thin)
+        self.schedule = str(schedule)
         self._features: NDArray[np.float64] | None = None
         self._answers: list[Answer] = []
         self._times: list[float | None] = []
@@ -706,8 +774,7 @@ class SamplingBelief:
             out._state = out._full_state(rows, new, start, pause)
         for n in range(start + 1, len(new) + 1):
             if new[n - 1].choice != "skip":
-                ev = out.evidence(rows, new[:n], out._times)
-                out._state = out._sample(out._state, ev, n, pause)
+                out._state = out._step(out._state, rows, new[:n], pause)
             out._history.append(_light(out._state))
         out._answers = list(new)
         out._samples = None
@@ -733,7 +800,45 @@ class SamplingBelief:
             q -= 1
         prev = self._history[q - 1]
         assert prev is not None  # the states after the one from_chain gave are all known
-        return self._sample(prev, self.evidence(rows, answers[:q], self._times), q, pause)
+        return self._step(prev, rows, answers[:q], pause)
+
+    def _step(
+        self,
+        prev: _ChainState,
+        rows: NDArray[np.float64],
+        answers: Sequence[Answer],
+        pause: Callable[[], None] | None = None,
+    ) -> _ChainState:
+        """The chains after the last of ``answers`` (not a skip), from ``prev``, the chains
+        after the others: its schedule (:func:`sampler_schedule`), then its sampler run."""
+        n = len(answers)
+        ev = self.evidence(rows, answers, self._times)
+        log_weights = None
+        if self.schedule != "fixed" and any(a.choice != "skip" for a in answers[:-1]):
+            log_weights = self._answer_weights(prev, rows, answers[-1], n)
+        burn_in, thin = sampler_schedule(self.schedule, self.burn_in, self.thin, log_weights)
+        return self._sample(prev, ev, n, pause, burn_in=burn_in, thin=thin)
+
+    def _answer_weights(
+        self, prev: _ChainState, rows: NDArray[np.float64], answer: Answer, n: int
+    ) -> NDArray[np.float64]:
+        """(C,) log-likelihood of one answer (the ``n``-th) at each chain's point of ``prev``:
+        the importance weights that take the chains from the posterior before it to the one after."""
+        times = [self._times[n - 1] if n - 1 < len(self._times) else None]
+        ev = self.evidence(rows, [answer], times)
+        self._set_decision_times(ev)
+        _, direction = self.radial(prev.z)
+        x, y = self.margins(direction, ev)
+        return self.answer_loglik(x, y, prev.log_beta, prev.log_delta)
+
+    def _set_decision_times(self, ev: Evidence) -> None:
+        """The log decision times of ``ev``'s strict answers, which the likelihood reads."""
+        self._log_decision = None
+        if self.response_time and ev.seconds is not None:
+            decision = ev.seconds - DDM_NON_DECISION_S
+            self._log_decision = np.where(
+                np.isfinite(decision), np.log(np.maximum(decision, 0.05)), np.nan
+            )
 
     def _copy(self) -> SamplingBelief:
         out = object.__new__(SamplingBelief)
@@ -1122,7 +1227,13 @@ class SamplingBelief:
         return radial + self._loglik(direction, log_beta, ev, log_delta)
 
     def _sample_joint(
-        self, prev: _ChainState, ev: Evidence, n: int, pause: Callable[[], None] | None = None
+        self,
+        prev: _ChainState,
+        ev: Evidence,
+        n: int,
+        pause: Callable[[], None] | None,
+        burn_in: int,
+        thin: int,
     ) -> _ChainState:
         """The relative model's sampler: costs, rationality and margin move together.
 
@@ -1130,12 +1241,7 @@ class SamplingBelief:
         shapes it across all of them), so each iteration costs one likelihood.
         """
         rng = np.random.default_rng([self.seed, n])
-        self._log_decision = None
-        if self.response_time and ev.seconds is not None:
-            decision = ev.seconds - DDM_NON_DECISION_S
-            self._log_decision = np.where(
-                np.isfinite(decision), np.log(np.maximum(decision, 0.05)), np.nan
-            )
+        self._set_decision_times(ev)
         c, r = prev.z.shape
         parts = [prev.z]
         if self.infer_beta:
@@ -1166,7 +1272,7 @@ class SamplingBelief:
         draws_lb = np.empty((s, c))
         draws_ld = None if prev.log_delta is None else np.empty((s, c))
         acc = rec_acc = rec_total = 0
-        for t in range(self.burn_in + s * self.thin):
+        for t in range(burn_in + s * thin):
             if pause is not None:
                 pause()
             prop = v + sigma * (rng.standard_normal(v.shape) @ shape.T)
@@ -1175,7 +1281,7 @@ class SamplingBelief:
             v[accept] = prop[accept]
             ll[accept] = ll_prop[accept]
             n_acc = int(accept.sum())
-            if t < self.burn_in:
+            if t < burn_in:
                 acc += n_acc
                 if (t + 1) % _ADAPT_EVERY == 0:
                     rate = acc / (_ADAPT_EVERY * c)
@@ -1186,13 +1292,13 @@ class SamplingBelief:
                 continue
             rec_acc += n_acc
             rec_total += c
-            k = t - self.burn_in + 1
-            if k % self.thin == 0:
+            k = t - burn_in + 1
+            if k % thin == 0:
                 z, lb, ld = split(v)
-                draws[k // self.thin - 1] = self.direction(z)
-                draws_lb[k // self.thin - 1] = lb
+                draws[k // thin - 1] = self.direction(z)
+                draws_lb[k // thin - 1] = lb
                 if draws_ld is not None and ld is not None:
-                    draws_ld[k // self.thin - 1] = ld
+                    draws_ld[k // thin - 1] = ld
         z, lb, ld = split(v)
         return _ChainState(
             z=z.copy(),
@@ -1208,11 +1314,22 @@ class SamplingBelief:
         )
 
     def _sample(
-        self, prev: _ChainState, ev: Evidence, n: int, pause: Callable[[], None] | None = None
+        self,
+        prev: _ChainState,
+        ev: Evidence,
+        n: int,
+        pause: Callable[[], None] | None = None,
+        *,
+        burn_in: int | None = None,
+        thin: int | None = None,
     ) -> _ChainState:
-        """The chains after one more answer's sampler run from ``prev`` (see :meth:`update`)."""
+        """The chains after one more answer's sampler run from ``prev`` (see :meth:`update`):
+        ``burn_in`` adapting iterations, then ``draws_per_chain`` draws ``thin`` apart (the
+        configured ones when None)."""
+        burn_in = self.burn_in if burn_in is None else burn_in
+        thin = self.thin if thin is None else thin
         if self.relative:
-            return self._sample_joint(prev, ev, n, pause)
+            return self._sample_joint(prev, ev, n, pause, burn_in, thin)
         rng = np.random.default_rng([self.seed, n])
         z = prev.z.copy()
         log_beta = prev.log_beta.copy()
@@ -1228,7 +1345,7 @@ class SamplingBelief:
         draws = np.empty((s, c, r))
         draws_lb = np.empty((s, c))
         draws_ld = None if log_delta is None else np.empty((s, c))
-        n_iter = self.burn_in + s * self.thin
+        n_iter = burn_in + s * thin
         acc_w = acc_b = 0
         rec_acc = rec_total = 0
         scalars = self.infer_beta or log_delta is not None
@@ -1262,7 +1379,7 @@ class SamplingBelief:
                     log_delta = np.where(accept_b, prop_d, log_delta)
                 ll[accept_b] = ll_b[accept_b]
                 acc_b += int(accept_b.sum())
-            if t < self.burn_in:
+            if t < burn_in:
                 if (t + 1) % _ADAPT_EVERY == 0:
                     # Robbins-Monro-like multiplicative tuning; frozen after burn-in.
                     rate = acc_w / (_ADAPT_EVERY * c)
@@ -1279,12 +1396,12 @@ class SamplingBelief:
             else:
                 rec_acc += n_acc
                 rec_total += c
-                k = t - self.burn_in + 1
-                if k % self.thin == 0:
-                    draws[k // self.thin - 1] = self.direction(z)
-                    draws_lb[k // self.thin - 1] = log_beta
+                k = t - burn_in + 1
+                if k % thin == 0:
+                    draws[k // thin - 1] = self.direction(z)
+                    draws_lb[k // thin - 1] = log_beta
                     if draws_ld is not None and log_delta is not None:
-                        draws_ld[k // self.thin - 1] = log_delta
+                        draws_ld[k // thin - 1] = log_delta
         return _ChainState(
             z=z,
             log_beta=log_beta,

@@ -243,6 +243,7 @@ class LearnerConfig:
             prior_blocks=blocks,
             prior_correlation=HIDDEN_CORRELATION if blocks is not None else 0.0,
             response_time=um.response_time,
+            schedule="adaptive" if self.relative else "fixed",
         )
 
     def weights(self, belief: Any) -> NDArray[np.float64]:

@@ -11,6 +11,9 @@ from hypothesis import strategies as st
 from scipy.stats import kendalltau
 
 from backend.learning import SamplingBelief, SimulatedExpert, effective_sample_size
+from backend.learning import belief as belief_module
+from backend.learning.belief import importance_share, sampler_schedule
+from backend.learning.query import as_answers
 
 # Four trajectories over three groups, one-hot-mean features (rows sum to 1).
 ONEHOT = np.array(
@@ -265,3 +268,107 @@ def test_the_compiled_likelihood_gives_the_numpy_numbers_to_the_bit(
     plain = SamplingBelief(4, seed=1, n_samples=300, **kw).update(phi, answers)
     assert np.array_equal(compiled.samples, plain.samples)
     assert np.array_equal(compiled.beta_samples, plain.beta_samples)
+
+
+def test_the_adaptive_schedule_is_short_only_where_an_answer_moved_the_chains_little() -> None:
+    full, short = (20, 25), (belief_module.SHORT_BURN_IN, belief_module.SHORT_THIN)
+    alike = np.zeros(500)  # every chain explains the answer as well: the posterior stands
+    split = np.where(np.arange(500) < 250, np.log(0.05), np.log(0.95))  # half the chains wrong
+    assert sampler_schedule("adaptive", 20, 25, alike) == short
+    assert sampler_schedule("adaptive", 20, 25, alike - 3.0) == short  # only ratios count
+    assert sampler_schedule("adaptive", 20, 25, split) == full
+    assert sampler_schedule("adaptive", 20, 25, None) == full  # chains from the prior
+    assert sampler_schedule("adaptive", 20, 25, np.full(500, np.nan)) == full
+    assert sampler_schedule("adaptive", 5, 3, alike) == (min(5, short[0]), 3)  # never longer
+    assert sampler_schedule("fixed", 20, 25, alike) == full
+    assert importance_share(split) == pytest.approx(0.25 / 0.4525)
+    with pytest.raises(ValueError, match="schedule"):
+        SamplingBelief(3, schedule="sometimes")
+
+
+def _person_session(n: int) -> tuple[np.ndarray, list[tuple[int, int, str]]]:
+    """Metres of 12 candidates over 4 features and ``n`` answers of a consistent person."""
+    rng = np.random.default_rng(3)
+    phi = rng.uniform(10.0, 80.0, (12, 4))
+    cost = phi @ np.array([1.0, 1.5, 2.0, 2.5])
+    answers = []
+    for _ in range(n):
+        i, j = (int(x) for x in rng.choice(12, 2, replace=False))
+        rel = (cost[j] - cost[i]) / min(cost[i], cost[j])
+        answers.append((i, j, "equal" if abs(rel) < 0.02 else ("a" if rel > 0 else "b")))
+    return phi, answers
+
+
+def _iterations(
+    belief: SamplingBelief, phi: np.ndarray, answers: list, times: list | None = None
+) -> tuple[int, SamplingBelief]:
+    """The sampler iterations ``belief.update(phi, answers, times)`` runs (one pause each)."""
+    calls: list[int] = []
+    out = belief.update(phi, answers, times, pause=lambda: calls.append(1))
+    return len(calls), out
+
+
+def test_the_default_learner_runs_short_where_answers_agree_and_full_where_one_splits() -> None:
+    from backend.learning.config import LearnerConfig
+
+    phi, answers = _person_session(30)
+    adaptive = LearnerConfig.default().belief(4, seed=1, n_samples=400)
+    assert adaptive.schedule == "adaptive"
+    fixed = SamplingBelief(4, seed=1, n_samples=400, relative=True, lapse=0.1)
+    per_answer = fixed.burn_in + fixed.draws_per_chain * fixed.thin
+    spent = []
+    b = adaptive
+    for n in range(1, len(answers) + 1):
+        k, b = _iterations(b, phi, answers[:n])
+        spent.append(k)
+    assert spent[0] == per_answer  # the first answer moves the chains from the prior
+    short = adaptive.draws_per_chain * belief_module.SHORT_THIN + belief_module.SHORT_BURN_IN
+    assert set(spent) <= {per_answer, short}
+    # A consistent person's later answers mostly move the belief little: at least 2x fewer.
+    assert sum(spent) <= 0.5 * per_answer * len(answers)
+    assert b.ess > 0.25 * b.n_samples and 0.1 < b.acceptance < 0.6
+    # A question the chains disagree on: the candidates whose order the belief is least sure
+    # of; its answer reweighs them much, and gets the full run.
+    u = b.utilities(phi)
+    sure = np.abs((u[:, :, None] > u[:, None, :]).mean(axis=0) - 0.5)
+    i, j = np.unravel_index(np.argmin(sure + np.eye(12)), sure.shape)
+    weights = b._answer_weights(b._state, phi @ b.basis, as_answers([(i, j, "a")], 12)[0], 31)
+    assert importance_share(weights) < belief_module.MOVED_LITTLE
+    assert _iterations(b, phi, [*answers, (int(i), int(j), "a")])[0] == per_answer
+
+
+def test_an_adaptive_belief_is_a_function_of_answers_and_seed() -> None:
+    from backend.learning.config import LearnerConfig
+
+    phi, answers = _person_session(16)
+    answers[6] = (answers[6][0], answers[6][1], "skip")
+    times = [1.0 + 0.25 * k for k in range(len(answers))]
+
+    def fresh() -> SamplingBelief:
+        return LearnerConfig.default().belief(4, seed=3, n_samples=300)
+
+    step = fresh()
+    for n in range(len(answers) + 1):
+        step = step.update(phi, answers[:n], times[:n])
+    once = fresh().update(phi, answers, times)
+    assert np.array_equal(step.samples, once.samples)
+    assert np.array_equal(step.beta_samples, once.beta_samples)
+    # An edit of an early answer replays the rest: as if it had been answered so from the start.
+    edited = [*answers[:3], (answers[3][1], answers[3][0], answers[3][2]), *answers[4:]]
+    assert np.array_equal(
+        once.update(phi, edited, times).samples, fresh().update(phi, edited, times).samples
+    )
+    assert np.array_equal(
+        once.update(phi, answers[:-2], times[:-2]).samples,
+        fresh().update(phi, answers[:-2], times[:-2]).samples,
+    )
+    # Rebuilt in another process from its chain state, it continues as the replay does,
+    # through short runs as well as full ones.
+    given = fresh().update(phi, answers[:8], times[:8])
+    rebuilt = fresh().from_chain(phi, answers[:8], given.chain_bytes(), times[:8])
+    runs = []
+    for n in range(9, len(answers) + 1):
+        k, rebuilt = _iterations(rebuilt, phi, answers[:n], times[:n])
+        runs.append(k)
+    assert len(set(runs) - {0}) == 2  # both kinds of run were taken
+    assert np.array_equal(rebuilt.samples, fresh().update(phi, answers, times).samples)

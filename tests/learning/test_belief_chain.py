@@ -22,6 +22,16 @@ CONFIGS: dict[str, dict[str, Any]] = {
         "max_ratio": 20.0,
         "n_samples": 300,
     },
+    "relative, adaptive schedule": {
+        "relative": True,
+        "infer_beta": True,
+        "lapse": 0.1,
+        "infer_delta": True,
+        "response_time": True,
+        "delta": 0.05,
+        "schedule": "adaptive",
+        "n_samples": 300,
+    },
 }
 
 
