@@ -66,10 +66,30 @@ Sampler
     was -- hence many chains with few, widely thinned draws each rather than
     few long chains.
 
+    With ``schedule="adaptive"`` (the learner of metres features) an answer runs
+    the full schedule only when it moved the posterior: the chains' points follow
+    the posterior before the answer, and the answer's likelihood at each of them is
+    the importance weight that makes them draws of the posterior after it. When
+    those weights leave at least 90 % of the chains effective (Kish's effective
+    sample size), the chains already stand almost where the new posterior puts
+    them, and a short run (no burn-in, 2 draws 5 iterations apart: 10 instead
+    of 70 iterations) moves them the little way left; the first answer (chains
+    from the prior) and an answer that reweighs the chains much (a question the
+    chains disagree on, a surprising answer, an edit replayed) get the full run
+    (:func:`sampler_schedule`). Every answer's chains continue the ones before, so
+    a session's chains still run hundreds of iterations in all. Measured on
+    person-like sessions of 30 answers (``benchmarks/RESULTS.md``): about three
+    answers in four take the short run, some 825 iterations per session against
+    2,100, and the samples' means, spreads and 90 % quantiles stand as close to a
+    long run's as the fixed schedule's; the reported effective sample size
+    (from the two draws' correlation) is lower, about 370 of 1,000 against 500.
+
 Determinism
     The chains' random numbers after ``n`` answers come from a generator seeded
     with ``(seed, n)``; the state after ``n`` answers is always computed from the
-    state after ``n - 1`` answers (a skip leaves it as it was). An update runs only
+    state after ``n - 1`` answers (a skip leaves it as it was), and so is the
+    length of its run (the adaptive schedule reads only that state and the
+    answer). An update runs only
     the steps after the longest prefix its answers share with the current
     belief's (the chains after each answer are kept, so undo costs one step);
     new features replay every step from the prior. So the weights are a function of
@@ -123,8 +143,10 @@ MOVED_LITTLE = 0.9
 gives the chains' points keep at least this share of them effective (see :func:`sampler_schedule`)."""
 SHORT_BURN_IN = 0
 """Adaptive schedule: burn-in iterations of a short run (sigma keeps the last run's value)."""
-SHORT_THIN = 10
+SHORT_THIN = 5
 """Adaptive schedule: iterations between the draws of a short run."""
+_MIN_WEIGHED_CHAINS = 20
+"""Adaptive schedule: fewer chains than this say too little of how far the posterior moved."""
 SAMPLER_VERSION = 2
 """Which arithmetic the sampler does (2: the relative prior's quadratic form as a product and
 a sum); in a chain state's digest, so that a state another version made, whose continuation
@@ -302,11 +324,12 @@ def sampler_schedule(
     it and the proposal's shape from the chains' spread as always. Otherwise (a
     surprising answer, an answer on terrain no answer spoke of yet, a replay after an
     edit that changes much) the configured run, as when ``log_weights`` is None: the
-    first informative answer, whose chains start from the prior with an untuned ``sigma``.
+    first informative answer, whose chains start from the prior with an untuned ``sigma``,
+    and with fewer than 20 chains, too few to weigh.
     """
     if schedule not in SCHEDULES:
         raise ValueError(f"schedule must be one of {', '.join(SCHEDULES)}; got {schedule!r}.")
-    if schedule == "fixed" or log_weights is None:
+    if schedule == "fixed" or log_weights is None or np.size(log_weights) < _MIN_WEIGHED_CHAINS:
         return burn_in, thin
     if importance_share(log_weights) >= MOVED_LITTLE:
         return min(SHORT_BURN_IN, burn_in), min(SHORT_THIN, thin)

@@ -224,6 +224,10 @@ class LearnerConfig:
 
         ``mode`` ("concealment") ties the costs of every hidden feature a priori
         (metres features: the groups' and the relief's, not the exposed one).
+        Metres features take the adaptive sampler schedule
+        (:func:`~backend.learning.belief.sampler_schedule`): a short run where an answer
+        moves the posterior little, about half the iterations of a session, with the
+        posterior as close to a long run's as the fixed schedule's (``benchmarks/RESULTS.md``).
         """
         um = self.user_model
         blocks = None

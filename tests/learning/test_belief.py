@@ -281,6 +281,7 @@ def test_the_adaptive_schedule_is_short_only_where_an_answer_moved_the_chains_li
     assert sampler_schedule("adaptive", 20, 25, np.full(500, np.nan)) == full
     assert sampler_schedule("adaptive", 5, 3, alike) == (min(5, short[0]), 3)  # never longer
     assert sampler_schedule("fixed", 20, 25, alike) == full
+    assert sampler_schedule("adaptive", 20, 25, np.zeros(5)) == full  # too few chains to weigh
     assert importance_share(split) == pytest.approx(0.25 / 0.4525)
     with pytest.raises(ValueError, match="schedule"):
         SamplingBelief(3, schedule="sometimes")
