@@ -209,6 +209,10 @@ def main(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a small run for development")
     parser.add_argument("--target-only", action="store_true", help="only the target point")
+    parser.add_argument(
+        "--sampler-seed", type=int, default=0,
+        help="added to the beliefs' seeds alone: the same sessions, the sampler's noise otherwise",
+    )  # fmt: skip
     ns = parser.parse_args(argv)
     plan = QUICK if ns.quick else FULL
     t0 = time.perf_counter()
@@ -257,6 +261,7 @@ def main(argv: list[str]) -> int:
                                     setup, config, noise, 1000 * m_idx + seed,
                                     candidates=CANDIDATES, checkpoints=CHECKPOINTS,
                                     belief_samples=plan.belief_samples,
+                                    sampler_seed=ns.sampler_seed,
                                 )
                             )  # fmt: skip
         n_sessions = len(rows["new"]["traversability"])

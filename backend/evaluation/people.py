@@ -257,11 +257,14 @@ def run_session(
     candidates: int = 15,
     checkpoints: Sequence[int] = (20, 30),
     belief_samples: int = 1000,
+    sampler_seed: int = 0,
     on_answer: Callable[[int, tuple[int, int, str, float], Any], None] | None = None,
 ) -> dict[str, Any]:
     """One labelling session of a person-like annotator; the figures at each checkpoint.
 
     ``on_answer(n, (i, j, choice, seconds), belief)`` is called after each answer.
+    ``sampler_seed`` is added to the belief's seed alone: the same person, candidates and
+    first question, with other random numbers in the sampler.
 
     Returns
     -------
@@ -287,7 +290,9 @@ def run_session(
         raise ValueError("Fewer than two candidates: no pair to ask.")
     phi = cand.features
     cells = [t.cells for t in cand.trajectories]
-    belief = config.belief(phi.shape[1], seed=seed, n_samples=belief_samples, mode=setup.mode)
+    belief = config.belief(
+        phi.shape[1], seed=seed + sampler_seed, n_samples=belief_samples, mode=setup.mode
+    )
     try:
         belief = belief.update(phi, [])
         informative = True
