@@ -226,8 +226,9 @@ class LearnerConfig:
         (metres features: the groups' and the relief's, not the exposed one).
         Metres features take the adaptive sampler schedule
         (:func:`~backend.learning.belief.sampler_schedule`): a short run where an answer
-        moves the posterior little, about half the iterations of a session, with the
-        posterior as close to a long run's as the fixed schedule's (``benchmarks/RESULTS.md``).
+        moves the posterior little, some 2.5 times fewer iterations over a session, with
+        the posterior as close to a long run's as the fixed schedule's from the tenth answer
+        on (``benchmarks/RESULTS.md``).
         """
         um = self.user_model
         blocks = None
