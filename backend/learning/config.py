@@ -224,6 +224,11 @@ class LearnerConfig:
 
         ``mode`` ("concealment") ties the costs of every hidden feature a priori
         (metres features: the groups' and the relief's, not the exposed one).
+        Metres features take the adaptive sampler schedule
+        (:func:`~backend.learning.belief.sampler_schedule`): a short run where an answer
+        moves the posterior little, some 2.5 times fewer iterations over a session, with
+        the posterior as close to a long run's as the fixed schedule's from the tenth answer
+        on (``benchmarks/RESULTS.md``).
         """
         um = self.user_model
         blocks = None
@@ -243,6 +248,7 @@ class LearnerConfig:
             prior_blocks=blocks,
             prior_correlation=HIDDEN_CORRELATION if blocks is not None else 0.0,
             response_time=um.response_time,
+            schedule="adaptive" if self.relative else "fixed",
         )
 
     def weights(self, belief: Any) -> NDArray[np.float64]:
