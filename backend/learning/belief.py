@@ -109,7 +109,14 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from backend.learning.kernels import COMPILED_ROWS, strict_rows
+from backend.learning.kernels import (
+    COMPILED_ROWS,
+    COMPILED_SAMPLER,
+    accept_rows,
+    relative_points,
+    relative_target,
+    strict_rows,
+)
 from backend.learning.query import Answer, as_answers
 from backend.learning.user_model import DEFAULT_BETA, DEFAULT_DELTA, SoftmaxUser, log_sigmoid
 
@@ -1287,6 +1294,20 @@ class SamplingBelief:
             x, y = self.margins(direction, ev)
             return prior + self._loglik_margins(x, y, lb, ld)
 
+        # The same numbers in compiled passes between numpy's matrix products, where the
+        # loops cover the model (see kernels.relative_target); else the numpy path.
+        compiled = (
+            COMPILED_SAMPLER
+            and COMPILED_ROWS
+            and self.lapse > 0
+            and self._log_decision is None
+            and c >= 2
+            and r <= 128
+        )
+        if compiled:
+            target = self._compiled_target(
+                ev, r, v.shape[1], fixed_beta, prev.log_delta is not None
+            )
         sigma = prev.sigma
         shape = _proposal_shape(v)
         ll = target(v)
@@ -1300,10 +1321,13 @@ class SamplingBelief:
                 pause()
             prop = v + sigma * (rng.standard_normal(v.shape) @ shape.T)
             ll_prop = target(prop)
-            accept = np.log(rng.random(c)) < ll_prop - ll
-            v[accept] = prop[accept]
-            ll[accept] = ll_prop[accept]
-            n_acc = int(accept.sum())
+            if compiled:
+                n_acc = accept_rows(rng.random(c), ll_prop, ll, prop, v)
+            else:
+                accept = np.log(rng.random(c)) < ll_prop - ll
+                v[accept] = prop[accept]
+                ll[accept] = ll_prop[accept]
+                n_acc = int(accept.sum())
             if t < burn_in:
                 acc += n_acc
                 if (t + 1) % _ADAPT_EVERY == 0:
@@ -1335,6 +1359,57 @@ class SamplingBelief:
             log_delta=None if ld is None else ld.copy(),
             draws_log_delta=draws_ld,
         )
+
+    def _compiled_target(
+        self,
+        ev: Evidence,
+        r: int,
+        width: int,
+        fixed_log_beta: NDArray[np.float64],
+        has_delta: bool,
+    ) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
+        """:meth:`_sample_joint`'s log target of (C, ``width``) joint points in compiled passes:
+        :func:`~backend.learning.kernels.relative_points` and
+        :func:`~backend.learning.kernels.relative_target` around numpy's two matrix products
+        (the prior's quadratic form, the paths' costs), the numpy path's numbers to the bit.
+        Needs a positive lapse and no response times."""
+        assert ev.rows is not None and ev.win is not None and ev.lose is not None
+        assert ev.eq_i is not None and ev.eq_j is not None
+        rows, win, lose, eq_i, eq_j = ev.rows, ev.win, ev.lose, ev.eq_i, ev.eq_j
+        scalars = np.array(
+            [
+                self.lapse,
+                self.user.delta,
+                _EQUAL_SHARPNESS,
+                _MIN_COST,
+                eq_i.shape[0] * self.equal_lapse_log,
+                math.log(self.user.beta),
+                LOG_BETA_PRIOR_SD if self.infer_beta else 0.0,
+                math.log(self.user.delta) if has_delta else 0.0,
+                LOG_DELTA_PRIOR_SD if has_delta else 0.0,
+            ]
+        )
+        beta_col = r if self.infer_beta else -1
+        delta_col = width - 1 if has_delta else -1
+        fixed = np.ascontiguousarray(fixed_log_beta, np.float64)
+        precision = self._prior_precision
+        max_ratio = 0.0 if self.max_ratio is None else self.max_ratio
+        weak = self.user.weak
+
+        def target(pts: NDArray[np.float64]) -> NDArray[np.float64]:
+            c = pts.shape[0]
+            direction = np.empty((c, r))
+            prior = np.empty(c)
+            relative_points(pts, r, pts[:, :r] @ precision, max_ratio, direction, prior)
+            prod = np.ascontiguousarray(rows @ direction.T)
+            out = np.empty(c)
+            relative_target(
+                prod, win, lose, eq_i, eq_j, pts, beta_col, delta_col, fixed, scalars, weak,
+                prior, out,
+            )  # fmt: skip
+            return out
+
+        return target
 
     def _sample(
         self,
