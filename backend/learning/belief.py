@@ -1288,12 +1288,6 @@ class SamplingBelief:
             ld = pts[:, -1] if prev.log_delta is not None else None
             return pts[:, :r], lb, ld
 
-        def target(pts: NDArray[np.float64]) -> NDArray[np.float64]:
-            z, lb, ld = split(pts)
-            prior, direction = self.radial(z)
-            x, y = self.margins(direction, ev)
-            return prior + self._loglik_margins(x, y, lb, ld)
-
         # The same numbers in compiled passes between numpy's matrix products, where the
         # loops cover the model (see kernels.relative_target); else the numpy path.
         compiled = (
@@ -1304,10 +1298,8 @@ class SamplingBelief:
             and c >= 2
             and r <= 128
         )
-        if compiled:
-            target = self._compiled_target(
-                ev, r, v.shape[1], fixed_beta, prev.log_delta is not None
-            )
+        make = self._compiled_target if compiled else self._numpy_target
+        target = make(ev, r, v.shape[1], fixed_beta, prev.log_delta is not None)
         sigma = prev.sigma
         shape = _proposal_shape(v)
         ll = target(v)
@@ -1360,6 +1352,27 @@ class SamplingBelief:
             draws_log_delta=draws_ld,
         )
 
+    def _numpy_target(
+        self,
+        ev: Evidence,
+        r: int,
+        width: int,
+        fixed_log_beta: NDArray[np.float64],
+        has_delta: bool,
+    ) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
+        """:meth:`_sample_joint`'s log target of (C, ``width``) joint points: the first ``r``
+        coordinates the costs' log-odds, then the log rationality (when inferred, else
+        ``fixed_log_beta``), then the log margin (``has_delta``)."""
+
+        def target(pts: NDArray[np.float64]) -> NDArray[np.float64]:
+            lb = pts[:, r] if self.infer_beta else fixed_log_beta
+            ld = pts[:, -1] if has_delta else None
+            prior, direction = self.radial(pts[:, :r])
+            x, y = self.margins(direction, ev)
+            return prior + self._loglik_margins(x, y, lb, ld)
+
+        return target
+
     def _compiled_target(
         self,
         ev: Evidence,
@@ -1368,7 +1381,7 @@ class SamplingBelief:
         fixed_log_beta: NDArray[np.float64],
         has_delta: bool,
     ) -> Callable[[NDArray[np.float64]], NDArray[np.float64]]:
-        """:meth:`_sample_joint`'s log target of (C, ``width``) joint points in compiled passes:
+        """:meth:`_numpy_target` in compiled passes:
         :func:`~backend.learning.kernels.relative_points` and
         :func:`~backend.learning.kernels.relative_target` around numpy's two matrix products
         (the prior's quadratic form, the paths' costs), the numpy path's numbers to the bit.

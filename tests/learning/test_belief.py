@@ -14,6 +14,7 @@ from backend.learning import SamplingBelief, SimulatedExpert, effective_sample_s
 from backend.learning import belief as belief_module
 from backend.learning.belief import importance_share, sampler_schedule
 from backend.learning.query import as_answers
+from backend.learning.query import Answer
 
 # Four trajectories over three groups, one-hot-mean features (rows sum to 1).
 ONEHOT = np.array(
@@ -265,6 +266,7 @@ def test_the_compiled_likelihood_gives_the_numpy_numbers_to_the_bit(
     kw = dict(relative=True, lapse=0.1, delta=0.05 if weak else 0.0, infer_beta=True)
     compiled = SamplingBelief(4, seed=1, n_samples=300, **kw).update(phi, answers)
     monkeypatch.setattr(belief_module, "COMPILED_ROWS", False)
+    monkeypatch.setattr(belief_module, "COMPILED_SAMPLER", False)
     plain = SamplingBelief(4, seed=1, n_samples=300, **kw).update(phi, answers)
     assert np.array_equal(compiled.samples, plain.samples)
     assert np.array_equal(compiled.beta_samples, plain.beta_samples)
@@ -373,3 +375,172 @@ def test_an_adaptive_belief_is_a_function_of_answers_and_seed() -> None:
         runs.append(k)
     assert len(set(runs) - {0}) == 2  # both kinds of run were taken
     assert np.array_equal(rebuilt.samples, fresh().update(phi, answers, times).samples)
+
+
+def _session_answers(k: int, n: int, seed: int, equal: bool) -> list[tuple[int, int, str]]:
+    """``n`` answers on ``k`` candidates: strict ones, skips and (``equal``) "equal" ones."""
+    rng = np.random.default_rng(100 + seed)
+    choices = ["a", "b", "a", "b", "skip"] + (["equal", "equal"] if equal else [])
+    out = []
+    for _ in range(n):
+        i, j = (int(v) for v in rng.choice(k, 2, replace=False))
+        out.append((i, j, str(rng.choice(choices))))
+    return out
+
+
+def _chain_arrays(b: SamplingBelief) -> list[object]:
+    s = b._state
+    return [b.samples, b.beta_samples, b.delta_samples, s.z, s.log_beta, s.log_delta,
+            s.draws_log_beta, s.draws_log_delta, s.sigma, s.sigma_beta, s.ess, s.acceptance]  # fmt: skip
+
+
+SESSION_VARIANTS = {
+    "traversability": ({}, None),
+    "concealment": ({}, "concealment"),
+    "beta fixed": ({"infer_beta": False}, None),
+    "no equal": ({"equal_margin": 0.0, "infer_margin": False}, None),
+    "margin fixed": ({"infer_margin": False}, "concealment"),
+}
+
+
+@pytest.mark.parametrize("variant", sorted(SESSION_VARIANTS))
+@pytest.mark.parametrize(
+    ("k", "g", "n", "seed", "ratio_prior"),
+    [(2, 3, 3, 0, True), (30, 12, 16, 1, True), (15, 8, 9, 2, False), (9, 5, 12, 3, True)],
+)
+def test_the_compiled_sampler_gives_the_numpy_chains_to_the_bit(
+    variant: str, k: int, g: int, n: int, seed: int, ratio_prior: bool,
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:  # fmt: skip
+    """A session's beliefs (the default learner and its variants), updated answer by answer and
+    at once, with skips, "equal" answers and an edit, are the numpy path's chains exactly."""
+    from dataclasses import replace
+
+    from backend.learning import LearnerConfig
+    from backend.learning import belief as belief_module
+    from backend.learning import kernels
+
+    if not kernels.COMPILED_SAMPLER:
+        pytest.skip("numpy's exp, log or sums here are not the compiled loops': numpy runs")
+    user, mode = SESSION_VARIANTS[variant]
+    base = LearnerConfig.default()
+    config = replace(base, user_model=replace(base.user_model, **user), ratio_prior=ratio_prior)
+    rng = np.random.default_rng(seed)
+    phi = rng.uniform(20.0, 400.0, size=(k, g))
+    answers = _session_answers(k, n, seed, config.user_model.equal_margin > 0)
+    edited = [*answers[:-2], (answers[-2][1], answers[-2][0], "a")]
+    targets: dict[str, list[np.ndarray]] = {"_compiled_target": [], "_numpy_target": []}
+
+    def recorded(name: str) -> object:
+        make = getattr(SamplingBelief, name)
+
+        def made(self: SamplingBelief, *args: object) -> object:
+            target = make(self, *args)
+
+            def run(pts: np.ndarray) -> np.ndarray:
+                out = target(pts)
+                targets[name].append(out.copy())
+                return out
+
+            return run
+
+        return made
+
+    def session() -> list[SamplingBelief]:
+        b = config.belief(g, seed=seed, n_samples=200, mode=mode)
+        out = [b.update(phi, [])]
+        for m in (1, 2, n // 2, n):
+            b = b.update(phi, answers[:m])
+            out.append(b)
+        out.append(b.update(phi, edited))
+        out.append(config.belief(g, seed=seed, n_samples=200, mode=mode).update(phi, answers))
+        return out
+
+    for name in targets:
+        monkeypatch.setattr(SamplingBelief, name, recorded(name))
+    compiled = session()
+    monkeypatch.setattr(belief_module, "COMPILED_ROWS", False)
+    monkeypatch.setattr(belief_module, "COMPILED_SAMPLER", False)
+    plain = session()
+    # Every log target the chains saw, and the chains themselves.
+    fast, slow = targets["_compiled_target"], targets["_numpy_target"]
+    assert len(fast) == len(slow) > 0
+    assert all(np.array_equal(a, b) for a, b in zip(fast, slow, strict=True))
+    for a, b in zip(compiled, plain, strict=True):
+        for x, y in zip(_chain_arrays(a), _chain_arrays(b), strict=True):
+            assert (x is None and y is None) or np.array_equal(x, y)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("g", [3, 7, 8, 9, 12, 16])
+@pytest.mark.parametrize("ratio_prior", [True, False])
+def test_the_compiled_target_is_the_numpy_target_to_the_bit(
+    g: int, ratio_prior: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The sampler's log target at spread-out points (costs far apart, margins and
+    rationalities over their priors' range), compiled and numpy, for 8 or more features too
+    (numpy's sums in blocks of eight)."""
+    from backend.learning import LearnerConfig, kernels
+    from backend.learning import belief as belief_module
+
+    if not kernels.COMPILED_SAMPLER:
+        pytest.skip("numpy's exp, log or sums here are not the compiled loops': numpy runs")
+    config = LearnerConfig.default()
+    if not ratio_prior:
+        config = LearnerConfig(ratio_prior=False)
+    b = config.belief(g, seed=4, n_samples=400, mode="concealment")
+    rng = np.random.default_rng(g)
+    phi = rng.uniform(5.0, 900.0, size=(11, g))
+    b = b.update(phi, [])
+    answers = _session_answers(11, 40, g, equal=True)
+    ev = b.evidence(phi @ b.basis, [Answer(*a) for a in answers])
+    c = b.n_chains
+    pts = np.hstack([3.0 * rng.standard_normal((c, g)), rng.normal(3.0, 1.5, (c, 1)),
+                     rng.normal(-4.0, 1.5, (c, 1))])  # fmt: skip
+    pts[:9, 0], pts[9:18, -3] = 60.0, -70.0  # beyond the costs' clip
+    fixed = np.full(c, 3.0)
+    compiled = b._compiled_target(ev, g, g + 2, fixed, True)(pts)
+    monkeypatch.setattr(belief_module, "COMPILED_ROWS", False)
+    prior, direction = b.radial(pts[:, :g])
+    fast_direction, fast_prior = np.empty((c, g)), np.empty(c)
+    kernels.relative_points(pts, g, pts[:, :g] @ b._prior_precision,
+                            b.max_ratio or 0.0, fast_direction, fast_prior)  # fmt: skip
+    assert np.array_equal(fast_prior, prior) and np.array_equal(fast_direction, direction)
+    x, y = b.margins(direction, ev)
+    plain = prior + b._loglik_margins(x, y, pts[:, g], pts[:, -1])
+    assert np.isfinite(compiled).all() and np.array_equal(compiled, plain)
+
+
+def test_numpys_sums_are_in_the_compiled_loops_order() -> None:
+    """The compiled sampler runs only where numpy adds as its loops do (else numpy's path):
+    here it does, for rows shorter and longer than numpy's blocks of eight."""
+    from backend.learning import kernels
+
+    assert kernels.same_sums()
+    rng = np.random.default_rng(5)
+    for r in range(1, 41):
+        x = rng.standard_normal((50, r)) * np.exp(rng.uniform(-15.0, 15.0, (50, r)))
+        compiled = [0.0 + kernels._pairwise_sum(row, r) for row in x]
+        assert np.array_equal(x.sum(axis=1), compiled)
+
+
+def test_the_compiled_accept_step_is_numpys_at_the_ties() -> None:
+    """Chains whose ``log(u)`` is the log ratio to within a rounding move exactly as numpy's
+    ``log(u) < ll_prop - ll`` says, rows and log targets copied whole."""
+    from backend.learning import kernels
+
+    if not kernels.COMPILED_ROWS:
+        pytest.skip("numpy's log here is not the C library's: the numpy path runs")
+    rng = np.random.default_rng(6)
+    c = 4000
+    ll, ll_prop = rng.normal(-50.0, 5.0, c), rng.normal(-50.0, 5.0, c)
+    gap = ll_prop - ll
+    u = np.where(gap < 0, np.exp(np.minimum(gap, 0.0)), rng.random(c))  # log(u) ~ gap
+    u[::2] = np.nextafter(u[::2], 0.0)
+    v, prop = rng.standard_normal((c, 9)), rng.standard_normal((c, 9))
+    accept = np.log(u) < ll_prop - ll
+    assert 0 < accept.sum() < c and (~accept & (gap < 0)).any()
+    want_v, want_ll = v.copy(), ll.copy()
+    want_v[accept] = prop[accept]
+    want_ll[accept] = ll_prop[accept]
+    assert kernels.accept_rows(u, ll_prop, ll, prop, v) == int(accept.sum())
+    assert np.array_equal(v, want_v) and np.array_equal(ll, want_ll)
