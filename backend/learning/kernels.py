@@ -303,3 +303,12 @@ def warm_up() -> None:
     x = np.zeros((1, 2))
     ones = np.ones((1, 2))
     strict_rows(x, np.zeros(1, np.intp), ones, ones, ones, 0.1, True, np.empty((1, 2)))
+    # The relative sampler's loops, with the argument types it passes (a 2-chain sampler
+    # over 1 cost, its log rationality and margin, on one strict and one "equal" answer).
+    pts = np.zeros((2, 3))
+    direction, prior, out = np.empty((2, 1)), np.empty(2), np.empty(2)
+    relative_points(pts, 1, np.zeros((2, 1)), 2.0, direction, prior)
+    row = np.zeros(1, np.intp)
+    scalars = np.array([0.1, 0.02, 4.0, 1e-12, 0.0, 0.0, 1.0, 0.0, 1.0])
+    relative_target(-ones, row, row, row, row, pts, 1, 2, np.zeros(2), scalars, True, prior, out)
+    accept_rows(np.ones(2), out, out.copy(), pts.copy(), pts)

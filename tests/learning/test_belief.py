@@ -544,3 +544,21 @@ def test_the_compiled_accept_step_is_numpys_at_the_ties() -> None:
     want_ll[accept] = ll_prop[accept]
     assert kernels.accept_rows(u, ll_prop, ll, prop, v) == int(accept.sum())
     assert np.array_equal(v, want_v) and np.array_equal(ll, want_ll)
+
+
+def test_the_warm_up_loads_the_loops_a_session_step_runs() -> None:
+    """A belief worker warms the compiled loops up before its first step: the step then
+    finds each of them compiled for the very argument types it passes (no compiling)."""
+    from backend.learning import LearnerConfig, kernels
+
+    if not kernels.COMPILED_SAMPLER:
+        pytest.skip("numpy's exp, log or sums here are not the compiled loops': numpy runs")
+    loops = [kernels.strict_rows, kernels.relative_points, kernels.relative_target,
+             kernels.accept_rows]  # fmt: skip
+    kernels.warm_up()
+    warmed = [list(f.signatures) for f in loops]
+    phi = np.random.default_rng(2).uniform(20.0, 400.0, size=(6, 5))
+    for mode in (None, "concealment"):
+        b = LearnerConfig.default().belief(5, seed=1, n_samples=40, mode=mode)
+        b.update(phi, [(0, 1, "a"), (2, 3, "equal"), (4, 5, "skip"), (1, 4, "b")])
+    assert [list(f.signatures) for f in loops] == warmed
