@@ -1314,7 +1314,7 @@ class SamplingBelief:
             prop = v + sigma * (rng.standard_normal(v.shape) @ shape.T)
             ll_prop = target(prop)
             if compiled:
-                n_acc = accept_rows(rng.random(c), ll_prop, ll, prop, v)
+                n_acc = accept_rows(rng.random(int(c)), ll_prop, ll, prop, v)
             else:
                 accept = np.log(rng.random(c)) < ll_prop - ll
                 v[accept] = prop[accept]

@@ -7,6 +7,13 @@ answer's log-probability at every chain: :func:`strict_rows` does
 answer. Its exponentials and logarithm are the C library's, as numpy's are on most
 processors; where numpy has vector versions of its own (which may differ in the
 last bit) :data:`COMPILED_ROWS` is False and the callers keep the numpy path.
+
+A session belief's sampler (:meth:`SamplingBelief._sample_joint`) evaluates its log target
+in compiled passes between numpy's matrix products, whose sums are BLAS's and stay numpy's:
+:func:`relative_points` (a point's prior and direction) before the paths' costs,
+:func:`relative_target` (log costs, the likelihood of every answer, the priors) after them,
+and :func:`accept_rows`. Their sums add in numpy's order (:func:`_pairwise_sum`), which
+:func:`same_sums` checks, as :func:`same_libm` the exponentials: :data:`COMPILED_SAMPLER`.
 """
 
 from __future__ import annotations

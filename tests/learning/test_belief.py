@@ -416,9 +416,8 @@ def test_the_compiled_sampler_gives_the_numpy_chains_to_the_bit(
     at once, with skips, "equal" answers and an edit, are the numpy path's chains exactly."""
     from dataclasses import replace
 
-    from backend.learning import LearnerConfig
+    from backend.learning import LearnerConfig, kernels
     from backend.learning import belief as belief_module
-    from backend.learning import kernels
 
     if not kernels.COMPILED_SAMPLER:
         pytest.skip("numpy's exp, log or sums here are not the compiled loops': numpy runs")
