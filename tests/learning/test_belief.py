@@ -13,8 +13,7 @@ from scipy.stats import kendalltau
 from backend.learning import SamplingBelief, SimulatedExpert, effective_sample_size
 from backend.learning import belief as belief_module
 from backend.learning.belief import importance_share, sampler_schedule
-from backend.learning.query import as_answers
-from backend.learning.query import Answer
+from backend.learning.query import Answer, as_answers
 
 # Four trajectories over three groups, one-hot-mean features (rows sum to 1).
 ONEHOT = np.array(
