@@ -308,6 +308,6 @@ def plan_costs(
     paths = cost @ phi.T
     incumbent = phi[int(np.argmin((paths / paths.mean(axis=1, keepdims=True)).mean(axis=0)))]
     unit = cost / (cost @ incumbent)[:, None]
-    levels = np.where(incumbent > 0, 0.5, quantile)
-    out = np.array([np.quantile(unit[:, k], levels[k]) for k in range(unit.shape[1])])
+    median, bound = np.quantile(unit, [0.5, quantile], axis=0)  # both levels, every feature
+    out = np.where(incumbent > 0, median, bound)
     return np.minimum(out / float(out.min()), MAX_COST_RATIO)
