@@ -8,39 +8,23 @@ import threading
 import time
 from functools import partial
 
-import numpy as np
 import pytest
 
 from backend.services.beliefs import (
     MAX_YIELDS,
     YIELD_WAIT_S,
     BeliefPool,
-    BeliefStep,
     HeldBeliefs,
-    Selection,
     Yielded,
     _Tasks,
     _yielding,
 )
+from tests.services.steps import session_step
 
-GROUPS = ("tree", "water", "road", "sand")
-FEATURES = np.random.default_rng(5).dirichlet(np.ones(4), size=8)
-PAIRS = [(i, j) for i in range(8) for j in range(i + 1, 8)]
-CHOICES = ("a", "b", "equal")
-
-
-def _step(session: str, n: int) -> BeliefStep:
-    answers = tuple((i, j, CHOICES[k % 3]) for k, (i, j) in enumerate(PAIRS[:n]))
-    return BeliefStep(
-        session_id=session, features=FEATURES, answers=answers, seed=3, group_names=GROUPS,
-        select=Selection.of("mutual_information", [a[:2] for a in answers], n),
-    )  # fmt: skip
-
-
-LONG = _step("a" * 32, 26)
+LONG = session_step("a" * 32, 26)
 """A step nothing is held for: the worker replays 26 answers, a sampler run each."""
 
-SHORT = _step("b" * 32, 1)
+SHORT = session_step("b" * 32, 1)
 
 
 def _note(done: list[str], name: str, _future: object) -> None:

@@ -7,28 +7,14 @@ import signal
 import threading
 import time
 
-import numpy as np
 import pytest
 
 from backend.services import metrics
-from backend.services.beliefs import BeliefPool, BeliefStep, HeldBeliefs, Selection, WorkerLost
+from backend.services.beliefs import BeliefPool, HeldBeliefs, Selection, WorkerLost
 from backend.services.urgency import HostCounts
+from tests.services.steps import PAIRS, session_step
 
-GROUPS = ("tree", "water", "road", "sand")
-FEATURES = np.random.default_rng(5).dirichlet(np.ones(4), size=8)
-PAIRS = [(i, j) for i in range(8) for j in range(i + 1, 8)]
-CHOICES = ("a", "b", "equal")
-
-
-def _step(session: str, n: int) -> BeliefStep:
-    answers = tuple((i, j, CHOICES[k % 3]) for k, (i, j) in enumerate(PAIRS[:n]))
-    return BeliefStep(
-        session_id=session, features=FEATURES, answers=answers, seed=3, group_names=GROUPS,
-        select=Selection.of("mutual_information", [a[:2] for a in answers], n),
-    )  # fmt: skip
-
-
-LONG = _step("c" * 32, 26)
+LONG = session_step("c" * 32, 26)
 """A step nothing is held for: the worker replays 26 answers, a sampler run each (a second or more)."""
 
 
@@ -85,7 +71,7 @@ def test_speculation_lost_with_its_worker_is_computed_when_its_answer_comes() ->
     pool = BeliefPool(1)
     try:
         pool.start()
-        before = _step("d" * 32, 25)
+        before = session_step("d" * 32, 25)
         pair = PAIRS[25]
         select = Selection.of("mutual_information", [*(a[:2] for a in before.answers), pair], 26)
         pool.speculate(before, pair, select)
