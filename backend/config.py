@@ -59,6 +59,10 @@ class Settings(BaseSettings):
     """How ``stealthnav serve`` writes its log lines: one JSON object a line, or plain text."""
     belief_workers: int = 2
     """Worker processes for belief updates (0: in the request's thread); see services.beliefs."""
+    belief_worker_nice: int = Field(default=10, ge=0, le=19)
+    """How much lower the belief workers' CPU priority is than the server's (Unix nice, 0-19):
+    a request being served, and the database on the same host, go before the workers'
+    sampler runs, most of which are speculation; see services.beliefs."""
     study_fit_workers: int = 1
     """Worker processes for studies' background pooled fits, and one more for a fit a request
     waits for (0: threads of this process); see services.fits."""

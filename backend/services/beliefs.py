@@ -44,6 +44,7 @@ import hashlib
 import json
 import logging
 import multiprocessing
+import os
 import queue
 import threading
 import time
@@ -711,14 +712,18 @@ def _yielding(tasks: _Tasks, urgent: Any) -> Callable[[], None]:
     return pause
 
 
-def _slot_main(incoming: Any, results: Any, sharing: ChainSharing, counts_path: str) -> None:
+def _slot_main(
+    incoming: Any, results: Any, sharing: ChainSharing, counts_path: str, nice: int
+) -> None:
     """A worker process: take the next task, the urgent ones first, and send back its result.
     It counts the steps asked for it computes in a slot of the host's counts (``counts_path``,
     :class:`~backend.services.urgency.HostCounts`), and its speculation gives way to the
-    host's."""
+    host's. It runs ``nice`` lower in CPU priority than the server."""
     # The learning code is loaded with this module, before any task; the shared store's
     # client (Redis, or an engine) is this process's own.
     exit_with_parent()
+    if nice > 0 and hasattr(os, "nice"):
+        os.nice(nice)
     host = HostCounts(counts_path)
     own = host.claim()
     beliefs = HeldBeliefs(shared=sharing.open(), computing=own)
@@ -764,7 +769,7 @@ class _Slot:
     When the process ends unasked, every task waiting for it fails with :class:`WorkerLost`
     within :data:`WATCH_S` (its results' reader watches it), and :attr:`lost` is set."""
 
-    def __init__(self, ctx: Any, sharing: ChainSharing, counts_path: Path) -> None:
+    def __init__(self, ctx: Any, sharing: ChainSharing, counts_path: Path, nice: int = 0) -> None:
         self.lost = False
         self._tasks, self._results = ctx.Queue(), ctx.Queue()
         self._futures: dict[int, Future[Any]] = {}
@@ -772,7 +777,7 @@ class _Slot:
         self._next = 1
         self.process = ctx.Process(
             target=_slot_main,
-            args=(self._tasks, self._results, sharing, str(counts_path)),
+            args=(self._tasks, self._results, sharing, str(counts_path), int(nice)),
             daemon=True,
         )
         self.process.start()
@@ -868,9 +873,15 @@ class BeliefPool:
     chain states with other server processes as ``sharing`` says."""
 
     def __init__(
-        self, workers: int, sharing: ChainSharing | None = None, counts_path: Path | None = None
+        self,
+        workers: int,
+        sharing: ChainSharing | None = None,
+        counts_path: Path | None = None,
+        nice: int = 0,
     ) -> None:
         self.workers = max(0, int(workers))
+        self.nice = int(nice)
+        """How much lower the workers' CPU priority is than this process's (Unix nice)."""
         self.sharing = sharing or ChainSharing()
         self.counts_path = default_path() if counts_path is None else Path(counts_path)
         """The host's counts of steps asked for (:mod:`backend.services.urgency`)."""
@@ -889,7 +900,8 @@ class BeliefPool:
             HostCounts(self.counts_path)  # made here, so that a bad path is the server's error
             self._ctx = multiprocessing.get_context("spawn")
             self._slots = [
-                _Slot(self._ctx, self.sharing, self.counts_path) for _ in range(self.workers)
+                _Slot(self._ctx, self.sharing, self.counts_path, self.nice)
+                for _ in range(self.workers)
             ]
 
     def _slot(self, session_id: str) -> _Slot | None:
@@ -912,7 +924,7 @@ class BeliefPool:
                     index, slot.process.pid, slot.process.exitcode,
                 )  # fmt: skip
                 metrics.BELIEF_WORKER_RESTARTS.inc()
-                self._slots[index] = _Slot(self._ctx, self.sharing, self.counts_path)
+                self._slots[index] = _Slot(self._ctx, self.sharing, self.counts_path, self.nice)
             return self._slots[index]
 
     def _computed(self, step: BeliefStep) -> StepResult:

@@ -146,7 +146,11 @@ def build_runtime(settings: Settings) -> Runtime:
         files=CachedFileStore(DatabaseFileStore(factory), data),
         admin_token=token,
         admin_token_made=made,
-        beliefs=BeliefPool(settings.belief_workers, sharing=chain_sharing(settings)),
+        beliefs=BeliefPool(
+            settings.belief_workers,
+            sharing=chain_sharing(settings),
+            nice=settings.belief_worker_nice,
+        ),
     )
     factory.configure(info={"runtime": runtime})
     return runtime

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import multiprocessing
+import os
 import queue
 import threading
 import time
@@ -160,3 +161,20 @@ def test_speculation_asked_for_as_it_runs_counts_as_a_step_asked_for_until_it_en
     assert tasks.next() == ((5, "step", ()), True)  # task 4 ended
     assert computing.value == 0
     incoming.put(None)
+
+
+@pytest.mark.slow
+def test_belief_workers_run_below_the_servers_cpu_priority_as_configured() -> None:
+    from backend.config import Settings
+
+    assert Settings().belief_worker_nice == 10  # the default a server starts its workers with
+    own = os.getpriority(os.PRIO_PROCESS, 0)
+    pool = BeliefPool(1, nice=7)
+    try:
+        pool.start()
+        slot = pool._slot(SHORT.session_id)
+        assert slot is not None and slot.process.pid is not None
+        assert os.getpriority(os.PRIO_PROCESS, slot.process.pid) == min(own + 7, 19)
+        assert pool.step(SHORT) == HeldBeliefs().run(SHORT)
+    finally:
+        pool.shutdown()
