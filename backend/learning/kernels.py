@@ -115,6 +115,51 @@ def _pairwise_sum(a: NDArray[np.float64], n: int) -> float:  # pragma: no cover 
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
+def differences(
+    log_cost: NDArray[np.float64],
+    plus: NDArray[np.intp],
+    minus: NDArray[np.intp],
+    out: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled
+    """``out[k] = log_cost[plus[k]] - log_cost[minus[k]]`` (rows of (n, C)), without the
+    two gathered temporaries."""
+    n, c = out.shape
+    for k in range(n):
+        a = plus[k]
+        b = minus[k]
+        for i in range(c):
+            out[k, i] = log_cost[a, i] - log_cost[b, i]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def equal_rows(
+    y: NDArray[np.float64],
+    owner: NDArray[np.intp],
+    m: NDArray[np.float64],
+    sharp: NDArray[np.float64],
+    lapse_log: float,
+    out: NDArray[np.float64],
+) -> None:  # pragma: no cover - compiled
+    """The relative model's log-probability of each "equal" answer (row) at each chain
+    into ``out`` (n, C): :meth:`SamplingBelief.equal_log_p`'s ``log_sigmoid(sharp (m -
+    |y|))`` (as :func:`~backend.learning.user_model.log_sigmoid` computes it) plus
+    ``lapse_log``, the lapse's factor (0.0 adds nothing: no lapse)."""
+    n, c = y.shape
+    for k in range(n):
+        j = owner[k]
+        for i in range(c):
+            z = sharp[j, i] * (m[j, i] - abs(y[k, i]))
+            if z < EXACT_ONE:
+                v = z  # log1p(exp(z)) < 2**-54 is below half a unit in the last place of z
+            else:
+                lo = z if z < 0.0 or z != z else 0.0  # np.minimum(z, 0.0), NaN kept
+                v = lo - math.log1p(math.exp(-abs(z)))
+            if lapse_log != 0.0:
+                v = v + lapse_log
+            out[k, i] = v
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def relative_points(
     pts: NDArray[np.float64],
     r: int,
@@ -211,9 +256,7 @@ def relative_target(
     n = win.shape[0]
     if n:
         x = np.empty((n, c))
-        for a in range(n):
-            for i in range(c):
-                x[a, i] = log_cost[lose[a], i] - log_cost[win[a], i]
+        differences(log_cost, lose, win, x)
         rows = np.empty((n, c))
         strict_rows(x, np.zeros(n, np.intp), beta, m, sharp, lapse, weak, rows)
         total = np.zeros(c)
@@ -224,13 +267,14 @@ def relative_target(
             out[i] += total[i]
     n = eq_i.shape[0]
     if n:
+        y = np.empty((n, c))
+        differences(log_cost, eq_j, eq_i, y)
+        rows = np.empty((n, c))
+        equal_rows(y, np.zeros(n, np.intp), m, sharp, 0.0, rows)  # the lapse's factor below
         total = np.zeros(c)
         for a in range(n):
             for i in range(c):
-                y = log_cost[eq_j[a], i] - log_cost[eq_i[a], i]
-                t = sharp[0, i] * (m[0, i] - abs(y))
-                low = t if (t < 0.0 or t != t) else 0.0  # np.minimum(t, 0.0)
-                total[i] += low - math.log1p(math.exp(-abs(t)))
+                total[i] += rows[a, i]
         for i in range(c):
             out[i] += total[i]
             if lapse > 0:

@@ -73,7 +73,7 @@ from backend.learning.belief import (
 )
 from backend.learning.config import LearnerConfig
 from backend.learning.kernels import COMPILED_ROWS as _COMPILED_ROWS
-from backend.learning.kernels import EXACT_ONE as _EXACT_ONE
+from backend.learning.kernels import differences, equal_rows
 from backend.learning.kernels import strict_rows as _strict_rows
 from backend.learning.query import Answer
 
@@ -116,23 +116,6 @@ def _scales(
             mm = math.exp(log_delta[i, j]) if infer_delta else delta
             m[j, i] = mm
             sharp[j, i] = _EQUAL_SHARPNESS / mm if weak else 0.0
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def _differences(
-    log_cost: NDArray[np.float64],
-    plus: NDArray[np.intp],
-    minus: NDArray[np.intp],
-    out: NDArray[np.float64],
-) -> None:  # pragma: no cover - compiled
-    """``out[k] = log_cost[plus[k]] - log_cost[minus[k]]`` (rows of (n, C)), without the
-    two gathered temporaries."""
-    n, c = out.shape
-    for k in range(n):
-        a = plus[k]
-        b = minus[k]
-        for i in range(c):
-            out[k, i] = log_cost[a, i] - log_cost[b, i]
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -180,34 +163,6 @@ def _keep_moved(
         for i in range(c):
             if accept[i, g]:
                 x[k, i] = x_new[k, i]
-
-
-@numba.njit(cache=True, nogil=True, error_model="numpy")
-def _equal_rows(
-    y: NDArray[np.float64],
-    owner: NDArray[np.intp],
-    m: NDArray[np.float64],
-    sharp: NDArray[np.float64],
-    lapse_log: float,
-    out: NDArray[np.float64],
-) -> None:  # pragma: no cover - compiled
-    """The relative model's log-probability of each "equal" answer (row) at each chain
-    into ``out`` (n, C): :meth:`SamplingBelief.equal_log_p`'s ``log_sigmoid(sharp (m -
-    |y|))`` (as :func:`~backend.learning.user_model.log_sigmoid` computes it) plus
-    ``lapse_log``, the lapse's factor (0.0 adds nothing: no lapse)."""
-    n, c = y.shape
-    for k in range(n):
-        j = owner[k]
-        for i in range(c):
-            z = sharp[j, i] * (m[j, i] - abs(y[k, i]))
-            if z < _EXACT_ONE:
-                v = z  # log1p(exp(z)) < 2**-54 is below half a unit in the last place of z
-            else:
-                lo = z if z < 0.0 or z != z else 0.0  # np.minimum(z, 0.0), NaN kept
-                v = lo - math.log1p(math.exp(-abs(z)))
-            if lapse_log != 0.0:
-                v = v + lapse_log
-            out[k, i] = v
 
 
 @dataclass(frozen=True)
@@ -456,8 +411,8 @@ class _Posterior:
                 z = np.ascontiguousarray(direction[:, g])
                 part = log_cost[self._named[g] : self._named[g + 1]]
                 np.log(np.maximum(-(rows_g @ z.T), _MIN_COST, out=part), out=part)
-            _differences(log_cost, self._lose, self._win, x)
-            _differences(log_cost, self._eq_j, self._eq_i, y)
+            differences(log_cost, self._lose, self._win, x)
+            differences(log_cost, self._eq_j, self._eq_i, y)
             return x, y
         xs, ys = [], []
         for g, ev in enumerate(self.evidence):
@@ -545,7 +500,7 @@ class _Posterior:
                 if strict:
                     _strict_rows(margins, owner, beta, full_m, full_s, b.lapse, b.user.weak, ll)
                 else:
-                    _equal_rows(margins, owner, full_m, full_s, b.equal_lapse_log, ll)
+                    equal_rows(margins, owner, full_m, full_s, b.equal_lapse_log, ll)
                 out += summer.T @ ll
             return out.T
         beta, m, sharp = b.relative_scales(

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from backend.learning import kernels
 from backend.learning.config import LearnerConfig
 from backend.learning.pooled import (
     PRIOR_CAREFUL,
@@ -204,11 +205,11 @@ def test_the_compiled_rows_are_the_beliefs_numbers_to_the_bit(
     for got, want in zip(scales, (beta, m, sharp), strict=True):
         assert np.array_equal(got, want)
     e = sharp[owner] * (m[owner] - np.abs(x))
-    assert 0.1 < np.mean(e < pooled._EXACT_ONE) < 0.9
+    assert 0.1 < np.mean(e < kernels.EXACT_ONE) < 0.9
     got = np.empty((n, c))
     pooled._strict_rows(x, owner, beta, m, sharp, b.lapse, b.user.weak, got)
     assert np.array_equal(got, b.strict_log_p(x, beta[owner], m[owner], sharp[owner]))
-    pooled._equal_rows(x, owner, m, sharp, b.equal_lapse_log, got)
+    kernels.equal_rows(x, owner, m, sharp, b.equal_lapse_log, got)
     want = b.equal_log_p(x, m[owner], sharp[owner]) + b.equal_lapse_log
     assert np.array_equal(got, want)
 
