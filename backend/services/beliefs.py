@@ -888,6 +888,8 @@ class BeliefPool:
         self._local = HeldBeliefs(shared=self.sharing.open())
         self._slots: list[_Slot] = []
         self._ctx: Any = None
+        self._host: HostCounts | None = None
+        """The host's counts, opened once here at the start (the workers open their own)."""
         self._lock = threading.Lock()
         self._speculative: dict[str, dict[Any, Future[Any]]] = {}
         self._spec_lock = threading.Lock()
@@ -897,7 +899,7 @@ class BeliefPool:
         with self._lock:
             if self._slots or self.workers == 0:
                 return
-            HostCounts(self.counts_path)  # made here, so that a bad path is the server's error
+            self._host = HostCounts(self.counts_path)  # here: a bad path is the server's error
             self._ctx = multiprocessing.get_context("spawn")
             self._slots = [
                 _Slot(self._ctx, self.sharing, self.counts_path, self.nice)
