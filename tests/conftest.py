@@ -29,9 +29,10 @@ settings.load_profile("ci" if os.environ.get("CI") else "dev")
 
 # The belief workers of a host give way to each other's steps (backend.services.urgency):
 # each test process keeps its own count, apart from the other test process and from any
-# server running on this machine, and the servers the tests start inherit it.
-os.environ.setdefault(
-    "STEALTHNAV_URGENCY_FILE", str(Path(tempfile.mkdtemp(prefix="stealthnav-tests-")) / "urgent")
+# server running on this machine, and the servers the tests start inherit it. Set, not
+# defaulted: the test workers inherit their controller's environment.
+os.environ["STEALTHNAV_URGENCY_FILE"] = str(
+    Path(tempfile.mkdtemp(prefix="stealthnav-tests-")) / "urgent"
 )
 
 
