@@ -269,6 +269,7 @@ def simulate_study(
         k=n_candidates,
         seed=seed,
         sight=setup.sight,
+        contrast=True,
     )
     if len(cand) < 2:
         raise ValueError("Fewer than two candidates: no pair to ask.")

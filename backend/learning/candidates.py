@@ -174,6 +174,7 @@ def make_candidates(
     coarse_cells: int = 256,
     features: str = "thesis",
     cover_groups: bool = False,
+    contrast: bool = False,
 ) -> CandidateSet:
     """``k`` distinct trajectories from ``start`` to ``goal``, spread over feature space.
 
@@ -215,6 +216,12 @@ def make_candidates(
     cover_groups
         Make paths through every reachable group the random attempts missed,
         and keep one per group (see the module docstring).
+    contrast
+        Metres features: for every feature fewer than two chosen candidates
+        cross by :func:`contrast_margin`, put in (within the same ``k``) variants
+        of the shortest candidates that detour through that feature's cells
+        and otherwise follow them (see :func:`_contrast_paths`), so that
+        comparisons can price it. For a study's shared candidates.
 
     Raises
     ------
@@ -337,6 +344,17 @@ def make_candidates(
                 first_rows.append(int(np.argmax(group_metres[:, grp])))
         first_rows = list(dict.fromkeys(first_rows))[: min(k, len(pool))]
     chosen = _farthest_points(spread, min(k, len(pool)), first_rows)
+    if contrast and features == "metres" and len(chosen) >= 2:
+        margin = contrast_margin(world, planner.dist)
+        added = _contrast_paths(
+            world, mode, sight, forbidden, s, g, pool, chosen, feats, margin, keep
+        )
+        if added:
+            extra = features_matrix(
+                world, pool[len(feats) :], mode, gamma=sight, **kind_args  # type: ignore[arg-type]
+            )
+            feats = np.vstack([feats, extra])
+            chosen = _make_room(feats, chosen, added, [0, *corners], margin)
     trajectories = [
         Trajectory(
             cells=pool[n],
@@ -363,6 +381,146 @@ def make_candidates(
         uncovered=tuple(world.group_names[grp] for grp in uncovered),
         kind=features,
     )
+
+
+def contrast_margin(world: World, cells_apart: float) -> float:
+    """Metres on a feature that count as crossing it, for the contrast recipe: 5 % of the
+    start-goal distance (``cells_apart`` cells), at least three cells."""
+    return max(3.0 * world.resolution, 0.05 * cells_apart * world.resolution)
+
+
+def _contrast_paths(
+    world: World,
+    mode: str,
+    sight: Any,
+    forbidden: NDArray[np.bool_],
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    pool: list[NDArray[np.int64]],
+    chosen: list[int],
+    feats: NDArray[np.float64],
+    margin: float,
+    keep: Any,
+) -> list[int]:
+    """Contrast pairs for the features fewer than two ``chosen`` candidates cross by ``margin``.
+
+    A candidate that is the only one to cross a feature, on a poor route, loses
+    every comparison whatever the feature costs, so no answer prices it. A pair
+    that differs only where one of them crosses the feature does. For each such
+    feature, take the chosen candidate with the most metres on it; if that is
+    under the margin, first its *hugging* variant (the cheapest path when the
+    candidate's cells cost half of every other cell and the feature's a third:
+    it follows the candidate and takes more of the feature near it); then the
+    *twin* of the one crossing it most: the cheapest path keeping to it (its
+    cells at half cost) with the feature's cells closed. The pair (crossing,
+    twin) differs by the feature's metres and what the twin drives instead.
+    The new paths are appended to ``pool``; returns their rows. Deterministic:
+    no random choice.
+    """
+    n_feat = feats.shape[1]
+    res = world.resolution
+    added: list[int] = []
+
+    def metres(path: NDArray[np.int64]) -> NDArray[np.float64]:
+        return features_matrix(world, [path], mode, gamma=sight, kind="metres")[0]
+
+    for f in range(n_feat):
+        crossing = [n for n in chosen if feats[n, f] >= margin]
+        if len(crossing) >= 2:
+            continue
+        onehot = np.zeros(n_feat)
+        onehot[f] = 1.0
+        cells_f = cell_combination(world, mode, sight, onehot) > 0.5
+        if not (cells_f & ~forbidden).any():
+            continue
+        base = max(chosen, key=lambda n: feats[n, f])
+        base_path, base_f = pool[base], feats[base, f]
+        if base_f < margin:
+            hug = _keeping_to(forbidden, base_path, start, goal, res, cheap=cells_f)
+            if hug is not None:
+                hug_f = metres(hug)[f]
+                if hug_f >= margin and hug_f > base_f and keep(hug):
+                    added.append(len(pool) - 1)
+                    base_path, base_f = hug, hug_f
+        if base_f < margin:
+            continue
+        twin = _keeping_to(forbidden, base_path, start, goal, res, closed=cells_f)
+        if twin is None:
+            continue
+        m = metres(twin)
+        if base_f - m[f] >= margin and not any(
+            len(p) == len(twin) and np.array_equal(p, twin) for p in pool
+        ):
+            # Beside its pair by construction: no separation test, the feature sets them apart.
+            pool.append(twin)
+            added.append(len(pool) - 1)
+    return added
+
+
+_KEEP_COST = 0.1
+"""A contrast path's cost per metre on the cells it keeps to, against 1 elsewhere: it leaves
+them only where it must (ten metres beside them cost what a hundred on them do)."""
+
+
+def _keeping_to(
+    forbidden: NDArray[np.bool_],
+    base: NDArray[np.int64],
+    start: tuple[int, int],
+    goal: tuple[int, int],
+    res: float,
+    *,
+    cheap: NDArray[np.bool_] | None = None,
+    closed: NDArray[np.bool_] | None = None,
+) -> NDArray[np.int64] | None:
+    """The cheapest path when ``base``'s cells cost half of every other cell, ``cheap``
+    cells a third and ``closed`` cells cannot be entered (None if that leaves no path)."""
+    cost = np.ones(forbidden.shape)
+    if cheap is not None:
+        cost[cheap] = _KEEP_COST
+    cost[base[:, 0], base[:, 1]] = _KEEP_COST
+    if closed is not None:
+        cost[closed] = np.inf
+    cost[forbidden] = np.inf
+    if not (np.isfinite(cost[start]) and np.isfinite(cost[goal])):
+        return None
+    try:
+        path, _ = plan_cells(cost, start, goal, resolution=res)
+    except PlanningError:
+        return None
+    return path
+
+
+def _make_room(
+    feats: NDArray[np.float64],
+    chosen: list[int],
+    added: list[int],
+    protected: list[int],
+    margin: float,
+) -> list[int]:
+    """``chosen`` with each of ``added`` in the place of a late farthest-point pick.
+
+    A pick is given up only if it is not ``protected`` (the shortest path, the
+    corners), not itself added, and no feature it crosses by ``margin`` is then
+    crossed by fewer than two of the candidates (or fewer than it was).
+    """
+    out = list(chosen)
+    keep_rows = set(protected) | set(added)
+    for row in added:
+        if len(out) < len(chosen):
+            out.append(row)
+            continue
+        crossed = feats[out] >= margin
+        with_new = crossed.sum(axis=0) + (feats[row] >= margin)
+        for pos in range(len(out) - 1, -1, -1):
+            victim = out[pos]
+            if victim in keep_rows:
+                continue
+            after = with_new - crossed[pos]
+            if np.any((after < np.minimum(2, with_new)) & crossed[pos]):
+                continue
+            out[pos] = row
+            break
+    return out
 
 
 _COVER_ATTEMPTS = 4
@@ -523,6 +681,7 @@ def learner_candidates(
     k: int = 15,
     seed: int = 0,
     sight: Any = None,
+    contrast: bool = False,
 ) -> CandidateSet:
     """The candidates a learner of ``config`` compares: its features' kind, its group cover.
 
@@ -541,4 +700,5 @@ def learner_candidates(
         gamma=sight,
         features=config.features,
         cover_groups=config.cover_groups,
+        contrast=contrast,
     )
