@@ -27,6 +27,14 @@ metre the least -- the most hidden route, the best way round each terrain --
 planned before the random paths so that none near one keeps it out. Every plan
 of a learned costmap trades the features within those extremes, so the person
 is asked about the trade-offs the plan will make.
+
+With ``contrast`` (a study's shared candidates, which every annotator's answers
+price together) the set also holds a *contrast pair* for each feature: the
+shortest candidate that crosses it, and its twin, which keeps to it but for the
+feature's cells. Spread over feature space, candidates rarely differ in one
+feature alone, and a terrain crossed only by a poor route loses every
+comparison whatever it costs; a pair alike but for one terrain prices it. The
+pairs take the places of the last farthest-point picks, so ``k`` stays.
 """
 
 from __future__ import annotations
@@ -217,11 +225,11 @@ def make_candidates(
         Make paths through every reachable group the random attempts missed,
         and keep one per group (see the module docstring).
     contrast
-        Metres features: for every feature fewer than two chosen candidates
-        cross by :func:`contrast_margin`, put in (within the same ``k``) variants
-        of the shortest candidates that detour through that feature's cells
-        and otherwise follow them (see :func:`_contrast_paths`), so that
-        comparisons can price it. For a study's shared candidates.
+        Metres features: put in, within the same ``k``, a contrast pair for
+        every feature (a path crossing it by :func:`contrast_margin` and its
+        twin, which keeps to that path with the feature's cells closed; see
+        :func:`_contrast_paths`), so that comparisons can price each terrain on
+        its own. For a study's shared candidates, which many answers share.
 
     Raises
     ------
@@ -402,20 +410,19 @@ def _contrast_paths(
     margin: float,
     keep: Any,
 ) -> list[int]:
-    """Contrast pairs for the features fewer than two ``chosen`` candidates cross by ``margin``.
+    """A contrast pair for every feature: the paths to add to ``chosen``, appended to ``pool``.
 
-    A candidate that is the only one to cross a feature, on a poor route, loses
-    every comparison whatever the feature costs, so no answer prices it. A pair
-    that differs only where one of them crosses the feature does. For each such
-    feature, take the chosen candidate with the most metres on it; if that is
-    under the margin, first its *hugging* variant (the cheapest path when the
-    candidate's cells cost half of every other cell and the feature's a third:
-    it follows the candidate and takes more of the feature near it); then the
-    *twin* of the one crossing it most: the cheapest path keeping to it (its
-    cells at half cost) with the feature's cells closed. The pair (crossing,
-    twin) differs by the feature's metres and what the twin drives instead.
-    The new paths are appended to ``pool``; returns their rows. Deterministic:
-    no random choice.
+    Candidates spread over feature space rarely differ by one feature alone, and
+    a feature crossed only by a poor route loses every comparison whatever it
+    costs, so no answer prices it. A pair that differs only where one of them
+    crosses the feature does. For each feature the map has cells of, take the
+    shortest chosen candidate that crosses it by ``margin`` (the one crossing it
+    most, if none does, after trying its *hugging* variant: the cheapest path
+    when its cells and the feature's cost a tenth of every other cell); its
+    *twin* is the cheapest path keeping to it (its cells at a tenth of the cost)
+    with the feature's cells closed. The pair (crossing, twin) differs by the
+    feature's metres and what the twin drives instead. Returns the new rows of
+    ``pool``. Deterministic: no random choice.
     """
     n_feat = feats.shape[1]
     res = world.resolution
@@ -425,32 +432,30 @@ def _contrast_paths(
         return features_matrix(world, [path], mode, gamma=sight, kind="metres")[0]
 
     for f in range(n_feat):
-        crossing = [n for n in chosen if feats[n, f] >= margin]
-        if len(crossing) >= 2:
-            continue
         onehot = np.zeros(n_feat)
         onehot[f] = 1.0
         cells_f = cell_combination(world, mode, sight, onehot) > 0.5
         if not (cells_f & ~forbidden).any():
             continue
-        base = max(chosen, key=lambda n: feats[n, f])
-        base_path, base_f = pool[base], feats[base, f]
+        crossing = [n for n in chosen if feats[n, f] >= margin]
+        if crossing:
+            base = min(crossing, key=lambda n: (float(feats[n].sum()), n))
+        else:
+            base = max(chosen, key=lambda n: (float(feats[n, f]), -n))
+        base_path, base_f = pool[base], float(feats[base, f])
         if base_f < margin:
             hug = _keeping_to(forbidden, base_path, start, goal, res, cheap=cells_f)
             if hug is not None:
-                hug_f = metres(hug)[f]
-                if hug_f >= margin and hug_f > base_f and keep(hug):
+                hug_f = float(metres(hug)[f])
+                if hug_f >= margin and keep(hug):
                     added.append(len(pool) - 1)
                     base_path, base_f = hug, hug_f
         if base_f < margin:
             continue
         twin = _keeping_to(forbidden, base_path, start, goal, res, closed=cells_f)
-        if twin is None:
+        if twin is None or base_f - metres(twin)[f] < margin:
             continue
-        m = metres(twin)
-        if base_f - m[f] >= margin and not any(
-            len(p) == len(twin) and np.array_equal(p, twin) for p in pool
-        ):
+        if not any(len(p) == len(twin) and np.array_equal(p, twin) for p in pool):
             # Beside its pair by construction: no separation test, the feature sets them apart.
             pool.append(twin)
             added.append(len(pool) - 1)
@@ -689,6 +694,8 @@ def learner_candidates(
     the features a belief or a pooled model of ``config`` reads are those the
     annotators were shown. ``sight`` is the adversary's Visibility (needed for
     concealment; thesis features read its gamma, metres features all of it).
+    ``contrast`` adds a contrast pair per feature (see :func:`make_candidates`):
+    what a study's shared candidates take.
     """
     return make_candidates(
         world,

@@ -415,8 +415,18 @@ def create_study(
     world = scenes.get_world(db, scene_id)
     sight = check_mission(db, world, mode, start, goal, adversary)
     learner = conditions[0][1]
+    # A study pools every annotator's answers over these candidates: with contrast pairs for
+    # the terrain they barely cross, so that the answers can price it.
     made = learner_candidates(
-        world, list(start), list(goal), learner, mode=mode, k=n_candidates, seed=seed, sight=sight
+        world,
+        list(start),
+        list(goal),
+        learner,
+        mode=mode,
+        k=n_candidates,
+        seed=seed,
+        sight=sight,
+        contrast=True,
     )
     given = described_candidates(world, mode, sight, learner.features, trajectories, start, goal)
     candidates = [*made.trajectories, *given]
