@@ -358,9 +358,8 @@ def make_candidates(
             world, mode, sight, forbidden, s, g, pool, chosen, feats, margin, keep
         )
         if added:
-            extra = features_matrix(
-                world, pool[len(feats) :], mode, gamma=sight, **kind_args  # type: ignore[arg-type]
-            )
+            new_paths = pool[len(feats) :]
+            extra = features_matrix(world, new_paths, mode, gamma=sight, **kind_args)  # type: ignore[arg-type]
             feats = np.vstack([feats, extra])
             chosen = _make_room(feats, chosen, added, [0, *corners], margin)
     trajectories = [
@@ -455,10 +454,13 @@ def _contrast_paths(
         twin = _keeping_to(forbidden, base_path, start, goal, res, closed=cells_f)
         if twin is None or base_f - metres(twin)[f] < margin:
             continue
-        if not any(len(p) == len(twin) and np.array_equal(p, twin) for p in pool):
+        same = [n for n, p in enumerate(pool) if len(p) == len(twin) and np.array_equal(p, twin)]
+        if not same:
             # Beside its pair by construction: no separation test, the feature sets them apart.
             pool.append(twin)
             added.append(len(pool) - 1)
+        elif same[0] not in chosen and same[0] not in added:
+            added.append(same[0])  # a path of the pool already: shown now as the twin
     return added
 
 
