@@ -354,14 +354,14 @@ def make_candidates(
     chosen = _farthest_points(spread, min(k, len(pool)), first_rows)
     if contrast and features == "metres" and len(chosen) >= 2:
         margin = contrast_margin(world, planner.dist)
-        added = _contrast_paths(
+        added, partners = _contrast_paths(
             world, mode, sight, forbidden, s, g, pool, chosen, feats, margin, keep
         )
         if added:
             new_paths = pool[len(feats) :]
             extra = features_matrix(world, new_paths, mode, gamma=sight, **kind_args)  # type: ignore[arg-type]
             feats = np.vstack([feats, extra])
-            chosen = _make_room(feats, chosen, added, [0, *corners], margin)
+            chosen = _make_room(feats, chosen, added, [0, *corners, *partners], margin, k)
     trajectories = [
         Trajectory(
             cells=pool[n],
@@ -408,7 +408,7 @@ def _contrast_paths(
     feats: NDArray[np.float64],
     margin: float,
     keep: Any,
-) -> list[int]:
+) -> tuple[list[int], list[int]]:
     """A contrast pair for every feature: the paths to add to ``chosen``, appended to ``pool``.
 
     Candidates spread over feature space rarely differ by one feature alone, and
@@ -420,12 +420,14 @@ def _contrast_paths(
     when its cells and the feature's cost a tenth of every other cell); its
     *twin* is the cheapest path keeping to it (its cells at a tenth of the cost)
     with the feature's cells closed. The pair (crossing, twin) differs by the
-    feature's metres and what the twin drives instead. Returns the new rows of
-    ``pool``. Deterministic: no random choice.
+    feature's metres and what the twin drives instead. Returns the rows of
+    ``pool`` to add and the chosen rows the added ones pair with (to keep).
+    Deterministic: no random choice.
     """
     n_feat = feats.shape[1]
     res = world.resolution
     added: list[int] = []
+    partners: list[int] = []
 
     def metres(path: NDArray[np.int64]) -> NDArray[np.float64]:
         return features_matrix(world, [path], mode, gamma=sight, kind="metres")[0]
@@ -441,14 +443,14 @@ def _contrast_paths(
             base = min(crossing, key=lambda n: (float(feats[n].sum()), n))
         else:
             base = max(chosen, key=lambda n: (float(feats[n, f]), -n))
-        base_path, base_f = pool[base], float(feats[base, f])
+        base_path, base_f, partner = pool[base], float(feats[base, f]), base
         if base_f < margin:
             hug = _keeping_to(forbidden, base_path, start, goal, res, cheap=cells_f)
             if hug is not None:
                 hug_f = float(metres(hug)[f])
                 if hug_f >= margin and keep(hug):
                     added.append(len(pool) - 1)
-                    base_path, base_f = hug, hug_f
+                    base_path, base_f, partner = hug, hug_f, len(pool) - 1
         if base_f < margin:
             continue
         twin = _keeping_to(forbidden, base_path, start, goal, res, closed=cells_f)
@@ -461,7 +463,8 @@ def _contrast_paths(
             added.append(len(pool) - 1)
         elif same[0] not in chosen and same[0] not in added:
             added.append(same[0])  # a path of the pool already: shown now as the twin
-    return added
+        partners.append(partner)
+    return added, partners
 
 
 _KEEP_COST = 0.1
@@ -503,17 +506,21 @@ def _make_room(
     added: list[int],
     protected: list[int],
     margin: float,
+    k: int,
 ) -> list[int]:
-    """``chosen`` with each of ``added`` in the place of a late farthest-point pick.
+    """``chosen`` with each of ``added``: after it while fewer than ``k``, then in the
+    place of a late farthest-point pick.
 
     A pick is given up only if it is not ``protected`` (the shortest path, the
-    corners), not itself added, and no feature it crosses by ``margin`` is then
-    crossed by fewer than two of the candidates (or fewer than it was).
+    corners, the paths the added ones pair with), not itself added, and no
+    feature it crosses by ``margin`` is then crossed by fewer than two of the
+    candidates (or fewer than it was). An added path no pick can give way to is
+    left out.
     """
     out = list(chosen)
     keep_rows = set(protected) | set(added)
     for row in added:
-        if len(out) < len(chosen):
+        if len(out) < k:
             out.append(row)
             continue
         crossed = feats[out] >= margin

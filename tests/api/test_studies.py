@@ -13,13 +13,17 @@ from collections.abc import Callable, Iterator
 from datetime import datetime
 from typing import Any
 
+import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
 from backend.app import create_app
 from backend.config import Settings
 from backend.learning.agreement import krippendorff_alpha, pair_units
+from backend.learning.candidates import learner_candidates
+from backend.learning.config import LearnerConfig
 from backend.learning.pooled import AnnotatorAnswers
+from backend.world import World
 
 TARGET = 6
 REPEATS = 2
@@ -212,6 +216,31 @@ def test_conditions_may_differ_in_their_learner_and_still_share_the_candidates(
     w = client.get(f"/api/studies/{study['id']}/weights", headers=admin).json()
     assert w["feature_kind"] == "metres" and w["n_answers"] == 6
     assert set(w["weights"]) == set(w["features"]) == set(study["features"])
+
+
+def test_a_studys_candidates_hold_its_contrast_pairs(
+    client: TestClient,
+    admin: dict[str, str],
+    make_study: Callable[..., dict[str, Any]],
+    world: World,
+    mission: dict[str, list[float]],
+) -> None:
+    # What the pooled model is measured on (bench_study) is what a study shows its annotators.
+    study = make_study(name="pairs", n_candidates=8)
+    [a] = invite(client, study, admin, "ann")
+    shown = client.get(f"/api/sessions/{a['session_id']}/export", headers=admin).json()
+    kwargs: dict[str, Any] = {"mode": "traversability", "k": 8, "seed": 5}
+    made = learner_candidates(
+        world, mission["start"], mission["goal"], LearnerConfig.default(), contrast=True, **kwargs
+    )
+    plain = learner_candidates(
+        world, mission["start"], mission["goal"], LearnerConfig.default(), **kwargs
+    )
+    features = np.array(
+        [[c["features"][n] for n in made.feature_names] for c in shown["candidates"]]
+    )
+    np.testing.assert_allclose(features, made.features)
+    assert not np.allclose(made.features, plain.features)  # the pairs changed the set
 
 
 def test_invitation_refusals(
