@@ -415,8 +415,8 @@ def create_study(
     world = scenes.get_world(db, scene_id)
     sight = check_mission(db, world, mode, start, goal, adversary)
     learner = conditions[0][1]
-    # A study pools every annotator's answers over these candidates: with contrast pairs for
-    # the terrain they barely cross, so that the answers can price it.
+    # A study pools every annotator's answers over these candidates: with a contrast pair for
+    # each terrain, so that the answers can price every terrain on its own.
     made = learner_candidates(
         world,
         list(start),
