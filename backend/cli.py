@@ -1149,13 +1149,11 @@ def _simulate_study(ns: argparse.Namespace) -> None:
             f"({ns.careless} careless), {ns.answers} answers each"
         )
         people = [
-            _SimulatedAnnotator.make(
+            SimulatedAnnotator.make(
                 world, start, goal, true, inv, careless=k >= careful, seed=ns.seed * 1000 + k
             )  # fmt: skip
             for k, inv in enumerate(invitations)
         ]
-        for person in people:
-            person.learn_candidates(client, admin)
         bar = tqdm(total=ns.annotators * ns.answers, desc="answers", unit="answer",
                    file=sys.stderr, leave=False)  # fmt: skip
         left = list(people)
@@ -1273,7 +1271,7 @@ class _study_client:  # noqa: N801  # used as a context manager, like open()
 
 
 @dataclasses.dataclass
-class _SimulatedAnnotator:
+class SimulatedAnnotator:
     """One simulated annotator of ``simulate-study``: a person-like annotator with noise of
     their own, or a careless one clicking A or B at random (the simulated studies' people,
     :mod:`backend.evaluation.study`)."""
@@ -1283,14 +1281,12 @@ class _SimulatedAnnotator:
     grid: Any
     """The world's grid: a shown path's points back to its cells."""
     careless: bool
-    points: dict[str, Any] = dataclasses.field(default_factory=dict)
-    """Trajectory id -> (N, 2) points of the session's candidates."""
 
     @classmethod
     def make(
         cls, world: Any, start: Any, goal: Any, true: Any, invitation: dict[str, Any],
         *, careless: bool, seed: int,
-    ) -> _SimulatedAnnotator:  # fmt: skip
+    ) -> SimulatedAnnotator:  # fmt: skip
         # Loaded by simulate-study alone (see the module docstring).
         import numpy as np
 
@@ -1303,14 +1299,10 @@ class _SimulatedAnnotator:
                              thesis_person_weights(world, true))  # fmt: skip
         return cls(invitation, setup.person(noise, seed=seed), world.grid, careless)
 
-    def learn_candidates(self, client: Any, admin: dict[str, str]) -> None:
-        """Read the session's candidates (their points by trajectory id) from its export."""
-        import numpy as np  # loaded by simulate-study alone (see the module docstring)
-
-        sid = self.invitation["session_id"]
-        export = _ok(client.get(f"/api/sessions/{sid}/export", headers=admin))
-        for c in export["candidates"]:
-            self.points[c["trajectory_id"]] = np.asarray(c["points"], np.float64)
+    def choose(self, query: dict[str, Any]) -> str:
+        """This annotator's answer to a query as ``GET /api/sessions/{id}/query`` gives it
+        (the two paths' points)."""
+        return str(self.person.answer(self._cells(query["a"]), self._cells(query["b"])))
 
     def answer_one(self, client: Any) -> bool:
         """Answer the session's current pair; False when the session is complete."""
@@ -1319,14 +1311,13 @@ class _SimulatedAnnotator:
         if r.status_code == 409:
             return False
         q = _ok(r)
-        choice = self.person.answer(self._cells(q["a"]), self._cells(q["b"]))
         _ok(client.post(f"/api/sessions/{sid}/answers",
-                        json={"query_id": q["query_id"], "choice": choice},
+                        json={"query_id": q["query_id"], "choice": self.choose(q)},
                         headers={"X-Session-Token": self.invitation["token"]}))  # fmt: skip
         return True
 
     def _cells(self, side: dict[str, Any]) -> Any:
-        return self.grid.points_to_cells(self.points[side["trajectory_id"]])
+        return self.grid.points_to_cells(side["points"])
 
 
 # ---------------------------------------------------------------------- entry

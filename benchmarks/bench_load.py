@@ -6,6 +6,15 @@ pair and then press a key: the answer is posted and the next pair fetched. The
 figure is keypress-to-next-pair, POST .../answers + GET .../query, p50 and p95 over
 every keypress of a configuration's fixed time (``LOAD_SECONDS``, 75 s by default).
 
+The annotators are people as ``stealthnav simulate-study`` runs them
+(:class:`backend.cli.SimulatedAnnotator`): each judges the two whole paths shown by
+their length and terrain under one set of true terrain costs, with noise of their
+own, slips, and "about equal" where the paths are too alike to tell apart. A last
+line runs one process with annotators pressing a, b, "equal" or skip at random
+instead, for comparison: answers that contradict each other are the sampler's
+hardest case (its short run rarely does), so that line shows the cost of the worst
+annotators, not of a study's.
+
 Configurations, each on a fresh PostgreSQL schema (127.0.0.1:5432, database ``test``)
 and, where used, a Redis key prefix of its own (127.0.0.1:6379):
 
@@ -49,9 +58,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import httpx  # noqa: E402
+import numpy as np  # noqa: E402
 import psycopg  # noqa: E402
 import redis  # noqa: E402
 
+from backend.cli import SimulatedAnnotator, load_world_arg  # noqa: E402
 from benchmarks.common import verdict  # noqa: E402
 from tests.e2e.live_server import LiveServer, passable_mission  # noqa: E402
 
@@ -65,6 +76,9 @@ POSTGRES = "postgresql+psycopg://postgres@127.0.0.1:5432/test"
 REDIS_URL = "redis://127.0.0.1:6379/0"
 TOKEN = "bench-load-admin"
 CHOICES = ("a", "b", "a", "b", "equal", "skip")
+"""The random presser's keys (the comparison line)."""
+TRUE_SEED = 7
+"""Seeds the annotators' true terrain costs (one set for all, as one team's robot has)."""
 
 
 @dataclass
@@ -91,9 +105,15 @@ class RoundRobin:
 
 
 async def annotate(
-    pick: RoundRobin, session: dict[str, Any], deadline: float, rng: random.Random, tally: Tally
+    pick: RoundRobin,
+    session: dict[str, Any],
+    person: SimulatedAnnotator | None,
+    deadline: float,
+    rng: random.Random,
+    tally: Tally,
 ) -> None:
-    """One annotator: look at the pair, press a key, until the time is up."""
+    """One annotator: look at the pair, press a key (the ``person``'s choice, or at random
+    without one), until the time is up."""
     sid = session["id"]
     headers = {"X-Session-Token": session["token"]}
     acked = tally.acknowledged.setdefault(sid, set())
@@ -107,7 +127,8 @@ async def annotate(
         await asyncio.sleep(rng.uniform(*THINK_S))
         if time.monotonic() > deadline:
             return
-        body = {"query_id": query["query_id"], "choice": rng.choice(CHOICES)}
+        choice = rng.choice(CHOICES) if person is None else person.choose(query)
+        body = {"query_id": query["query_id"], "choice": choice}
         t0 = time.perf_counter()
         try:
             answer = await pick().post(f"/api/sessions/{sid}/answers", json=body, headers=headers)
@@ -130,7 +151,9 @@ async def annotate(
         query = nxt.json()
 
 
-async def run_load(urls: list[str], sessions: list[dict[str, Any]]) -> Tally:
+async def run_load(
+    urls: list[str], sessions: list[dict[str, Any]], people: list[SimulatedAnnotator] | None
+) -> Tally:
     tally = Tally()
     # Idle connections are dropped before uvicorn's 5 s keep-alive ends: reusing one the server
     # is closing at that moment fails the request (a proxy's upstream keep-alive does the same).
@@ -142,7 +165,17 @@ async def run_load(urls: list[str], sessions: list[dict[str, Any]]) -> Tally:
         pick = RoundRobin(clients)
         deadline = time.monotonic() + SECONDS
         await asyncio.gather(
-            *(annotate(pick, s, deadline, random.Random(k), tally) for k, s in enumerate(sessions))
+            *(
+                annotate(
+                    pick,
+                    s,
+                    None if people is None else people[k],
+                    deadline,
+                    random.Random(k),
+                    tally,
+                )
+                for k, s in enumerate(sessions)
+            )  # fmt: skip
         )
     finally:
         for c in clients:
@@ -192,6 +225,27 @@ def make_sessions(api: httpx.Client, scene: dict[str, Any]) -> list[dict[str, An
     return out
 
 
+def make_people(scene: dict[str, Any], sessions: list[dict[str, Any]]) -> list[SimulatedAnnotator]:
+    """A person-like annotator for each session, all judging by one set of true costs."""
+    world = load_world_arg("demo")  # the server's demo world, as its scene says
+    if scene.get("fingerprint") != world.fingerprint:
+        raise RuntimeError("The served scene is not the default demo world the annotators know.")
+    true = np.random.default_rng(TRUE_SEED).standard_normal(len(world.group_names))
+    true = (true - true.mean()) / np.linalg.norm(true - true.mean())
+    return [
+        SimulatedAnnotator.make(
+            world,
+            s["start"],
+            s["goal"],
+            true,
+            {"session_id": s["id"], "token": s["token"]},
+            careless=False,
+            seed=k,
+        )  # fmt: skip
+        for k, s in enumerate(sessions)
+    ]
+
+
 def lost_answers(api: httpx.Client, tally: Tally) -> int:
     lost = 0
     for sid, acked in tally.acknowledged.items():
@@ -237,11 +291,12 @@ def counter(servers: list[LiveServer], name: str) -> float:
 
 
 def configuration(
-    processes: int, sharing: str
+    processes: int, sharing: str, people: bool = True
 ) -> tuple[Tally, int, float, tuple[float, float], float, float]:
-    """Run the load on ``processes`` servers sharing chain states by ``sharing``; return what
-    the annotators saw, the answers lost, the setup time, the load averages, the servers' CPU
-    seconds and the share of answers a result worked out ahead answered."""
+    """Run the load on ``processes`` servers sharing chain states by ``sharing``, by person-like
+    annotators (or random pressers); return what the annotators saw, the answers lost, the
+    setup time, the load averages, the servers' CPU seconds and the share of answers a result
+    worked out ahead answered."""
     with ExitStack() as stack:
         tmp = Path(stack.enter_context(tempfile.TemporaryDirectory()))
         env = {
@@ -262,10 +317,11 @@ def configuration(
         t0 = time.perf_counter()
         sessions = make_sessions(api, scene)
         setup_s = time.perf_counter() - t0
+        annotators = make_people(scene, sessions) if people else None
         pids = [s.process.pid for s in servers if s.process is not None]
         load_before, cpu_before = os.getloadavg()[0], cpu_seconds(pids)
         hits_before = counter(servers, "stealthnav_speculation_hits_total")
-        tally = asyncio.run(run_load([s.url for s in servers], sessions))
+        tally = asyncio.run(run_load([s.url for s in servers], sessions, annotators))
         load_after, cpu = os.getloadavg()[0], cpu_seconds(pids) - cpu_before
         hits = counter(servers, "stealthnav_speculation_hits_total") - hits_before
         hit_share = hits / max(len(tally.keypress_ms), 1)
@@ -292,10 +348,11 @@ def main() -> int:
         )
         return 0
     configs = [
-        ("one process (Redis)", 1, "redis"),
-        ("two processes, Redis", 2, "redis"),
-        ("two processes, database", 2, "database"),
-        ("two processes, nothing shared", 2, "off"),
+        ("one process (Redis)", 1, "redis", True),
+        ("two processes, Redis", 2, "redis", True),
+        ("two processes, database", 2, "database", True),
+        ("two processes, nothing shared", 2, "off", True),
+        ("one process (Redis), random pressers", 1, "redis", False),
     ]
     print(
         f"({ANNOTATORS} annotators thinking {THINK_S[0]:g}..{THINK_S[1]:g} s, {CANDIDATES} candidates, "
@@ -303,11 +360,16 @@ def main() -> int:
     )
     p95_one = None
     failed = False
-    for name, processes, sharing in configs:
-        tally, lost, setup_s, (before, after), cpu, hit_share = configuration(processes, sharing)
+    for name, processes, sharing, people in configs:
+        tally, lost, setup_s, (before, after), cpu, hit_share = configuration(
+            processes, sharing, people
+        )
         ms = tally.keypress_ms
         p50, p95 = statistics.median(ms) if ms else float("nan"), percentile(ms, 95)
-        if processes == 1:
+        if not people:
+            assert p95_one is not None
+            target = f"{p95 / p95_one:.2f}x the people's p95 on one process (for comparison)"
+        elif processes == 1:
             p95_one = p95
             target = f"target p95 <= {TARGET_P95_MS:g} ms {verdict(p95, TARGET_P95_MS)}"
         elif sharing == "off":

@@ -386,7 +386,7 @@ def test_speculation_hits_and_misses_are_counted_where_the_steps_are_asked() -> 
         pool.speculate(before, (0, 1), select)
         pool.step(before.then((0, 1, "a"), select))  # an answer that was worked out ahead
         pool.speculate(before, (0, 1), select)
-        pool.step(before.then((0, 1, "equal"), select))  # "about equal" is not speculated
+        pool.step(before.then((2, 3, "a"), select))  # a pair other than the one shown
         hits, misses = (c.value() for c in (metrics.SPECULATION_HITS, metrics.SPECULATION_MISSES))
         assert (hits - counts[0], misses - counts[1]) == (1, 1)
         deadline = time.monotonic() + 30

@@ -68,13 +68,21 @@ from backend.store.chains import ChainSharing, ChainStore
 log = logging.getLogger(__name__)
 
 SPECULATED = ("a", "b", "skip")
-"""The answers worked out ahead: the two sides, and skip (no sampler run, only the next pair).
-"About equal" is rarer; it is computed when it comes."""
+"""The answers worked out ahead: the two sides, and skip (no sampler run, only the next pair)."""
 
-BUSY_TASKS = 8 * len(SPECULATED)
+SPARE = ("equal",)
+"""The answers worked out ahead in a worker's spare time only: "about equal" (where the
+learner allows it) is rarer than either side, so it runs after every queued side and skip
+of the worker's sessions and gives way to any that comes (:meth:`_Tasks.may_go_on`). On an
+idle worker it is ready as the sides are; on a busy one it costs the sides nothing."""
+
+URGENT, AHEAD, IN_SPARE_TIME = 0, 1, 2
+"""A task's tier: a step asked for, speculation, speculation in spare time (run in this order)."""
+
+BUSY_TASKS = 8 * len(SPECULATED + SPARE)
 """A worker with this many tasks queued or running (eight pairs' speculation, a second or so of
-sampler runs) is busy: the sides of a new pair are not worked out ahead there (they would not
-be reached before the answer comes), only its skip. Below that, speculation costs the steps
+sampler runs) is busy: the sides (and "equal") of a new pair are not worked out ahead there
+(they would not be reached before the answer comes), only its skip. Below that, speculation costs the steps
 asked for nothing: it gives way to them as it runs (:func:`_yielding`)."""
 
 WAIT_S = 1.5
@@ -568,14 +576,14 @@ class HeldBeliefs:
 
 # ---------------------------------------------------------------------- worker processes
 class _Tasks:
-    """A worker's tasks in the order they run: the urgent ones first, then speculation, each
-    oldest first. Filled by a thread reading the slot's one queue, so the worker blocks until a
+    """A worker's tasks in the order they run: the urgent ones first, then speculation, then
+    speculation in spare time, each oldest first. Filled by a thread reading the slot's one queue, so the worker blocks until a
     task comes instead of polling, a drop takes queued speculation out at once and a promotion
     (the answer it was worked out for has come) moves it among the urgent tasks.
 
-    The speculative task running is followed too: a drop of it, or an urgent task coming,
-    is seen by :meth:`may_go_on` between its sampler's iterations; a promotion lets it
-    run on to the end."""
+    The speculative task running is followed too: a drop of it, or an urgent task coming
+    (or, for one in spare time, any speculation), is seen by :meth:`may_go_on` between its
+    sampler's iterations; a promotion lets it run on to the end."""
 
     def __init__(self, results: Any, computing: Any = None) -> None:
         self._results = results
@@ -585,10 +593,14 @@ class _Tasks:
         self._urgent: deque[tuple[int, str, tuple[Any, ...]]] = deque()
         self._speculative: dict[int, tuple[int, str, tuple[Any, ...]]] = {}
         """By task id, in the order they came (dicts keep it)."""
+        self._spare: dict[int, tuple[int, str, tuple[Any, ...]]] = {}
+        """Speculation in spare time, the same way."""
         self._ready = threading.Condition()
         self._stopped = False
         self._running: int | None = None
         """The speculative task running now (None: none, or an urgent one)."""
+        self._running_spare = False
+        """Whether that task runs in spare time."""
         self._running_dropped = False
         self._running_asked = False
         self._yields: dict[int, int] = {}
@@ -604,18 +616,23 @@ class _Tasks:
                     self._stopped = True
                     self._ready.notify()
                     return
-                task_id, kind, args, urgent = item
+                task_id, kind, args, tier = item
                 if kind == "drop":  # speculation nobody will ask for any more
                     for dropped in args:
                         self._yields.pop(dropped, None)
-                        if self._speculative.pop(dropped, None) is not None:
+                        if (
+                            self._speculative.pop(dropped, None) is not None
+                            or self._spare.pop(dropped, None) is not None
+                        ):
                             self._results.put((dropped, True, None))
                         elif dropped == self._running:
                             self._running_dropped = True
                     continue
                 if kind == "promote":  # speculation asked for now: it goes before the rest
                     for asked in args:
-                        promoted = self._speculative.pop(asked, None)
+                        promoted = self._speculative.pop(asked, None) or self._spare.pop(
+                            asked, None
+                        )
                         if promoted is not None:
                             self._urgent.append(promoted)
                         elif asked == self._running and not self._running_asked:
@@ -623,10 +640,12 @@ class _Tasks:
                             self._count(1)
                     self._ready.notify()
                     continue
-                if urgent:
+                if tier == URGENT:
                     self._urgent.append((task_id, kind, args))
-                else:
+                elif tier == AHEAD:
                     self._speculative[task_id] = (task_id, kind, args)
+                else:
+                    self._spare[task_id] = (task_id, kind, args)
                 self._ready.notify()
 
     def next(self) -> tuple[tuple[int, str, tuple[Any, ...]], bool] | None:
@@ -634,24 +653,29 @@ class _Tasks:
         with self._ready:
             self._end_running()  # the one before is over
             self._running = None
-            while not (self._stopped or self._urgent or self._speculative):
+            while not (self._stopped or self._urgent or self._speculative or self._spare):
                 self._ready.wait()
             if self._stopped:
                 return None
             if self._urgent:
                 return self._urgent.popleft(), False
-            task_id = next(iter(self._speculative))
+            tier = self._speculative or self._spare
+            task_id = next(iter(tier))
             self._running = task_id
+            self._running_spare = tier is self._spare
             self._running_yields = self._yields.pop(task_id, 0)
-            return self._speculative.pop(task_id), True
+            return tier.pop(task_id), True
 
     def may_go_on(self) -> None:
         """For the speculative task running: raises :class:`Yielded` when it was dropped, or
-        (unless its answer has come) an urgent task waits here: it goes back to the queue."""
+        (unless its answer has come) an urgent task waits here, or speculation does while it
+        runs in spare time: it goes back to the queue."""
         with self._ready:
             if self._running_dropped or self._stopped:
                 raise Yielded
-            if self._urgent and not self._running_asked:
+            if self._running_asked:
+                return
+            if self._urgent or (self._running_spare and self._speculative):
                 raise Yielded
 
     def requeue(self, task: tuple[int, str, tuple[Any, ...]]) -> None:
@@ -665,6 +689,10 @@ class _Tasks:
                 self._ready.notify()
             elif self._running_dropped or yields >= MAX_YIELDS:
                 self._results.put((task[0], True, None))
+            elif self._running_spare:
+                self._yields[task[0]] = yields
+                self._spare = {task[0]: task, **self._spare}
+                self._ready.notify()
             else:
                 self._yields[task[0]] = yields
                 self._speculative = {task[0]: task, **self._speculative}
@@ -676,7 +704,7 @@ class _Tasks:
         """The running task is over (held lock)."""
         if self._running_asked:
             self._count(-1)
-        self._running_dropped = self._running_asked = False
+        self._running_dropped = self._running_asked = self._running_spare = False
 
     def _count(self, n: int) -> None:
         if self._computing is not None:
@@ -795,7 +823,8 @@ class _Slot:
         self._reader = threading.Thread(target=self._read, name="belief-results", daemon=True)
         self._reader.start()
 
-    def submit(self, kind: str, args: tuple[Any, ...], *, urgent: bool) -> Future[Any]:
+    def submit(self, kind: str, args: tuple[Any, ...], *, tier: int) -> Future[Any]:
+        """Send a task of ``tier`` (:data:`URGENT`, :data:`AHEAD` or :data:`IN_SPARE_TIME`)."""
         future: Future[Any] = Future()
         with self._lock:
             if self.lost:
@@ -805,7 +834,7 @@ class _Slot:
             self._next += 1
             self._futures[task_id] = future
         future.task_id = task_id  # type: ignore[attr-defined]  # for drop()
-        self._tasks.put((task_id, kind, args, urgent))
+        self._tasks.put((task_id, kind, args, tier))
         return future
 
     def pending(self) -> int:
@@ -817,13 +846,13 @@ class _Slot:
         """Tell the worker that this speculative task, if still queued, is asked for now: it
         runs before the other queued tasks, as the urgent ones do."""
         if not future.done():
-            self._tasks.put((0, "promote", [future.task_id], True))  # type: ignore[attr-defined]
+            self._tasks.put((0, "promote", [future.task_id], URGENT))  # type: ignore[attr-defined]
 
     def drop(self, futures: Sequence[Future[Any]]) -> None:
         """Tell the worker to skip these queued speculative tasks (their results go unused)."""
         ids = [f.task_id for f in futures if not f.done()]  # type: ignore[attr-defined]
         if ids:
-            self._tasks.put((0, "drop", ids, True))
+            self._tasks.put((0, "drop", ids, URGENT))
 
     def _read(self) -> None:
         while True:
@@ -940,7 +969,7 @@ class BeliefPool:
     def _ask(self, step: BeliefStep) -> StepResult:
         slot = self._slot(step.session_id)
         assert slot is not None
-        result: StepResult = slot.submit("step", (step,), urgent=True).result()
+        result: StepResult = slot.submit("step", (step,), tier=URGENT).result()
         return result
 
     def step(self, step: BeliefStep) -> StepResult:
@@ -996,11 +1025,14 @@ class BeliefPool:
             # which cannot be known ahead.
             return
         futures = {}
-        choices = SPECULATED if slot.pending() < BUSY_TASKS else ("skip",)
+        busy = slot.pending() >= BUSY_TASKS
+        choices = [(c, AHEAD) for c in (("skip",) if busy else SPECULATED)]
+        if not busy and before.learner.user_model.equal_margin > 0:
+            choices += [(c, IN_SPARE_TIME) for c in SPARE]
         metrics.SPECULATIONS.inc(len(choices))
-        for choice in choices:
+        for choice, tier in choices:
             branch = before.then((int(pair[0]), int(pair[1]), choice), select)
-            futures[branch.key] = slot.submit("step", (branch,), urgent=False)
+            futures[branch.key] = slot.submit("step", (branch,), tier=tier)
         with self._spec_lock:
             stale = self._speculative.get(before.session_id, {})
             self._speculative[before.session_id] = futures
@@ -1034,7 +1066,7 @@ class BeliefPool:
                 self._speculative.pop(session_id, None)
         for index in range(len(self._slots)):
             try:
-                self._slot_at(index).submit("forget", (session_id,), urgent=True).result()
+                self._slot_at(index).submit("forget", (session_id,), tier=URGENT).result()
             except WorkerLost:
                 pass  # a worker lost meanwhile holds nothing; the one after it starts empty
 

@@ -12,10 +12,14 @@ from functools import partial
 import pytest
 
 from backend.services.beliefs import (
+    AHEAD,
+    IN_SPARE_TIME,
     MAX_YIELDS,
+    URGENT,
     YIELD_WAIT_S,
     BeliefPool,
     HeldBeliefs,
+    Selection,
     Yielded,
     _Tasks,
     _yielding,
@@ -40,10 +44,10 @@ def test_a_step_asked_for_goes_before_the_speculation_running_which_then_resumes
         slot = pool._slot(LONG.session_id)
         assert slot is not None and slot is pool._slot(SHORT.session_id)
         done: list[str] = []
-        ahead = slot.submit("step", (LONG,), urgent=False)
+        ahead = slot.submit("step", (LONG,), tier=AHEAD)
         ahead.add_done_callback(partial(_note, done, "speculation"))
         time.sleep(0.5)  # the replay runs now: a second or more
-        asked = slot.submit("step", (SHORT,), urgent=True)
+        asked = slot.submit("step", (SHORT,), tier=URGENT)
         asked.add_done_callback(partial(_note, done, "asked"))
         assert asked.result(timeout=120) == HeldBeliefs().run(SHORT)
         # The speculation gave way, went back to the queue and ran again to the same result.
@@ -60,7 +64,7 @@ def test_speculation_dropped_while_it_runs_stops_there() -> None:
         pool.start()
         slot = pool._slot(LONG.session_id)
         assert slot is not None
-        ahead = slot.submit("step", (LONG,), urgent=False)
+        ahead = slot.submit("step", (LONG,), tier=AHEAD)
         time.sleep(0.5)
         slot.drop([ahead])  # answered otherwise: nobody will ask for it
         assert ahead.result(timeout=120) is None
@@ -88,10 +92,10 @@ def test_speculation_whose_answer_came_runs_on_even_while_other_steps_are_asked_
     incoming: queue.Queue[object] = queue.Queue()
     tasks = _Tasks(queue.Queue())
     threading.Thread(target=tasks.feed, args=(incoming,), daemon=True).start()
-    incoming.put((4, "step", (), False))
+    incoming.put((4, "step", (), AHEAD))
     got = tasks.next()
     assert got is not None and got[1]  # the speculative task 4 runs
-    incoming.put((0, "promote", [4], True))  # its answer came
+    incoming.put((0, "promote", [4], URGENT))  # its answer came
     deadline = time.monotonic() + 30
     while not tasks.asked_for() and time.monotonic() < deadline:
         time.sleep(0.01)
@@ -123,14 +127,14 @@ def test_speculation_whose_answer_comes_as_it_stops_runs_next_as_asked_for() -> 
     incoming: queue.Queue[object] = queue.Queue()
     tasks = _Tasks(queue.Queue())
     threading.Thread(target=tasks.feed, args=(incoming,), daemon=True).start()
-    incoming.put((4, "step", (), False))
-    incoming.put((5, "step", (), False))
+    incoming.put((4, "step", (), AHEAD))
+    incoming.put((5, "step", (), AHEAD))
     got = tasks.next()
     assert got is not None and got[0][0] == 4
     tasks._urgent.append((6, "step", ()))  # a step asked for: task 4 stops ...
     with pytest.raises(Yielded):
         tasks.may_go_on()
-    incoming.put((0, "promote", [4], True))  # ... and its own answer comes just then
+    incoming.put((0, "promote", [4], URGENT))  # ... and its own answer comes just then
     deadline = time.monotonic() + 30
     while not tasks.asked_for() and time.monotonic() < deadline:
         time.sleep(0.01)
@@ -148,16 +152,16 @@ def test_speculation_asked_for_as_it_runs_counts_as_a_step_asked_for_until_it_en
     incoming: queue.Queue[object] = queue.Queue()
     tasks = _Tasks(queue.Queue(), computing=computing)
     threading.Thread(target=tasks.feed, args=(incoming,), daemon=True).start()
-    incoming.put((4, "step", (), False))
+    incoming.put((4, "step", (), AHEAD))
     assert tasks.next() == ((4, "step", ()), True)
-    incoming.put((0, "promote", [4], True))
-    incoming.put((0, "promote", [4], True))  # asked twice (two requests): counted once
+    incoming.put((0, "promote", [4], URGENT))
+    incoming.put((0, "promote", [4], URGENT))  # asked twice (two requests): counted once
     deadline = time.monotonic() + 30
     while not tasks.asked_for() and time.monotonic() < deadline:
         time.sleep(0.01)
     time.sleep(0.05)
     assert computing.value == 1  # other workers' speculation gives way to it now
-    incoming.put((5, "step", (), False))
+    incoming.put((5, "step", (), AHEAD))
     assert tasks.next() == ((5, "step", ()), True)  # task 4 ended
     assert computing.value == 0
     incoming.put(None)
@@ -176,5 +180,75 @@ def test_belief_workers_run_below_the_servers_cpu_priority_as_configured() -> No
         assert slot is not None and slot.process.pid is not None
         assert os.getpriority(os.PRIO_PROCESS, slot.process.pid) == min(own + 7, 19)
         assert pool.step(SHORT) == HeldBeliefs().run(SHORT)
+    finally:
+        pool.shutdown()
+
+
+def test_speculation_in_spare_time_runs_after_every_queued_speculation() -> None:
+    incoming: queue.Queue[object] = queue.Queue()
+    tasks = _Tasks(queue.Queue())
+    threading.Thread(target=tasks.feed, args=(incoming,), daemon=True).start()
+    incoming.put((4, "step", (), IN_SPARE_TIME))  # "equal" of one pair ...
+    incoming.put((5, "step", (), AHEAD))  # ... and a side of the next one, sent after it
+    incoming.put((6, "step", (), URGENT))
+    deadline = time.monotonic() + 30
+    while len(tasks._spare) + len(tasks._speculative) + len(tasks._urgent) < 3:
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    assert [tasks.next(), tasks.next(), tasks.next()] == [
+        ((6, "step", ()), False),
+        ((5, "step", ()), True),
+        ((4, "step", ()), True),
+    ]
+    incoming.put(None)
+
+
+def test_speculation_in_spare_time_gives_way_to_other_speculation_and_waits_for_it() -> None:
+    incoming: queue.Queue[object] = queue.Queue()
+    tasks = _Tasks(queue.Queue())
+    threading.Thread(target=tasks.feed, args=(incoming,), daemon=True).start()
+    incoming.put((4, "step", (), IN_SPARE_TIME))
+    got = tasks.next()
+    assert got == ((4, "step", ()), True)
+    tasks.may_go_on()  # nothing else to do: it runs on
+    incoming.put((5, "step", (), AHEAD))  # a new pair's side comes
+    deadline = time.monotonic() + 30
+    while not tasks._speculative:
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
+    with pytest.raises(Yielded):
+        tasks.may_go_on()
+    tasks.requeue(got[0])
+    assert [tasks.next(), tasks.next()] == [((5, "step", ()), True), ((4, "step", ()), True)]
+    tasks.may_go_on()  # the speculation in spare time does not give way to itself
+    incoming.put(None)
+
+
+def test_plain_speculation_does_not_give_way_to_other_speculation() -> None:
+    tasks = _Tasks(queue.Queue())
+    tasks._speculative[4] = (4, "step", ())
+    assert tasks.next() == ((4, "step", ()), True)
+    tasks._speculative[5] = (5, "step", ())
+    tasks.may_go_on()  # first come, first served among the sides
+
+
+@pytest.mark.slow
+def test_about_equal_is_worked_out_ahead_in_spare_time_and_answers_from_there() -> None:
+    from backend.services import metrics
+
+    before = session_step("c" * 32, 4)
+    pair = (1, 7)
+    select = Selection.of("mutual_information", [*before.select.asked, pair], 5)
+    answered = before.then((*pair, "equal"), select)
+    pool = BeliefPool(1)
+    try:
+        pool.start()
+        pool.speculate(before, pair, select)
+        ahead = pool._speculative[before.session_id]
+        assert len(ahead) == 4  # a, b, skip and, in spare time, "equal"
+        ahead[answered.key].result(timeout=120)  # worked out before the answer comes
+        hits = metrics.SPECULATION_HITS.value()
+        assert pool.step(answered) == HeldBeliefs().run(answered)
+        assert metrics.SPECULATION_HITS.value() == hits + 1
     finally:
         pool.shutdown()

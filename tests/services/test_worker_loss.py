@@ -10,7 +10,7 @@ import time
 import pytest
 
 from backend.services import metrics
-from backend.services.beliefs import BeliefPool, HeldBeliefs, Selection, WorkerLost
+from backend.services.beliefs import URGENT, BeliefPool, HeldBeliefs, Selection, WorkerLost
 from backend.services.urgency import HostCounts
 from tests.services.steps import PAIRS, session_step
 
@@ -91,13 +91,13 @@ def test_a_lost_worker_fails_what_waited_for_it_and_takes_no_more() -> None:
         pool.start()
         slot = pool._slot(LONG.session_id)
         assert slot is not None
-        waiting = slot.submit("step", (LONG,), urgent=True)
+        waiting = slot.submit("step", (LONG,), tier=URGENT)
         time.sleep(0.3)
         _kill(pool, LONG.session_id)
         with pytest.raises(WorkerLost, match="ended with code -9"):
             waiting.result(timeout=30)
         with pytest.raises(WorkerLost):
-            slot.submit("step", (LONG,), urgent=True).result(timeout=5)
+            slot.submit("step", (LONG,), tier=URGENT).result(timeout=5)
         pool.forget(LONG.session_id)  # starts the new worker; nothing is held there
         assert pool._slot(LONG.session_id) is not slot
     finally:

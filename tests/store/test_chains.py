@@ -18,7 +18,9 @@ import redis
 from backend.learning import LearnerConfig
 from backend.services import metrics
 from backend.services.beliefs import (
+    AHEAD,
     BUSY_TASKS,
+    URGENT,
     BeliefPool,
     BeliefStep,
     HeldBeliefs,
@@ -196,8 +198,8 @@ def test_a_worker_drops_speculation_another_process_overtook_and_a_busy_one_spec
         assert slot is not None
         branch = _step(ANSWERS[:3])  # an answer to the third query, worked out ahead here ...
         other.mark_answered(SESSION, 3)  # ... which another process has taken meanwhile
-        assert slot.submit("step", (branch,), urgent=False).result(timeout=120) is None
-        asked_for = slot.submit("step", (branch,), urgent=True).result(timeout=120)
+        assert slot.submit("step", (branch,), tier=AHEAD).result(timeout=120) is None
+        asked_for = slot.submit("step", (branch,), tier=URGENT).result(timeout=120)
         assert asked_for == HeldBeliefs().run(branch)  # a step asked for is always computed
 
         # Speculation on the fourth pair, here: worked out, and the answer finds it ready.
@@ -210,11 +212,11 @@ def test_a_worker_drops_speculation_another_process_overtook_and_a_busy_one_spec
         answered = before.then((6, 7, "b"), select)
         assert pool.step(answered) == HeldBeliefs().run(answered)
         assert metrics.SPECULATION_HITS.value() == hits + 1
-        assert metrics.SPECULATIONS.value() == started + 3
+        assert metrics.SPECULATIONS.value() == started + 4  # a, b, skip and, in spare time, "equal"
 
         # A worker busy with other sessions' steps works out only the skip of a new pair.
         busy = [
-            slot.submit("step", (replace(_step(ANSWERS[:n]), session_id="b" * 32),), urgent=True)
+            slot.submit("step", (replace(_step(ANSWERS[:n]), session_id="b" * 32),), tier=URGENT)
             for n in range(2, BUSY_TASKS + 3)
         ]
         started = metrics.SPECULATIONS.value()
@@ -359,7 +361,7 @@ def test_speculation_whose_answer_came_runs_before_the_rest_of_the_queue() -> No
         assert slot is not None
         others = [  # queued ahead: other sessions' speculation (fewer than a busy worker's)
             slot.submit("step", (replace(_step(ANSWERS), session_id=f"{n:x}" * 32),),
-                        urgent=False)
+                        tier=AHEAD)
             for n in range(1, BUSY_TASKS)
         ]  # fmt: skip
         before, pair = _step(ANSWERS[:3]), (6, 7)
