@@ -20,7 +20,8 @@ then finds its result ready instead of waiting for the sampler. A request's own
 step always goes before speculative ones. Because the belief is deterministic,
 a speculative result is exactly what the step would have computed. Speculation
 takes spare time only: a busy worker (:data:`BUSY_TASKS`) works out a new
-pair's skip alone, not its sides; and speculation gives way to the steps asked
+pair's skip alone, not its sides; "about equal", rarer than either side, waits
+for a worker's spare time (:data:`SPARE`); and speculation gives way to the steps asked
 for as it runs: it stops (and goes back to the queue) when one comes to its own
 worker, and waits while another worker computes one, so that an answer's step
 has the machine's cores rather than sharing them with work that may never be
