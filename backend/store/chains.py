@@ -228,7 +228,8 @@ class DatabaseChainStore:
     """Chain states as rows of ``belief_chains`` in the database at ``url``."""
 
     def __init__(self, url: str) -> None:
-        self._engine = make_engine(url)
+        # Derived state: a commit need not wait for the disk (a lost state is a replay).
+        self._engine = make_engine(url, durable=False)
         self._sessions = make_session_factory(self._engine)
         self._failures = _Failures("The database's belief chains")
 

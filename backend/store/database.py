@@ -9,13 +9,19 @@ from sqlalchemy.engine import make_url
 from sqlalchemy.orm import Session, sessionmaker
 
 
-def make_engine(url: str) -> Engine:
+def make_engine(url: str, *, durable: bool = True) -> Engine:
     """An engine for ``url``; SQLite files get WAL mode, foreign keys and a busy timeout.
 
     WAL lets readers go on while one writer commits; ``synchronous=FULL`` makes a
     commit durable before it returns, so an acknowledged answer survives a power
     cut; the busy timeout makes concurrent writers (other threads or processes)
     wait their turn instead of failing.
+
+    ``durable=False`` is for derived state only (the belief chain states, which the
+    answers rebuild): a commit returns before its write-ahead log reaches the disk
+    (PostgreSQL's ``synchronous_commit = off``, SQLite's ``synchronous=NORMAL``). A
+    crash may lose the last such commits, never corrupt the database, and the
+    answers, written through a durable engine, are not among them.
     """
     parsed = make_url(url)
     if parsed.get_backend_name() == "sqlite":
@@ -31,13 +37,23 @@ def make_engine(url: str) -> Engine:
             cursor = dbapi_connection.cursor()
             if parsed.database not in (None, "", ":memory:"):
                 cursor.execute("PRAGMA journal_mode=WAL")
-            cursor.execute("PRAGMA synchronous=FULL")
+            cursor.execute("PRAGMA synchronous=FULL" if durable else "PRAGMA synchronous=NORMAL")
             cursor.execute("PRAGMA foreign_keys=ON")
             cursor.execute("PRAGMA busy_timeout=30000")
             cursor.close()
 
         return engine
-    return create_engine(url, pool_pre_ping=True, pool_size=20, max_overflow=20)
+    engine = create_engine(url, pool_pre_ping=True, pool_size=20, max_overflow=20)
+    if not durable and parsed.get_backend_name() == "postgresql":
+
+        @event.listens_for(engine, "connect")
+        def _no_flush_wait(dbapi_connection: Any, _record: Any) -> None:
+            cursor = dbapi_connection.cursor()
+            cursor.execute("SET synchronous_commit TO OFF")  # for this connection's life
+            cursor.close()
+            dbapi_connection.commit()
+
+    return engine
 
 
 def make_session_factory(engine: Engine, **info: Any) -> sessionmaker[Session]:

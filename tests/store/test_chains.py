@@ -28,7 +28,7 @@ from backend.services.beliefs import (
     Yielded,
 )
 from backend.store import make_engine, make_session_factory, upgrade_database
-from backend.store.chains import ChainSharing, ChainStore, RedisChainStore
+from backend.store.chains import ChainSharing, ChainStore, DatabaseChainStore, RedisChainStore
 from backend.store.models import LabelSession, SceneRow
 
 REDIS_URL = "redis://127.0.0.1:6379/0"
@@ -425,3 +425,26 @@ def test_a_step_asked_for_counts_while_computed_not_while_it_waits_for_another_p
         seen.add(computing.value)
         time.sleep(0.001)
     assert seen == {0, 1} and computing.value == 0
+
+
+@pytest.mark.postgres
+def test_chain_states_are_written_without_waiting_for_the_disk_and_answers_are_not(
+    postgres_schema_factory: Callable[[], str],
+) -> None:
+    """A chain state is derived (the answers rebuild it): its commit need not wait for the
+    write-ahead log's flush. The answers' engine keeps waiting for it."""
+    from sqlalchemy import text
+
+    url = postgres_schema_factory()
+    _database_with_a_session(url)
+    store = ChainSharing("database", url).open()
+    assert isinstance(store, DatabaseChainStore)
+    store.put(f"{SESSION}:x", session_id=SESSION, n_answers=1, data=b"state")
+    assert store.get(f"{SESSION}:x") == b"state"
+    with store._engine.connect() as conn:
+        assert conn.execute(text("SHOW synchronous_commit")).scalar() == "off"
+    store.close()
+    engine = make_engine(url)
+    with engine.connect() as conn:
+        assert conn.execute(text("SHOW synchronous_commit")).scalar() == "on"
+    engine.dispose()
