@@ -29,7 +29,10 @@ and, where used, a Redis key prefix of its own (127.0.0.1:6379):
 Printed per configuration: p50 / p95, keypresses, errors (any non-2xx or failed
 request) and answers lost (acknowledged with 201 but missing from the session's
 export afterwards); targets: p95 <= 150 ms on one process, two processes' p95 no
-more than 1.2x one process's. The machine's load average is printed beside them,
+more than 1.2x one process's, for two processes as a deployment of several hosts
+runs them: on one PostgreSQL with Redis as the cache between them (the compose
+file's). Sharing through the database is the fallback where there is no Redis,
+measured beside it as sharing nothing is. The machine's load average is printed beside them,
 and the CPU time the server processes (with their belief workers) spent per
 keypress: on a shared, loaded machine the latencies follow the load, while the
 CPU per keypress says what each configuration costs, whatever else runs. Below
@@ -375,6 +378,9 @@ def main() -> int:
         elif sharing == "off":
             assert p95_one is not None
             target = f"{p95 / p95_one:.2f}x one process's p95 (for comparison: every belief not held is replayed)"
+        elif sharing == "database":
+            assert p95_one is not None
+            target = f"{p95 / p95_one:.2f}x one process's p95 (for comparison: the fallback without Redis)"
         else:
             assert p95_one is not None
             ratio = p95 / p95_one
