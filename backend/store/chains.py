@@ -228,8 +228,9 @@ class DatabaseChainStore:
     """Chain states as rows of ``belief_chains`` in the database at ``url``."""
 
     def __init__(self, url: str) -> None:
-        # Derived state: a commit need not wait for the disk (a lost state is a replay).
-        self._engine = make_engine(url, durable=False)
+        # Derived state: a commit need not wait for the disk, nor a connection be pinged
+        # before each use (a lost state, or a failed statement, is a replay).
+        self._engine = make_engine(url, derived=True)
         self._sessions = make_session_factory(self._engine)
         self._failures = _Failures("The database's belief chains")
 

@@ -448,3 +448,27 @@ def test_chain_states_are_written_without_waiting_for_the_disk_and_answers_are_n
     with engine.connect() as conn:
         assert conn.execute(text("SHOW synchronous_commit")).scalar() == "on"
     engine.dispose()
+
+
+@pytest.mark.postgres
+def test_a_chain_store_whose_connection_the_server_dropped_goes_on_with_a_new_one(
+    postgres_schema_factory: Callable[[], str],
+) -> None:
+    """Its connections are not pinged before use: the first statement on a dropped one fails
+    (a state not found: a replay at most), and the next runs on a new connection."""
+    from sqlalchemy import text
+
+    url = postgres_schema_factory()
+    _database_with_a_session(url)
+    store = ChainSharing("database", url).open()
+    assert isinstance(store, DatabaseChainStore)
+    store.put(f"{SESSION}:x", session_id=SESSION, n_answers=1, data=b"state")
+    with store._engine.connect() as conn:
+        pid = conn.execute(text("SELECT pg_backend_pid()")).scalar()
+    killer = make_engine(url)
+    with killer.connect() as conn:
+        conn.execute(text("SELECT pg_terminate_backend(:pid)"), {"pid": pid})
+    killer.dispose()
+    found = [store.get(f"{SESSION}:x") for _ in range(2)]
+    assert found[-1] == b"state" and found[0] in (None, b"state")
+    store.close()
