@@ -83,8 +83,8 @@ URGENT, AHEAD, IN_SPARE_TIME = 0, 1, 2
 BUSY_TASKS = 8 * len(SPECULATED + SPARE)
 """A worker with this many tasks queued or running (eight pairs' speculation, a second or so of
 sampler runs) is busy: the sides (and "equal") of a new pair are not worked out ahead there
-(they would not be reached before the answer comes), only its skip. Below that, speculation costs the steps
-asked for nothing: it gives way to them as it runs (:func:`_yielding`)."""
+(they would not be reached before the answer comes), only its skip. Below that, speculation
+costs the steps asked for nothing: it gives way to them as it runs (:func:`_yielding`)."""
 
 WAIT_S = 1.5
 """Longest a step asked for waits for another process computing it (then it is computed here
@@ -578,9 +578,10 @@ class HeldBeliefs:
 # ---------------------------------------------------------------------- worker processes
 class _Tasks:
     """A worker's tasks in the order they run: the urgent ones first, then speculation, then
-    speculation in spare time, each oldest first. Filled by a thread reading the slot's one queue, so the worker blocks until a
-    task comes instead of polling, a drop takes queued speculation out at once and a promotion
-    (the answer it was worked out for has come) moves it among the urgent tasks.
+    speculation in spare time, each oldest first. Filled by a thread reading the slot's one
+    queue, so the worker blocks until a task comes instead of polling, a drop takes queued
+    speculation out at once and a promotion (the answer it was worked out for has come)
+    moves it among the urgent tasks.
 
     The speculative task running is followed too: a drop of it, or an urgent task coming
     (or, for one in spare time, any speculation), is seen by :meth:`may_go_on` between its
@@ -690,13 +691,12 @@ class _Tasks:
                 self._ready.notify()
             elif self._running_dropped or yields >= MAX_YIELDS:
                 self._results.put((task[0], True, None))
-            elif self._running_spare:
-                self._yields[task[0]] = yields
-                self._spare = {task[0]: task, **self._spare}
-                self._ready.notify()
             else:
                 self._yields[task[0]] = yields
-                self._speculative = {task[0]: task, **self._speculative}
+                if self._running_spare:
+                    self._spare = {task[0]: task, **self._spare}
+                else:
+                    self._speculative = {task[0]: task, **self._speculative}
                 self._ready.notify()
             self._end_running()
             self._running = None
