@@ -201,6 +201,21 @@ def relative_points(
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
+def _add_row_sums(
+    rows: NDArray[np.float64], out: NDArray[np.float64]
+) -> None:  # pragma: no cover - compiled
+    """``out += rows.sum(axis=0)`` in numpy's order: the (n, C) rows added one by one from 0.0
+    into each column's sum, then the sums into ``out``."""
+    n, c = rows.shape
+    total = np.zeros(c)
+    for a in range(n):
+        for i in range(c):
+            total[i] += rows[a, i]
+    for i in range(c):
+        out[i] += total[i]
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def relative_target(
     prod: NDArray[np.float64],
     win: NDArray[np.intp],
@@ -259,25 +274,16 @@ def relative_target(
         differences(log_cost, lose, win, x)
         rows = np.empty((n, c))
         strict_rows(x, np.zeros(n, np.intp), beta, m, sharp, lapse, weak, rows)
-        total = np.zeros(c)
-        for a in range(n):
-            for i in range(c):
-                total[i] += rows[a, i]
-        for i in range(c):
-            out[i] += total[i]
+        _add_row_sums(rows, out)
     n = eq_i.shape[0]
     if n:
         y = np.empty((n, c))
         differences(log_cost, eq_j, eq_i, y)
         rows = np.empty((n, c))
         equal_rows(y, np.zeros(n, np.intp), m, sharp, 0.0, rows)  # the lapse's factor below
-        total = np.zeros(c)
-        for a in range(n):
+        _add_row_sums(rows, out)
+        if lapse > 0:
             for i in range(c):
-                total[i] += rows[a, i]
-        for i in range(c):
-            out[i] += total[i]
-            if lapse > 0:
                 out[i] += equal_lapse
     for i in range(c):
         s = 0.0
