@@ -15,6 +15,9 @@ random. Printed per mode, mean and worst over the runs:
 - the targets: pooled alignment at least the best individual's; pooled regret
   within 1 point of the study's without the careless two; the careless two
   with the lowest reliabilities in every run;
+- the pooled model refitted from the same answers with other seeds: how far
+  the sampler's seed alone moves its alignment, and the margin to the best
+  individual at the seeds' mean (the targets take the study's own fit);
 - the two conditions on the pooled learning curve: alignment of the condition's
   pooled model after 5, 10, 20 and 30 answers per annotator;
 
@@ -44,6 +47,7 @@ ANSWERS = 30
 CURVE = (5, 10, 20, 30)
 FIT_LIMIT_S = 1.0
 REGRET_SLACK = 1.0
+FIT_SEEDS = 4
 
 
 def _row(values: list[float], fmt: str = "{:.4f}", worst: str = "min") -> str:
@@ -52,12 +56,18 @@ def _row(values: list[float], fmt: str = "{:.4f}", worst: str = "min") -> str:
 
 
 def run_mode(world: Any, missions: list[Any], mode: str, conditions: Any) -> list[bool]:
-    from backend.evaluation.study import condition_curve, simulate_study, study_figures
+    from backend.evaluation.study import (
+        condition_curve,
+        seed_alignments,
+        simulate_study,
+        study_figures,
+    )
 
     t0 = time.perf_counter()
     rows: dict[str, list[float]] = {k: [] for k in ("pooled", "best", "mean", "naive", "careful")}
     scores: dict[str, list[float]] = {k: [] for k in rows}
     margins, regret_gaps, lowest = [], [], []
+    seed_means, seed_lows, seed_margins = [], [], []
     curves: dict[str, dict[int, list[float]]] = {c.name: {n: [] for n in CURVE} for c in conditions}
     failed = 0
     for run, mission in enumerate(missions):
@@ -74,6 +84,10 @@ def run_mode(world: Any, missions: list[Any], mode: str, conditions: Any) -> lis
         rows["naive"].append(f.naive.alignment)
         rows["careful"].append(f.pooled_careful.alignment)
         margins.append(f.pooled.alignment - best.alignment)
+        spread = seed_alignments(study, FIT_SEEDS)
+        seed_means.append(float(np.mean(spread)))
+        seed_lows.append(min(spread))
+        seed_margins.append(seed_means[-1] - best.alignment)
         ind_scores = [m.score for m in ind if m.score is not None]
         for key, score in (
             ("pooled", f.pooled.score),
@@ -96,7 +110,8 @@ def run_mode(world: Any, missions: list[Any], mode: str, conditions: Any) -> lis
         print(
             f"  {mode} run {run + 1}: pooled {f.pooled.alignment:.4f}, best individual "
             f"{best.alignment:.4f}, naive {f.naive.alignment:.4f}; score pooled "
-            f"{f.pooled.score}, without careless {f.pooled_careful.score}; reliabilities {rel}",
+            f"{f.pooled.score}, without careless {f.pooled_careful.score}; reliabilities {rel}; "
+            f"pooled over {FIT_SEEDS} fit seeds {min(spread):.4f}-{max(spread):.4f}",
             flush=True,
         )
     unit = "regret %" if mode == "traversability" else "gap points"
@@ -122,6 +137,11 @@ def run_mode(world: Any, missions: list[Any], mode: str, conditions: Any) -> lis
         f"{REGRET_SLACK:g} on average) {'ok' if ok_regret else 'OVER'}; careless lowest in "
         f"{sum(lowest)} of {len(lowest)} studies {'ok' if ok_low else 'OVER'}"
         + (f"; {failed} plans failed" if failed else "")
+    )
+    print(
+        f"{mode}, the same answers fitted with {FIT_SEEDS} seeds: pooled alignment "
+        f"{_row(seed_means)} (each study's mean over its seeds; lowest seed "
+        f"{min(seed_lows):.4f}); the seeds' mean - best individual's {_row(seed_margins, '{:+.4f}')}"
     )
     for c in conditions:
         points = ", ".join(

@@ -419,6 +419,29 @@ def study_figures(study: SimulatedStudy) -> StudyFigures:
     )
 
 
+def seed_alignments(study: SimulatedStudy, n_seeds: int) -> list[float]:
+    """The pooled model's alignment from the same answers fitted with ``n_seeds`` seeds.
+
+    The first is the study's own fit (:attr:`SimulatedStudy.pooled`); seed ``s``
+    of the others is the study's seed plus ``1000 * s``. The spread says how
+    far the sampler's randomness alone moves the figure, answers unchanged.
+    """
+    if n_seeds < 1:
+        raise ValueError(f"n_seeds must be at least 1; got {n_seeds}.")
+    out = [weights_alignment(study.setup, study.config, study.pooled.weights, study.informed)]
+    for s in range(1, n_seeds):
+        model = fit_pooled(
+            study.features,
+            study.answers(),
+            study.config,
+            seed=study.seed + 1000 * s,
+            mode=study.setup.mode,
+            individual=False,
+        )
+        out.append(weights_alignment(study.setup, study.config, model.weights, study.informed))
+    return out
+
+
 def condition_curve(
     study: SimulatedStudy, condition: str, at: Sequence[int] = (5, 10, 20, 30)
 ) -> dict[int, float]:

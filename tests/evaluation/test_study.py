@@ -13,6 +13,7 @@ from backend.evaluation.study import (
     SimulatedStudy,
     StudyCondition,
     condition_curve,
+    seed_alignments,
     simulate_study,
     study_figures,
 )
@@ -79,3 +80,13 @@ def test_a_study_refuses_what_it_cannot_run(demo_world_64: World) -> None:
         simulate_study(demo_world_64, mission, 2, 0, (CONDITIONS[0], thesis))
     with pytest.raises(ValueError, match="name of its own"):
         simulate_study(demo_world_64, mission, 2, 0, (CONDITIONS[0], CONDITIONS[0]))
+
+
+def test_refits_with_other_seeds_start_from_the_study_s_own(study: SimulatedStudy) -> None:
+    spread = seed_alignments(study, 3)
+    assert len(spread) == 3
+    assert spread[0] == study_figures(study).pooled.alignment
+    assert all(-1.0 <= a <= 1.0 for a in spread)
+    assert seed_alignments(study, 3) == spread  # deterministic from answers and seed
+    with pytest.raises(ValueError, match="at least 1"):
+        seed_alignments(study, 0)
