@@ -1177,6 +1177,11 @@ def _simulate_study(ns: argparse.Namespace) -> None:
     config = LearnerConfig.from_dict(study["conditions"][0]["learner"])
     pooled = np.array([weights["weights"][g] for g in feats])
     print(f"pooled weights ({kind} features): " + _weights_line(feats, pooled))
+    if kind == "metres":
+        from backend.evaluation.people import expressible_weights  # the costmap's terms
+
+        truth = expressible_weights(np.asarray(setup.true_weights, np.float64))
+        print(f"true weights in those terms:   {_weights_line(feats, truth)}")
     print(f"pooled alignment {weights_alignment(setup, config, pooled):.4f} over "
           f"{weights['n_answers']} answers")  # fmt: skip
     print(f"{'annotator':<12} {'condition':<10} {'reliability':>11} {'consistency':>11} "

@@ -39,7 +39,16 @@ def test_simulate_study_in_process_prints_the_pooled_model(
     assert main(["simulate-study", "--data-dir", str(tmp_path), *SMALL,
                  "--conditions", "mi=mutual_information,r=random"]) == 0  # fmt: skip
     out = capsys.readouterr().out
-    assert "true weights:" in out and "pooled weights (" in out
+    assert "true weights:" in out and "pooled weights (metres features): " in out
+    # The truth also in the pooled weights' terms (minus costs per metre, the cheapest 1),
+    # feature for feature, so a person can set the two lines side by side.
+    pooled_line = re.search(r"pooled weights \(metres features\): (.*)", out)
+    truth_line = re.search(r"true weights in those terms: +(.*)", out)
+    assert pooled_line and truth_line
+    pooled = dict(kv.split("=") for kv in pooled_line.group(1).split(", "))
+    truth = {g: float(v) for g, v in (kv.split("=") for kv in truth_line.group(1).split(", "))}
+    assert set(truth) == set(pooled)
+    assert max(truth.values()) == -1.0 and min(truth.values()) >= -3.0
     assert re.search(r"pooled alignment -?[\d.]+ over 18 answers", out)
     rows = _report(out)
     assert set(rows) == {"careful-1", "careful-2", "careless-1"}
