@@ -11,8 +11,6 @@ annotators (one answering at random) on the dashboard, and a study session's lab
 from __future__ import annotations
 
 import json
-import math
-import random
 import sys
 import tempfile
 from functools import partial
@@ -123,13 +121,22 @@ def photograph(
 
 
 def studied(
-    api: httpx.Client, scene: dict[str, Any], annotators: dict[str, float | None], n: int
+    api: httpx.Client, scene: dict[str, Any], annotators: dict[str, bool], n: int
 ) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     """A traversability study of two conditions whose annotators answer ``n`` pairs each.
 
-    ``annotators`` maps a name to how sharply they follow the taste (a larger number is more
-    careful), or None for one who answers at random.
+    ``annotators`` maps a name to whether they are careless (clicking A or B at random). The
+    others are the simulated studies' people (``stealthnav simulate-study``'s): each judges the
+    two whole paths by length and terrain under the taste's costs, with noise of their own.
     """
+    import numpy as np
+
+    from backend.cli import SimulatedAnnotator, load_world_arg
+    from backend.learning.expert import weights_vector
+
+    world = load_world_arg("demo")  # the server's own demo world, as a scene of it
+    if world.fingerprint != scene.get("fingerprint"):
+        raise RuntimeError("The server's scene is not the default demo world.")
     mission = passable_mission(api, scene)
     study = (
         api.post(
@@ -156,30 +163,23 @@ def studied(
         .raise_for_status()
         .json()
     )
-    rng = random.Random(5)
-    taste = TASTES["traversability"]
-    for inv in invited:
-        session = {"id": inv["session_id"], "token": inv["token"]}
-        feats = {
-            c["trajectory_id"]: c["features"]
-            for c in api.get(f"/api/sessions/{session['id']}/export").json()["candidates"]
-        }
-        sharpness = annotators[inv["annotator"]]
-        for _ in range(n):
-            q = api.get(f"/api/sessions/{session['id']}/query").raise_for_status().json()
-            if sharpness is None:
-                choice = rng.choice(["a", "b"])
-            else:
-                ra, rb = (
-                    sum(taste.get(g, 0.0) * v for g, v in feats[q[s]["trajectory_id"]].items())
-                    for s in ("a", "b")
-                )
-                # A person slips now and then: less often the larger the difference they see
-                # (relative to the two rewards, so that it does not matter what units they are in).
-                gap = (ra - rb) / (abs(ra) + abs(rb) + 1e-9)
-                p_a = 0.5 * (1 + math.tanh(sharpness * gap / 2))
-                choice = "a" if rng.random() < p_a else "b"
-            post_answer(api, session, q["query_id"], choice)
+    taste = weights_vector(TASTES["traversability"], world.group_names)
+    taste = (taste - taste.mean()) / np.linalg.norm(taste - taste.mean())
+    people = [
+        SimulatedAnnotator.make(
+            world,
+            mission["start"],
+            mission["goal"],
+            taste,
+            inv,
+            careless=annotators[inv["annotator"]],
+            seed=k,
+        )  # fmt: skip
+        for k, inv in enumerate(invited)
+    ]
+    for _ in range(n):  # one answer from each in turn, as people working side by side would
+        for person in people:
+            person.answer_one(api)
     return study, invited
 
 
@@ -187,7 +187,13 @@ def study_pictures(browser: Any, server: LiveServer, api: httpx.Client, out: Pat
     """The dashboard's view of a study of five annotators (one careless, 20 answers each), and
     a study session's labelling page."""
     scene = api.get("/api/scenes").raise_for_status().json()[0]
-    people = {"Ana Lima": 12.0, "Ben Ode": 8.0, "Cy Park": 10.0, "Dee Fox": 5.0, "Cal Ruiz": None}
+    people = {
+        "Ana Lima": False,
+        "Ben Ode": False,
+        "Cy Park": False,
+        "Dee Fox": False,
+        "Cal Ruiz": True,
+    }
     study, _ = studied(api, scene, people, 20)
     shot = partial(photograph, browser, server, out)
     shot(
