@@ -55,6 +55,11 @@ def _row(values: list[float], fmt: str = "{:.4f}", worst: str = "min") -> str:
     return f"mean {fmt.format(float(np.mean(values)))} worst {fmt.format(pick)}"
 
 
+def _score(value: float | None) -> str:
+    """A regret or gap to two places (its rounding noise, -1e-14, shown as 0.00), or "failed"."""
+    return "failed" if value is None else f"{value + 0.0:.2f}".replace("-0.00", "0.00")
+
+
 def run_mode(world: Any, missions: list[Any], mode: str, conditions: Any) -> list[bool]:
     from backend.evaluation.study import (
         condition_curve,
@@ -110,7 +115,8 @@ def run_mode(world: Any, missions: list[Any], mode: str, conditions: Any) -> lis
         print(
             f"  {mode} run {run + 1}: pooled {f.pooled.alignment:.4f}, best individual "
             f"{best.alignment:.4f}, naive {f.naive.alignment:.4f}; score pooled "
-            f"{f.pooled.score}, without careless {f.pooled_careful.score}; reliabilities {rel}; "
+            f"{_score(f.pooled.score)}, without careless {_score(f.pooled_careful.score)}; "
+            f"reliabilities {rel}; "
             f"pooled over {FIT_SEEDS} fit seeds {min(spread):.4f}-{max(spread):.4f}",
             flush=True,
         )
