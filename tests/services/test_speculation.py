@@ -7,6 +7,7 @@ import os
 import queue
 import threading
 import time
+from collections.abc import Callable
 from functools import partial
 
 import pytest
@@ -34,6 +35,22 @@ SHORT = session_step("b" * 32, 1)
 
 def _note(done: list[str], name: str, _future: object) -> None:
     done.append(name)
+
+
+def _fed(computing: object = None) -> tuple[_Tasks, queue.Queue[object]]:
+    """A worker's tasks and the queue a thread feeds them from, as a worker process has them."""
+    incoming: queue.Queue[object] = queue.Queue()
+    tasks = _Tasks(queue.Queue(), computing=computing)
+    threading.Thread(target=tasks.feed, args=(incoming,), daemon=True).start()
+    return tasks, incoming
+
+
+def _until(condition: Callable[[], object]) -> None:
+    """Wait (at most 30 s) until ``condition()`` holds: the feeding thread has read what was put."""
+    deadline = time.monotonic() + 30
+    while not condition():
+        assert time.monotonic() < deadline
+        time.sleep(0.01)
 
 
 @pytest.mark.slow
@@ -89,16 +106,12 @@ def test_speculation_waits_while_another_worker_computes_a_step_asked_for() -> N
 
 
 def test_speculation_whose_answer_came_runs_on_even_while_other_steps_are_asked_for() -> None:
-    incoming: queue.Queue[object] = queue.Queue()
-    tasks = _Tasks(queue.Queue())
-    threading.Thread(target=tasks.feed, args=(incoming,), daemon=True).start()
+    tasks, incoming = _fed()
     incoming.put((4, "step", (), AHEAD))
     got = tasks.next()
     assert got is not None and got[1]  # the speculative task 4 runs
     incoming.put((0, "promote", [4], URGENT))  # its answer came
-    deadline = time.monotonic() + 30
-    while not tasks.asked_for() and time.monotonic() < deadline:
-        time.sleep(0.01)
+    _until(tasks.asked_for)
     urgent = multiprocessing.get_context("spawn").Value("i", 3)  # itself among them
     t0 = time.monotonic()
     _yielding(tasks, urgent)()
@@ -124,9 +137,7 @@ def test_speculation_stopped_again_and_again_is_given_up() -> None:
 
 
 def test_speculation_whose_answer_comes_as_it_stops_runs_next_as_asked_for() -> None:
-    incoming: queue.Queue[object] = queue.Queue()
-    tasks = _Tasks(queue.Queue())
-    threading.Thread(target=tasks.feed, args=(incoming,), daemon=True).start()
+    tasks, incoming = _fed()
     incoming.put((4, "step", (), AHEAD))
     incoming.put((5, "step", (), AHEAD))
     got = tasks.next()
@@ -135,9 +146,7 @@ def test_speculation_whose_answer_comes_as_it_stops_runs_next_as_asked_for() -> 
     with pytest.raises(Yielded):
         tasks.may_go_on()
     incoming.put((0, "promote", [4], URGENT))  # ... and its own answer comes just then
-    deadline = time.monotonic() + 30
-    while not tasks.asked_for() and time.monotonic() < deadline:
-        time.sleep(0.01)
+    _until(tasks.asked_for)
     tasks.requeue(got[0])
     assert [tasks.next(), tasks.next(), tasks.next()] == [
         ((6, "step", ()), False),
@@ -149,16 +158,12 @@ def test_speculation_whose_answer_comes_as_it_stops_runs_next_as_asked_for() -> 
 
 def test_speculation_asked_for_as_it_runs_counts_as_a_step_asked_for_until_it_ends() -> None:
     computing = multiprocessing.get_context("spawn").Value("i", 0)
-    incoming: queue.Queue[object] = queue.Queue()
-    tasks = _Tasks(queue.Queue(), computing=computing)
-    threading.Thread(target=tasks.feed, args=(incoming,), daemon=True).start()
+    tasks, incoming = _fed(computing)
     incoming.put((4, "step", (), AHEAD))
     assert tasks.next() == ((4, "step", ()), True)
     incoming.put((0, "promote", [4], URGENT))
     incoming.put((0, "promote", [4], URGENT))  # asked twice (two requests): counted once
-    deadline = time.monotonic() + 30
-    while not tasks.asked_for() and time.monotonic() < deadline:
-        time.sleep(0.01)
+    _until(tasks.asked_for)
     time.sleep(0.05)
     assert computing.value == 1  # other workers' speculation gives way to it now
     incoming.put((5, "step", (), AHEAD))
@@ -185,16 +190,11 @@ def test_belief_workers_run_below_the_servers_cpu_priority_as_configured() -> No
 
 
 def test_speculation_in_spare_time_runs_after_every_queued_speculation() -> None:
-    incoming: queue.Queue[object] = queue.Queue()
-    tasks = _Tasks(queue.Queue())
-    threading.Thread(target=tasks.feed, args=(incoming,), daemon=True).start()
+    tasks, incoming = _fed()
     incoming.put((4, "step", (), IN_SPARE_TIME))  # "equal" of one pair ...
     incoming.put((5, "step", (), AHEAD))  # ... and a side of the next one, sent after it
     incoming.put((6, "step", (), URGENT))
-    deadline = time.monotonic() + 30
-    while len(tasks._spare) + len(tasks._speculative) + len(tasks._urgent) < 3:
-        assert time.monotonic() < deadline
-        time.sleep(0.01)
+    _until(lambda: len(tasks._spare) + len(tasks._speculative) + len(tasks._urgent) >= 3)
     assert [tasks.next(), tasks.next(), tasks.next()] == [
         ((6, "step", ()), False),
         ((5, "step", ()), True),
@@ -204,18 +204,13 @@ def test_speculation_in_spare_time_runs_after_every_queued_speculation() -> None
 
 
 def test_speculation_in_spare_time_gives_way_to_other_speculation_and_waits_for_it() -> None:
-    incoming: queue.Queue[object] = queue.Queue()
-    tasks = _Tasks(queue.Queue())
-    threading.Thread(target=tasks.feed, args=(incoming,), daemon=True).start()
+    tasks, incoming = _fed()
     incoming.put((4, "step", (), IN_SPARE_TIME))
     got = tasks.next()
     assert got == ((4, "step", ()), True)
     tasks.may_go_on()  # nothing else to do: it runs on
     incoming.put((5, "step", (), AHEAD))  # a new pair's side comes
-    deadline = time.monotonic() + 30
-    while not tasks._speculative:
-        assert time.monotonic() < deadline
-        time.sleep(0.01)
+    _until(lambda: tasks._speculative)
     with pytest.raises(Yielded):
         tasks.may_go_on()
     tasks.requeue(got[0])
