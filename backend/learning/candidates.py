@@ -482,8 +482,9 @@ def _keeping_to(
     cheap: NDArray[np.bool_] | None = None,
     closed: NDArray[np.bool_] | None = None,
 ) -> NDArray[np.int64] | None:
-    """The cheapest path when ``base``'s cells cost half of every other cell, ``cheap``
-    cells a third and ``closed`` cells cannot be entered (None if that leaves no path)."""
+    """The cheapest path when ``base``'s cells, and the ``cheap`` ones, cost
+    :data:`_KEEP_COST` (a tenth) of every other cell and ``closed`` cells cannot be
+    entered (None if that leaves no path)."""
     cost = np.ones(forbidden.shape)
     if cheap is not None:
         cost[cheap] = _KEEP_COST
