@@ -1090,6 +1090,7 @@ def _simulate_study(ns: argparse.Namespace) -> None:
     import numpy as np
     from tqdm import tqdm
 
+    from backend.learning.alignment import unit_weights
     from backend.learning.candidates import free_point_near
     from backend.learning.expert import weights_vector
 
@@ -1124,10 +1125,12 @@ def _simulate_study(ns: argparse.Namespace) -> None:
             true = weights_vector(_parse_weights(ns.true_weights, "--true-weights") or {}, names)
         else:
             true = np.random.default_rng([ns.seed, 5]).standard_normal(len(names))
-        true = true - true.mean()
-        if not np.linalg.norm(true) > 0:
-            raise CommandError("--true-weights are all equal; the annotators would prefer nothing.")
-        true = true / np.linalg.norm(true)
+        try:
+            true = unit_weights(true, "traversability")
+        except ValueError:
+            raise CommandError(
+                "--true-weights are all equal; the annotators would prefer nothing."
+            ) from None
         print("true weights:   " + _weights_line(names, true))
         body = {
             "name": f"simulated study (seed {ns.seed})", "scene_id": scene["id"],

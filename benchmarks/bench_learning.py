@@ -78,10 +78,9 @@ TRUE_WEIGHTS = {
 
 
 def true_vector(world, mode: str) -> np.ndarray:  # type: ignore[no-untyped-def]
-    w = np.array([TRUE_WEIGHTS[mode][g] for g in world.group_names])
-    if mode == "traversability":
-        w = w - w.mean()
-    return w / np.linalg.norm(w)
+    from backend.learning.alignment import unit_weights
+
+    return unit_weights(np.array([TRUE_WEIGHTS[mode][g] for g in world.group_names]), mode)
 
 
 def scenario(world, mode: str, seed: int):  # type: ignore[no-untyped-def]

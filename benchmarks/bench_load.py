@@ -66,6 +66,7 @@ import psycopg  # noqa: E402
 import redis  # noqa: E402
 
 from backend.cli import SimulatedAnnotator, load_world_arg  # noqa: E402
+from backend.learning.alignment import unit_weights  # noqa: E402
 from benchmarks.common import verdict  # noqa: E402
 from tests.e2e.live_server import LiveServer, passable_mission  # noqa: E402
 
@@ -233,8 +234,9 @@ def make_people(scene: dict[str, Any], sessions: list[dict[str, Any]]) -> list[S
     world = load_world_arg("demo")  # the server's demo world, as its scene says
     if scene.get("fingerprint") != world.fingerprint:
         raise RuntimeError("The served scene is not the default demo world the annotators know.")
-    true = np.random.default_rng(TRUE_SEED).standard_normal(len(world.group_names))
-    true = (true - true.mean()) / np.linalg.norm(true - true.mean())
+    true = unit_weights(
+        np.random.default_rng(TRUE_SEED).standard_normal(len(world.group_names)), "traversability"
+    )
     return [
         SimulatedAnnotator.make(
             world,

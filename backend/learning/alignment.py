@@ -52,6 +52,30 @@ def alignment(learned: ArrayLike, true: ArrayLike, mode: str) -> float:
     return float(a @ t / (na * nt)) if na > 0 else 0.0
 
 
+def unit_weights(weights: ArrayLike, mode: str) -> NDArray[np.float64]:
+    """``weights`` as a unit vector, mean-centred first for traversability: the form of a
+    simulated person's true preferences, which :func:`alignment` compares alike.
+
+    Examples
+    --------
+    >>> unit_weights([3.0, 1.0], "traversability").tolist()
+    [0.7071067811865475, -0.7071067811865475]
+
+    Raises
+    ------
+    ValueError
+        For weights that prefer nothing (all equal for traversability, or all zero).
+    """
+    v = _prepare(weights, mode, "true")
+    norm = float(np.linalg.norm(v))
+    if not norm > 0:
+        raise ValueError(
+            "The weights make every trajectory equally good (all equal for traversability, "
+            "or all zero): they prefer nothing."
+        )
+    return v / norm
+
+
 def sample_alignment(samples: ArrayLike, true: ArrayLike, mode: str) -> float:
     """APReL's metric: the mean over (M, G) samples of each one's alignment with ``true``."""
     s = _prepare(samples, mode, "sampled")

@@ -129,9 +129,9 @@ def studied(
     others are the simulated studies' people (``stealthnav simulate-study``'s): each judges the
     two whole paths by length and terrain under the taste's costs, with noise of their own.
     """
-    import numpy as np
 
     from backend.cli import SimulatedAnnotator, load_world_arg
+    from backend.learning.alignment import unit_weights
     from backend.learning.expert import weights_vector
 
     world = load_world_arg("demo")  # the server's own demo world, as a scene of it
@@ -163,8 +163,9 @@ def studied(
         .raise_for_status()
         .json()
     )
-    taste = weights_vector(TASTES["traversability"], world.group_names)
-    taste = (taste - taste.mean()) / np.linalg.norm(taste - taste.mean())
+    taste = unit_weights(
+        weights_vector(TASTES["traversability"], world.group_names), "traversability"
+    )
     people = [
         SimulatedAnnotator.make(
             world,
