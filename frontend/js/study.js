@@ -157,6 +157,30 @@ export function curveSeries(curve, features, label = (g) => g) {
   };
 }
 
+/**
+ * One value range for every condition's learning curve, so that they read alike and fill their
+ * charts: the curves' mean ± spread over all conditions and zero, widened by a tenth and
+ * rounded out to tenths, within the unit weights' [-1, 1]. `conditions` maps each condition to
+ * its curve (a list of `{mean, std}`).
+ */
+export function curveDomain(conditions, features) {
+  let lo = 0;
+  let hi = 0;
+  for (const points of Object.values(conditions)) {
+    for (const p of points) {
+      for (const f of features) {
+        const m = p.mean[f];
+        if (m === null || m === undefined || Number.isNaN(m)) continue;
+        const sd = p.std?.[f] || 0;
+        lo = Math.min(lo, m - sd);
+        hi = Math.max(hi, m + sd);
+      }
+    }
+  }
+  const pad = 0.1 * (hi - lo || 1);
+  return [Math.max(-1, Math.floor(10 * (lo - pad)) / 10), Math.min(1, Math.ceil(10 * (hi + pad)) / 10)];
+}
+
 /** The bars of pooled weights (mean ± std per group, in the record's feature order). */
 export function pooledBars(weights, label = (g) => g) {
   return {

@@ -9,7 +9,7 @@ import { SERIES_COLOURS, barChart, lineChart } from "./chart.js";
 import { $, fmtAgo, fmtPct, groupLabel, h, replace, saveBlob } from "./dom.js";
 import { costmapLegend, loadImage } from "./mapview.js";
 import { PointPicker, attributionLine, sceneOptions } from "./picker.js";
-import { agreementMatrix, annotatorRows, conditionProgress, curveSeries, inviteeNames, pooledBars, studyProgress } from "./study.js";
+import { agreementMatrix, annotatorRows, conditionProgress, curveDomain, curveSeries, inviteeNames, pooledBars, studyProgress } from "./study.js";
 
 /** The query selections a condition may use (the session's `acquisition`). */
 const ACQUISITIONS = [
@@ -509,11 +509,12 @@ function drawCurves(el, curve, study) {
     return { fig, chart, points, c };
   });
   replace(el, figures.map((f) => f.fig));
+  const domain = curveDomain(curve.conditions, feats);
   for (const { chart, points, c } of figures) {
     if (!points.length) continue;
     lineChart(chart, {
       ...curveSeries(points, feats, groupLabel),
-      domain: [-1, 1],
+      domain,
       xLabel: "answers in this condition",
       label: `Pooled weights of condition ${c.name} after each of its answers`,
       height: 220,

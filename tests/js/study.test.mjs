@@ -12,6 +12,7 @@ import {
   agreementWithOthers,
   annotatorRows,
   conditionProgress,
+  curveDomain,
   curveSeries,
   flagReasons,
   inviteeNames,
@@ -145,6 +146,17 @@ test("a curve of the pooled model becomes one line per group with its spread", (
       { name: "WATER", values: [0.1, -0.2], spread: [0.6, 0.4] },
     ],
   });
+});
+
+test("every condition's learning curve shares one range that fills its chart", () => {
+  const conditions = {
+    mi: [{ n_answers: 5, mean: { road: -0.42, water: -0.2 }, std: { road: 0.05, water: 0.02 } }],
+    random: [{ n_answers: 5, mean: { road: -0.5, water: -0.3 }, std: { road: 0.1, water: null } }],
+  };
+  // -0.6 (road's mean less its spread) to 0, widened by a tenth and rounded out to tenths.
+  assert.deepEqual(curveDomain(conditions, ["road", "water"]), [-0.7, 0.1]);
+  // Never past what unit weights can reach.
+  assert.deepEqual(curveDomain({ mi: [{ mean: { road: 0.9, water: -0.95 }, std: { road: 0.2, water: 0.2 } }] }, ["road", "water"]), [-1, 1]);
 });
 
 test("pooled bars keep the record's group order", () => {
