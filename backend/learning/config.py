@@ -42,6 +42,13 @@ PRIOR_MAX_RATIO = 2.0 * MAX_COST_RATIO
 """Metres features: a priori no metre costs more than this many times another: twice what a
 costmap holds (:data:`~backend.planning.costs.MAX_COST_RATIO`, 3), so that a person's dearest
 terrain, at or past the costmap's cap, is well inside the prior."""
+CONCEALMENT_PRIOR_MAX_RATIO = 5.0 * MAX_COST_RATIO
+"""Metres features in concealment: the bound of :data:`PRIOR_MAX_RATIO` there. A person
+weighs a metre in the adversary's sight against hidden ones, and puts it far dearer than one
+terrain against another: ten hidden metres, say (the simulated person's,
+:data:`~backend.evaluation.people.PERSON_CONCEALMENT_COSTS`), past traversability's 6. A
+prior that cannot say 10 explains such answers by making some hidden ways dear instead;
+at 15 it is well inside."""
 HIDDEN_CORRELATION = 0.8
 """Concealment: prior correlation of the costs of the ways of being hidden (by each group, by relief)."""
 PLAN_QUANTILE = 0.9
@@ -132,7 +139,8 @@ class LearnerConfig:
     cover_groups: bool = True
     """Make the candidates cross every group the map allows (and report the rest)."""
     ratio_prior: bool = True
-    """Metres features: a priori no metre costs more than a costmap can say (3 times the cheapest)."""
+    """Metres features: a priori no metre costs more than a few times another
+    (:func:`prior_max_ratio`: 6 times, 15 in concealment)."""
 
     def __post_init__(self) -> None:
         if self.features not in FEATURE_KINDS:
@@ -244,7 +252,7 @@ class LearnerConfig:
             relative=self.relative,
             lapse=um.lapse,
             infer_delta=um.infer_margin,
-            max_ratio=PRIOR_MAX_RATIO if self.relative and self.ratio_prior else None,
+            max_ratio=prior_max_ratio(mode) if self.relative and self.ratio_prior else None,
             prior_blocks=blocks,
             prior_correlation=HIDDEN_CORRELATION if blocks is not None else 0.0,
             response_time=um.response_time,
@@ -266,6 +274,18 @@ class LearnerConfig:
         # incumbent's: the posterior medians.
         phi = getattr(belief, "features", None)
         return -plan_costs(samples, np.ones((1, samples.shape[1])) if phi is None else phi)
+
+
+def prior_max_ratio(mode: str | None) -> float:
+    """The ratio prior's bound for metres features in ``mode``: :data:`PRIOR_MAX_RATIO`, or
+    :data:`CONCEALMENT_PRIOR_MAX_RATIO` in concealment.
+
+    Examples
+    --------
+    >>> prior_max_ratio("traversability"), prior_max_ratio("concealment")
+    (6.0, 15.0)
+    """
+    return CONCEALMENT_PRIOR_MAX_RATIO if mode == "concealment" else PRIOR_MAX_RATIO
 
 
 def plan_costs(

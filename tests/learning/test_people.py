@@ -260,6 +260,26 @@ def test_relative_belief_keeps_costs_positive_and_infers_rationality() -> None:
     assert summary["lapse"] == pytest.approx(0.1) and summary["centred"] is False
 
 
+def test_a_concealment_belief_can_say_a_metre_in_sight_costs_ten_hidden_ones() -> None:
+    # A person who counts a metre in sight as ten hidden ones, whatever hides it: past the
+    # six times traversability's prior allows. In concealment the belief says so, and the
+    # ways of being hidden stay alike.
+    rng = np.random.default_rng(5)
+    phi = rng.uniform(0.0, 60.0, (40, 4))  # three ways of being hidden, then metres in sight
+    true = -np.array([1.0, 1.0, 1.0, 10.0])
+    answers = _relative_answers(phi, true, 80, 0.0, rng)
+    cfg = LearnerConfig.default()
+
+    def ratios(mode: str) -> np.ndarray:
+        cost = -cfg.belief(4, seed=0, mode=mode).update(phi, answers).samples
+        return np.median(cost / cost[:, :3].min(axis=1, keepdims=True), axis=0)
+
+    conceal, traverse = ratios("concealment"), ratios("traversability")
+    assert conceal[3] > 7.0, conceal
+    assert traverse[3] <= 6.0, traverse
+    assert conceal[:3].max() < 1.3, conceal
+
+
 def test_relative_belief_is_deterministic_in_one_go_and_answer_by_answer() -> None:
     rng = np.random.default_rng(4)
     phi = rng.uniform(0.0, 50.0, (12, 4))
