@@ -169,13 +169,17 @@ def _keep_moved(
 class SamplerSchedule:
     """How long the pooled sampler runs: ``chains`` chains, an annealed start of
     ``moves`` iterations per power of the likelihood, ``burn_in`` adapting iterations,
-    then ``draws`` recorded states ``thin`` iterations apart each."""
+    then ``draws`` recorded states ``thin`` iterations apart each.
+
+    The default's draws are many and its moves per power few: the weights to plan with take
+    a tail quantile of the samples, which 480 of them (4 draws) left to the seed, and the
+    powers need fewer moves than the 16 they had (``benchmarks/RESULTS.md``)."""
 
     chains: int = 120
     burn_in: int = 30
-    draws: int = 4
+    draws: int = 12
     thin: int = 10
-    moves: int = 16
+    moves: int = 8
 
     @property
     def n_samples(self) -> int:
