@@ -123,13 +123,20 @@ class SimulatedStudy:
             out.append(ans)
         return out
 
-    def fit(self, answers: Sequence[AnnotatorAnswers], *, individual: bool = False) -> PooledModel:
-        """:func:`fit_pooled` of some of the study's answers, with the study's seed and mode."""
+    def fit(
+        self,
+        answers: Sequence[AnnotatorAnswers],
+        *,
+        individual: bool = False,
+        seed: int | None = None,
+    ) -> PooledModel:
+        """:func:`fit_pooled` of some of the study's answers, with the study's mode and seed
+        (or ``seed``)."""
         return fit_pooled(
             self.features,
             answers,
             self.config,
-            seed=self.seed,
+            seed=self.seed if seed is None else seed,
             mode=self.setup.mode,
             individual=individual,
         )
@@ -430,14 +437,7 @@ def seed_alignments(study: SimulatedStudy, n_seeds: int) -> list[float]:
         raise ValueError(f"n_seeds must be at least 1; got {n_seeds}.")
     out = [weights_alignment(study.setup, study.config, study.pooled.weights, study.informed)]
     for s in range(1, n_seeds):
-        model = fit_pooled(
-            study.features,
-            study.answers(),
-            study.config,
-            seed=study.seed + 1000 * s,
-            mode=study.setup.mode,
-            individual=False,
-        )
+        model = study.fit(study.answers(), seed=study.seed + 1000 * s)
         out.append(weights_alignment(study.setup, study.config, model.weights, study.informed))
     return out
 
