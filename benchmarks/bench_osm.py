@@ -12,8 +12,8 @@ import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from common import helsinki_pbf, median_cpu_seconds, median_seconds, verdict  # noqa: E402
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from benchmarks.common import helsinki_pbf, median_cpu_seconds, median_seconds, verdict  # noqa: E402
 
 TARGET_S = 3.0
 
